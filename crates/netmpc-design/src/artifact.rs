@@ -1,0 +1,345 @@
+//! The design artifact `DESIGN.json` (schema `netmpc.design.v1`), documented in
+//! `docs/design-format.md`. Field names here are fixed: other tools read them.
+//!
+//! Matrices are row-major nested arrays ([`crate::matrix`]). Ellipsoids are
+//! `E(P) = {x : x'Px <= 1}` with `P` the stored shape matrix (THEORY-NOTES section 1).
+use crate::matrix::Mat;
+use crate::model::{IncrementModel, InputSet, Vertex};
+use crate::robot::RobotParams;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The schema tag every artifact carries.
+pub const SCHEMA: &str = "netmpc.design.v1";
+
+/// Which of the two families.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FamilyId {
+    Dd,
+    Iod,
+}
+
+impl FamilyId {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FamilyId::Dd => "dd",
+            FamilyId::Iod => "iod",
+        }
+    }
+}
+
+/// Network bounds as recorded in the artifact (samples).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NetworkRecord {
+    pub mati: u32,
+    pub tau_c_max: u32,
+}
+
+/// The validated plant as recorded in the artifact.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelRecord {
+    pub name: String,
+    pub vertices: Vec<Vertex>,
+    pub input: InputSet,
+    pub x_max: Vec<f64>,
+    pub network: NetworkRecord,
+    pub sampling_time: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<RobotParams>,
+}
+
+/// How a family's terminal law and set were obtained.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TerminalRecord {
+    /// e.g. `"dd-descriptor-lk"` (THEORY-NOTES section 2, DD synthesis at `h`),
+    /// `"iod-razumikhin"` (classical delay-independent), or
+    /// `"dd-descriptor-lk@mati-1"` (the DD synthesis used as the IOD law).
+    pub construction: String,
+    /// Delay `h` (samples) the terminal law is synthesised for.
+    pub delay: u32,
+    /// Descriptor LK matrices: `V = x'Px + sum x'Sx + h sum sum y'Ry`. Present for the
+    /// DD construction.
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "opt_rows")]
+    pub lk_p: Option<Mat>,
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "opt_rows")]
+    pub lk_s: Option<Mat>,
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "opt_rows")]
+    pub lk_r: Option<Mat>,
+    /// The line search parameter `eps` of the descriptor method.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eps: Option<f64>,
+    /// Which matrix is stored as `T_0` (e.g. `"P + h S"`), and why.
+    pub t0_choice: String,
+}
+
+/// One family (DD or IOD) of nested one-step controllable ellipsoids.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FamilyRecord {
+    /// Terminal law `u = K x` (m by n).
+    #[serde(with = "crate::matrix::rows")]
+    pub gain: Mat,
+    /// `N+1` shape matrices `P_i` (n by n); index 0 is the terminal set.
+    #[serde(with = "crate::matrix::rows_vec")]
+    pub sets: Vec<Mat>,
+    /// One `K_i` per set (`K_0 = gain`); `K_i x` steers `T_i` into the tightened `T_{i-1}`.
+    #[serde(with = "crate::matrix::rows_vec")]
+    pub gains: Vec<Mat>,
+    /// `radii[k][j] = r_{k,j}`: when `T_k` is the target, vertex `j` must land in the
+    /// ellipsoid of radius `1 - r_{k,j}`, i.e. `||L_k (Phi_j x + G_j u)|| <= 1 - r_{k,j}`.
+    pub radii: Vec<Vec<f64>>,
+    /// The delay bound this family is meant for (DD: `tau_max`; IOD: `mati - 1`).
+    pub delay_bound: u32,
+    /// The delay `h_d` (samples) actually charged by the construction of the sequence.
+    pub certified_delay_margin: u32,
+    /// Increment model used for the radii.
+    pub increment_model: IncrementModel,
+    pub terminal: TerminalRecord,
+}
+
+impl FamilyRecord {
+    /// Number of stored sets (`N+1`).
+    pub fn len(&self) -> usize {
+        self.sets.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.sets.is_empty()
+    }
+}
+
+/// `T_sup`: the smallest stored set containing every zero-input image `Phi_j T_0^F`
+/// (condition (22)).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TSup {
+    pub family: FamilyId,
+    pub index: usize,
+}
+
+/// Status of a claim.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ClaimStatus {
+    /// Re-checked without the solver and holds with the recorded margin.
+    Certified,
+    /// Measured (sampling, simulation), not proved.
+    Empirical,
+    /// Checked and found false.
+    Violated,
+}
+
+/// One property of the design and how it is backed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Claim {
+    /// Stable identifier, e.g. `"dd.lmi.step.3"`, `"cond21"`, `"iod.nesting"`.
+    pub name: String,
+    pub status: ClaimStatus,
+    /// Numeric margin: smallest eigenvalue, containment slack, ... (> 0 means holds).
+    pub margin: f64,
+    /// What was checked and how.
+    pub detail: String,
+}
+
+/// Per-SDP solve record.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SolveRecord {
+    pub step: String,
+    pub status: String,
+    pub iterations: u32,
+    pub seconds: f64,
+}
+
+/// The whole design artifact.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DesignArtifact {
+    pub schema: String,
+    pub model: ModelRecord,
+    pub tau_max: u32,
+    pub dd: FamilyRecord,
+    pub iod: FamilyRecord,
+    pub t_sup: TSup,
+    pub claims: Vec<Claim>,
+    #[serde(default)]
+    pub solves: Vec<SolveRecord>,
+    /// Tool version that wrote the file.
+    #[serde(default)]
+    pub generator: String,
+}
+
+/// Errors reading an artifact.
+#[derive(Debug, thiserror::Error)]
+pub enum ArtifactError {
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: not a valid design artifact: {msg}")]
+    Parse { path: String, msg: String },
+    #[error("{path}: schema is {found:?}, expected {SCHEMA:?}")]
+    Schema { path: String, found: String },
+    #[error("{path}: inconsistent design: {msg}")]
+    Inconsistent { path: String, msg: String },
+}
+
+impl DesignArtifact {
+    pub fn family(&self, id: FamilyId) -> &FamilyRecord {
+        match id {
+            FamilyId::Dd => &self.dd,
+            FamilyId::Iod => &self.iod,
+        }
+    }
+
+    /// Read and structurally check an artifact (dimensions, finiteness, schema). This
+    /// does not re-certify it: that is `verify`.
+    pub fn load(path: &Path) -> Result<Self, ArtifactError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ArtifactError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        Self::from_json(&text).map_err(|e| match e {
+            ArtifactError::Parse { msg, .. } => ArtifactError::Parse {
+                path: p.clone(),
+                msg,
+            },
+            ArtifactError::Schema { found, .. } => ArtifactError::Schema {
+                path: p.clone(),
+                found,
+            },
+            ArtifactError::Inconsistent { msg, .. } => ArtifactError::Inconsistent {
+                path: p.clone(),
+                msg,
+            },
+            other => other,
+        })
+    }
+
+    /// Parse from JSON text and check structure.
+    pub fn from_json(text: &str) -> Result<Self, ArtifactError> {
+        let path = "<json>".to_string();
+        let v: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| ArtifactError::Parse {
+                path: path.clone(),
+                msg: e.to_string(),
+            })?;
+        if let Some(s) = v.get("schema").and_then(|s| s.as_str()) {
+            if s != SCHEMA {
+                return Err(ArtifactError::Schema {
+                    path,
+                    found: s.to_string(),
+                });
+            }
+        }
+        let a: DesignArtifact = serde_json::from_value(v).map_err(|e| ArtifactError::Parse {
+            path: path.clone(),
+            msg: e.to_string(),
+        })?;
+        a.check_structure()
+            .map_err(|msg| ArtifactError::Inconsistent { path, msg })?;
+        Ok(a)
+    }
+
+    /// Write as pretty JSON (atomically: temp file then rename).
+    pub fn save(&self, path: &Path) -> std::io::Result<()> {
+        let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
+        let tmp = path.with_extension("json.tmp");
+        std::fs::write(&tmp, text)?;
+        std::fs::rename(&tmp, path)
+    }
+
+    /// Dimension and finiteness checks of every matrix.
+    pub fn check_structure(&self) -> Result<(), String> {
+        if self.schema != SCHEMA {
+            return Err(format!("schema {:?}, expected {SCHEMA:?}", self.schema));
+        }
+        let m = &self.model;
+        if m.vertices.is_empty() {
+            return Err("model has no vertices".into());
+        }
+        let n = m.vertices[0].phi.nrows();
+        let mu = m.vertices[0].g.ncols();
+        for (j, v) in m.vertices.iter().enumerate() {
+            check_mat(&v.phi, n, n, &format!("model.vertices[{j}].phi"))?;
+            check_mat(&v.g, n, mu, &format!("model.vertices[{j}].g"))?;
+        }
+        if m.x_max.len() != n {
+            return Err(format!(
+                "model.x_max has {} entries, expected {n}",
+                m.x_max.len()
+            ));
+        }
+        for (id, f) in [(FamilyId::Dd, &self.dd), (FamilyId::Iod, &self.iod)] {
+            let name = id.as_str();
+            if f.sets.is_empty() {
+                return Err(format!("{name}.sets is empty"));
+            }
+            check_mat(&f.gain, mu, n, &format!("{name}.gain"))?;
+            if f.gains.len() != f.sets.len() || f.radii.len() != f.sets.len() {
+                return Err(format!(
+                    "{name}: {} sets but {} gains and {} radii lists",
+                    f.sets.len(),
+                    f.gains.len(),
+                    f.radii.len()
+                ));
+            }
+            for (i, p) in f.sets.iter().enumerate() {
+                check_mat(p, n, n, &format!("{name}.sets[{i}]"))?;
+                check_mat(&f.gains[i], mu, n, &format!("{name}.gains[{i}]"))?;
+                if f.radii[i].len() != m.vertices.len() {
+                    return Err(format!(
+                        "{name}.radii[{i}] has {} entries, expected one per vertex ({})",
+                        f.radii[i].len(),
+                        m.vertices.len()
+                    ));
+                }
+                if let Some(r) = f.radii[i]
+                    .iter()
+                    .find(|r| !r.is_finite() || **r < 0.0 || **r >= 1.0)
+                {
+                    return Err(format!("{name}.radii[{i}] holds {r}, outside [0, 1)"));
+                }
+            }
+        }
+        let tf = self.family(self.t_sup.family);
+        if self.t_sup.index >= tf.sets.len() {
+            return Err(format!(
+                "t_sup.index {} out of range for {} ({} sets)",
+                self.t_sup.index,
+                self.t_sup.family.as_str(),
+                tf.sets.len()
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn check_mat(m: &Mat, r: usize, c: usize, what: &str) -> Result<(), String> {
+    if m.nrows() != r || m.ncols() != c {
+        return Err(format!(
+            "{what} is {}x{}, expected {r}x{c}",
+            m.nrows(),
+            m.ncols()
+        ));
+    }
+    if m.iter().any(|v| !v.is_finite()) {
+        return Err(format!("{what} holds a non-finite number"));
+    }
+    Ok(())
+}
+
+/// `serde(with)` adapter for `Option<Mat>`.
+mod opt_rows {
+    use crate::matrix::{from_rows, to_rows, Mat};
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(m: &Option<Mat>, s: S) -> Result<S::Ok, S::Error> {
+        m.as_ref().map(to_rows).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Mat>, D::Error> {
+        let rows = Option::<Vec<Vec<f64>>>::deserialize(d)?;
+        rows.map(|r| from_rows(&r).map_err(serde::de::Error::custom))
+            .transpose()
+    }
+}

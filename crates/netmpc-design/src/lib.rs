@@ -1,0 +1,9 @@
+//! # netmpc-design
+//!
+//! The offline half of NCS-MPC (paper Section 3): plant model files, validation, the SDP
+//! syntheses of the terminal laws and one-step controllable sequences, solver-free
+//! certificates, and the `DESIGN.json` artifact.
+pub mod artifact;
+pub mod matrix;
+pub mod model;
+pub mod robot;

@@ -1,0 +1,159 @@
+//! The validated plant model: the contract between the model-file parser and every other
+//! part of the toolkit (synthesis, simulation, nodes).
+//!
+//! Conventions (THEORY-NOTES section 1):
+//! - plant `x(t+1) = Phi(a) x(t) + G(a) u(t)`, `(Phi, G)` in the convex hull of the
+//!   vertices (paper (1)-(3));
+//! - time is integer samples; stamps are sample indices;
+//! - `mati` is the paper's `taubar`, `tau_c_max` its `taubar_c`, `tau_max` the DD bound;
+//!   all three are in samples.
+//!
+//! A [`Model`] is only ever built by the parser/validator (`model_file` module) or by
+//! code that upholds the same invariants: every vertex has `phi` n-by-n and `g` n-by-m,
+//! every number is finite, bounds are positive, and (23)-(24) hold when `tau_max` is given.
+use crate::matrix::Mat;
+use crate::robot::RobotParams;
+use serde::{Deserialize, Serialize};
+
+/// One vertex `(Phi_j, G_j)` of the polytope, in discrete time.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Vertex {
+    #[serde(with = "crate::matrix::rows")]
+    pub phi: Mat,
+    #[serde(with = "crate::matrix::rows")]
+    pub g: Mat,
+}
+
+/// The input set U (paper (4)).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum InputSet {
+    /// Box `|u_k| <= u_max[k]`.
+    Box { u_max: Vec<f64> },
+    /// Ball `||u||_2 <= u_radius`. The paper's `u'u <= ubar` is `u_radius = sqrt(ubar)`.
+    Ball { u_radius: f64 },
+}
+
+impl InputSet {
+    /// `max_k |u_k| / u_max[k]` for a box, `||u|| / r` for a ball: <= 1 means admissible.
+    pub fn ratio(&self, u: &[f64]) -> f64 {
+        match self {
+            InputSet::Box { u_max } => u
+                .iter()
+                .zip(u_max)
+                .map(|(ui, bi)| ui.abs() / bi)
+                .fold(0.0, f64::max),
+            InputSet::Ball { u_radius } => u.iter().map(|v| v * v).sum::<f64>().sqrt() / u_radius,
+        }
+    }
+}
+
+/// Network bounds, in samples.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Network {
+    /// MATI `taubar`: a measurement whose conservative age `tau = tau_m + tau_c_max`
+    /// reaches `mati` counts as lost (paper step 1.1.2).
+    pub mati: u32,
+    /// `taubar_c`: bound on the controller-to-actuator delay.
+    pub tau_c_max: u32,
+    /// The DD bound `tau_max`, when the user fixes it; `None` means "compute it".
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tau_max: Option<u32>,
+}
+
+/// How the per-step increment set `D` of THEORY-NOTES section 3 is built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum IncrementModel {
+    /// `D = (A_j - I) W_{i-1} (A_j - I)'`: the paper's reading. Heuristic (assumes the
+    /// states in the delay window lie in the target set); its margin is *empirical*.
+    Free,
+    /// Smallest-trace ellipsoid containing `(A_j - I) X_op + B_j U` for every j. Sound
+    /// while the state stays in X_op; its margin is *certified*.
+    Global,
+}
+
+/// Options for one of the two sequences (DD or IOD).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SequenceOptions {
+    pub increment_model: IncrementModel,
+    /// Requested delay budget `h_d` (samples) charged in every step of the sequence.
+    /// `None`: the family's delay bound (`tau_max` for DD, `mati - 1` for IOD).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay_budget: Option<u32>,
+}
+
+/// Guaranteed-cost weights of the terminal syntheses, `dV <= -(x'Qc x + u'Rc u)`
+/// (THEORY-NOTES section 2). Diagonal entries.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CostWeights {
+    pub qc: Vec<f64>,
+    pub rc: Vec<f64>,
+}
+
+/// Interior-point tolerances handed to Clarabel.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SolverTolerances {
+    pub tol_gap_abs: f64,
+    pub tol_gap_rel: f64,
+    pub tol_feas: f64,
+    pub max_iter: u32,
+}
+
+impl Default for SolverTolerances {
+    fn default() -> Self {
+        Self {
+            tol_gap_abs: 1e-8,
+            tol_gap_rel: 1e-8,
+            tol_feas: 1e-8,
+            max_iter: 200,
+        }
+    }
+}
+
+/// Design options (all have documented defaults in `docs/model-format.md`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DesignOptions {
+    /// Number `N` of one-step controllable sets per family (default 50).
+    pub horizon: usize,
+    pub dd: SequenceOptions,
+    pub iod: SequenceOptions,
+    pub cost: CostWeights,
+    /// Diagonal state scaling used to normalise the SDPs (default: `x_max`).
+    pub state_scaling: Vec<f64>,
+    pub solver: SolverTolerances,
+}
+
+/// A validated plant: polytopic vertices, input set, operating region, network bounds
+/// and design options.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Model {
+    /// Human-readable name (the file stem when not given).
+    pub name: String,
+    /// Sampling time `T_c` in seconds.
+    pub sampling_time: f64,
+    pub vertices: Vec<Vertex>,
+    pub input: InputSet,
+    /// Operating region X_op: `|x_k| <= x_max[k]` (THEORY-NOTES section 1).
+    pub x_max: Vec<f64>,
+    pub network: Network,
+    pub options: DesignOptions,
+    /// Present when the vertices were generated from the robot of paper section 5.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<RobotParams>,
+}
+
+impl Model {
+    /// State dimension n.
+    pub fn n(&self) -> usize {
+        self.vertices[0].phi.nrows()
+    }
+    /// Input dimension m.
+    pub fn m(&self) -> usize {
+        self.vertices[0].g.ncols()
+    }
+    /// Number of vertices l.
+    pub fn l(&self) -> usize {
+        self.vertices.len()
+    }
+}

@@ -1,0 +1,1 @@
+//! NCS-MPC over real UDP (see crate docs).

@@ -1,0 +1,1 @@
+//! Closed-loop networked simulation (see crate docs).

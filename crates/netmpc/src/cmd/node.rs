@@ -1,0 +1,9 @@
+//! `netmpc node` (not yet implemented).
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> anyhow::Result<ExitCode> {
+    anyhow::bail!("`netmpc node` is not implemented yet")
+}

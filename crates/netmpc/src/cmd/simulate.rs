@@ -1,0 +1,9 @@
+//! `netmpc simulate` (not yet implemented).
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> anyhow::Result<ExitCode> {
+    anyhow::bail!("`netmpc simulate` is not implemented yet")
+}

@@ -1,0 +1,9 @@
+//! `netmpc verify` (not yet implemented).
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> anyhow::Result<ExitCode> {
+    anyhow::bail!("`netmpc verify` is not implemented yet")
+}

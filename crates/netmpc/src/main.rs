@@ -1,0 +1,62 @@
+//! `netmpc`: the command-line front end of the NCS-MPC toolkit.
+//!
+//! Each subcommand lives in `cmd/<name>.rs` with its own `Args` and `run`.
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+mod cmd;
+
+#[derive(Parser)]
+#[command(
+    name = "netmpc",
+    version,
+    about = "Robust MPC for networked control systems (NCS-MPC)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Offline phase: compute a verified NCS-MPC design from a plant model file.
+    Design(cmd::design::Args),
+    /// Re-check every certified claim of a design without calling an optimizer.
+    Verify(cmd::verify::Args),
+    /// Time the online controller step (lookup + SOCP + bookkeeping) against Clarabel.
+    BenchOnline(cmd::bench_online::Args),
+    /// Closed-loop networked simulation of a design under a scenario.
+    Simulate(cmd::simulate::Args),
+    /// Monte-Carlo campaign: many seeded simulations in parallel.
+    Campaign(cmd::campaign::Args),
+    /// NCS-MPC against MPC-NDC (Pin & Parisini 2011) on identical seeds.
+    Compare(cmd::compare::Args),
+    /// Run one real-time UDP node (plant or controller).
+    Node(cmd::node::Args),
+    /// UDP impairment relay (delay, loss, duplication, reordering, outages).
+    Relay(cmd::relay::Args),
+    /// Run plant, controller and two relays on loopback for a bounded time.
+    Run(cmd::run::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Design(a) => cmd::design::run(a),
+        Command::Verify(a) => cmd::verify::run(a),
+        Command::BenchOnline(a) => cmd::bench_online::run(a),
+        Command::Simulate(a) => cmd::simulate::run(a),
+        Command::Campaign(a) => cmd::campaign::run(a),
+        Command::Compare(a) => cmd::compare::run(a),
+        Command::Node(a) => cmd::node::run(a),
+        Command::Relay(a) => cmd::relay::run(a),
+        Command::Run(a) => cmd::run::run(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
