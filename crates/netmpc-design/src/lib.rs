@@ -4,6 +4,10 @@
 //! syntheses of the terminal laws and one-step controllable sequences, solver-free
 //! certificates, and the `DESIGN.json` artifact.
 pub mod artifact;
+pub mod certify;
 pub mod matrix;
 pub mod model;
+pub mod model_file;
 pub mod robot;
+pub mod synth;
+pub mod to_core;

@@ -1,0 +1,1 @@
+//! Solver-free certificates: re-check every claim of a design (`netmpc verify`).

@@ -1,0 +1,1 @@
+//! Loading a design artifact into the fixed-capacity storage of `netmpc-core`.

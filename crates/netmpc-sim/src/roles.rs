@@ -1,0 +1,80 @@
+//! The seam between control logic and transport.
+//!
+//! A *scheme* (NCS-MPC, MPC-NDC) is three roles that exchange **encoded packets**:
+//! - [`SensorRole`] (plant side) turns a state sample into a measurement packet;
+//! - [`ControllerRole`] consumes the measurement packets that arrived during a sample and
+//!   emits at most one command packet;
+//! - [`ActuatorRole`] (plant side) consumes the command packets that arrived during a
+//!   sample and returns the input to apply.
+//!
+//! A [`Transport`] moves those packets: a simulated channel in `netmpc-sim`, a UDP socket
+//! (through relays) in `netmpc-net`. Both run the very same role implementations.
+
+/// Time in integer samples since the shared epoch.
+pub type Tick = u64;
+
+/// What the controller role did in one sample.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ControllerReport {
+    /// Which branch of the algorithm ran, e.g. `"1.1.3.1a"`, `"1.2.1.1"`, `"1.2.2"`.
+    pub branch: &'static str,
+    /// Family (`"dd"`/`"iod"`) of the selected set; `None` outside every set or when no
+    /// set was selected.
+    pub family: Option<&'static str>,
+    /// Index of the selected set; `None` outside every set.
+    pub index: Option<usize>,
+    /// Whether the command is backed by the design's certificate (age within the
+    /// certified margin, state inside a stored set, solver result admissible).
+    pub certified: bool,
+    /// Wall time of the controller's computation in this sample (ns).
+    pub solve_ns: u64,
+    /// An optimisation ended without an admissible optimum (fallback used).
+    pub infeasible: bool,
+    /// Packets that were rejected (malformed, bad tag, stale...), by reason.
+    pub rejected: Vec<(&'static str, u32)>,
+}
+
+/// What the actuator role did in one sample.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ActuatorReport {
+    /// `"1.1"` (fresh packet applied), `"1.2"` (held `u_{-1}^R`), or a scheme-specific
+    /// branch such as `"ndc.element"`, `"ndc.fallback"`.
+    pub branch: &'static str,
+    /// Stamp of the command in force, if any.
+    pub stamp: Option<Tick>,
+    /// Packets that were rejected, by reason.
+    pub rejected: Vec<(&'static str, u32)>,
+}
+
+/// Plant-side sensor logic.
+pub trait SensorRole: Send {
+    /// Encode the measurement `x` taken at `t` into `out` (cleared first).
+    fn measure(&mut self, t: Tick, x: &[f64], out: &mut Vec<u8>);
+}
+
+/// Controller logic.
+pub trait ControllerRole: Send {
+    /// One sample of the controller: `arrived` holds the raw datagrams received since the
+    /// previous sample (possibly none, duplicated, reordered, corrupted). Writes the
+    /// command datagram into `out` (cleared first; left empty when nothing is sent).
+    fn step(&mut self, t: Tick, arrived: &[Vec<u8>], out: &mut Vec<u8>) -> ControllerReport;
+    /// Bytes of controller state (buffers, workspace), for the memory comparison.
+    fn state_bytes(&self) -> usize;
+}
+
+/// Plant-side actuator logic.
+pub trait ActuatorRole: Send {
+    /// One sample of the actuator: `arrived` holds the command datagrams received since
+    /// the previous sample. Writes the input to apply into `u` (length m).
+    fn step(&mut self, t: Tick, arrived: &[Vec<u8>], u: &mut [f64]) -> ActuatorReport;
+    /// Bytes of actuator state (stored command or sequence).
+    fn state_bytes(&self) -> usize;
+}
+
+/// A one-directional packet transport, polled once per sample.
+pub trait Transport: Send {
+    /// Hand a datagram to the transport at time `now`.
+    fn send(&mut self, now: Tick, datagram: &[u8]);
+    /// Every datagram delivered by time `now` and not yet received.
+    fn recv(&mut self, now: Tick, into: &mut Vec<Vec<u8>>);
+}
