@@ -47,6 +47,10 @@ pub struct ModelRecord {
     pub sampling_time: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robot: Option<RobotParams>,
+    /// Diagonal state scaling `S` the SDPs were solved in (`x = S x_hat`); certificates
+    /// are evaluated in the same coordinates. Empty means identity.
+    #[serde(default)]
+    pub state_scaling: Vec<f64>,
 }
 
 /// How a family's terminal law and set were obtained.
@@ -71,6 +75,45 @@ pub struct TerminalRecord {
     pub eps: Option<f64>,
     /// Which matrix is stored as `T_0` (e.g. `"P + h S"`), and why.
     pub t0_choice: String,
+    /// The raw decision variables of the terminal SDP, so that `verify` can rebuild the
+    /// LMIs independently of the synthesis code and re-check them.
+    pub certificate: TerminalCertificate,
+}
+
+/// Raw terminal-SDP variables, in the **scaled** coordinates `x = S x_hat` (see
+/// `ModelRecord::state_scaling`). Every matrix is n-by-n unless noted.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum TerminalCertificate {
+    /// Discrete descriptor LK synthesis (THEORY-NOTES section 2) at delay `h` with the
+    /// restriction `P3 = eps P2`: variables `Q` (full), `Pb, Sb, Rb` (symmetric), `S12b`
+    /// (full), `Y` (m-by-n), with `K = Y inv(Q)`.
+    DescriptorLk {
+        h: u32,
+        eps: f64,
+        #[serde(with = "crate::matrix::rows")]
+        q: Mat,
+        #[serde(with = "crate::matrix::rows")]
+        pb: Mat,
+        #[serde(with = "crate::matrix::rows")]
+        sb: Mat,
+        #[serde(with = "crate::matrix::rows")]
+        rb: Mat,
+        #[serde(with = "crate::matrix::rows")]
+        s12b: Mat,
+        #[serde(with = "crate::matrix::rows")]
+        y: Mat,
+    },
+    /// Classical delay-independent Razumikhin/Halanay condition
+    /// `[lam(1-al) Q, 0, Q A_j'; 0, lam al Q, Y'B_j'; A_j Q, B_j Y, Q] >= 0`, `K = Y inv(Q)`.
+    Razumikhin {
+        lambda: f64,
+        alpha: f64,
+        #[serde(with = "crate::matrix::rows")]
+        q: Mat,
+        #[serde(with = "crate::matrix::rows")]
+        y: Mat,
+    },
 }
 
 /// One family (DD or IOD) of nested one-step controllable ellipsoids.
@@ -94,6 +137,15 @@ pub struct FamilyRecord {
     pub certified_delay_margin: u32,
     /// Increment model used for the radii.
     pub increment_model: IncrementModel,
+    /// Shape `D` of the per-step increment ellipsoid `{d : d' inv(D) d <= 1}` for the
+    /// `global` increment model (original coordinates); `None` for `free`, whose
+    /// `D = (A_j - I) W_k (A_j - I)'` is recomputed from the sets.
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "opt_rows")]
+    pub increment_shape: Option<Mat>,
+    /// Relative tightening the synthesis imposed on every LMI so that the unrounded
+    /// certificates hold with a positive margin (e.g. `1e-4`).
+    #[serde(default)]
+    pub synthesis_margin: f64,
     pub terminal: TerminalRecord,
 }
 
