@@ -1,0 +1,1 @@
+//! (in progress: online sets and solver)
