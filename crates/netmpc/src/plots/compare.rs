@@ -1,0 +1,1 @@
+//! Comparison overlay figures (in progress).

@@ -1,0 +1,4 @@
+//! Figures (PNG and SVG) drawn with plotters and a bundled font
+//! (`assets/fonts/DejaVuSans.ttf`), so no system font library is needed.
+pub mod compare;
+pub mod sim;
