@@ -1,1 +1,90 @@
-//! (in progress: online sets and solver)
+//! Set lookup (paper step 1.1.3): the smallest `i` with `x'P_i x <= 1`.
+//!
+//! **Bisection relies on nesting** `T_0 ⊂ T_1 ⊂ ... ⊂ T_N`, which is imposed by the offline
+//! synthesis (`W_i >= W_{i-1}`, THEORY-NOTES section 3) and certified by `netmpc verify`;
+//! on nested sets membership is monotone in `i`, so `O(log N)` quadratic forms suffice.
+//! [`find_set_linear`] is the nesting-free scan, used by tests as the reference.
+use crate::design::{CoreDesign, Family};
+use num_traits::Float;
+
+/// Where a state lies in one family.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Membership {
+    /// `x in T_i` and (by nesting) `x not in T_{i-1}`.
+    In(usize),
+    /// Outside every stored set of the family (also for non-finite `x`).
+    Outside,
+}
+
+impl Membership {
+    /// The index, if inside.
+    pub fn index(self) -> Option<usize> {
+        match self {
+            Membership::In(i) => Some(i),
+            Membership::Outside => None,
+        }
+    }
+}
+
+/// The smallest `i` of both families at once.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Location {
+    pub dd: Membership,
+    pub iod: Membership,
+}
+
+/// Smallest `i` with `x'P_i x <= 1` in `family`, by bisection over the nested sets
+/// (`1 + ceil(log2(N+1))` quadratic forms at most). `x` must have at least `n` entries,
+/// otherwise [`Membership::Outside`].
+pub fn find_set<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
+    d: &CoreDesign<T, NX, NU, NV, NS>,
+    family: Family,
+    x: &[T],
+) -> Membership {
+    let len = d.family(family).len();
+    if len == 0 || x.len() < d.n() || !d.contains(family, len - 1, x) {
+        return Membership::Outside;
+    }
+    // invariant: x in T_hi; x not in T_i for i < lo
+    let (mut lo, mut hi) = (0usize, len - 1);
+    while lo < hi {
+        let mid = lo + (hi - lo) / 2;
+        if d.contains(family, mid, x) {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
+    }
+    Membership::In(hi)
+}
+
+/// Reference linear scan (no nesting assumption): the first `i` with `x'P_i x <= 1`.
+pub fn find_set_linear<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const NS: usize,
+>(
+    d: &CoreDesign<T, NX, NU, NV, NS>,
+    family: Family,
+    x: &[T],
+) -> Membership {
+    for i in 0..d.family(family).len() {
+        if d.contains(family, i, x) {
+            return Membership::In(i);
+        }
+    }
+    Membership::Outside
+}
+
+/// [`find_set`] in both families.
+pub fn locate<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
+    d: &CoreDesign<T, NX, NU, NV, NS>,
+    x: &[T],
+) -> Location {
+    Location {
+        dd: find_set(d, Family::Dd, x),
+        iod: find_set(d, Family::Iod, x),
+    }
+}

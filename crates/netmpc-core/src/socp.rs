@@ -1,1 +1,876 @@
-//! (in progress: online sets and solver)
+//! The online problem, paper (25)-(27) in the well-posed form of THEORY-NOTES section 4.
+//!
+//! For a target set `T_k` (`k = i(t) - 1`, or `T_sup` in step 1.2.1.1):
+//!
+//! ```text
+//! min s  s.t.  ||L_k'(Phi_j x + G_j u)|| <= s,   ||L_k'(Phi_j x + G_j u)|| <= c_j  (j = 1..l),
+//!              u in U (box or ball)
+//! ```
+//!
+//! with `c_j = 1 - r_{k,j}` ([`Tightening::Design`]), `c_j = 1 - r_{k,j} a/h_d`
+//! ([`Tightening::AgeScaled`], step 1.2.1.1), or no `c_j` rows
+//! ([`Tightening::Unconstrained`]: always feasible, the result is uncertified). The optimal
+//! `s^2` is the paper's `J` of (25).
+//!
+//! # Method
+//!
+//! With `a_j = L_k' Phi_j x`, `M_j = L_k' G_j` (formed per call, `O(l n^2 m)`), each
+//! constraint is the convex quadratic `q_j(u) = ||a_j + M_j u||^2 = alpha_j + 2 beta_j'u +
+//! u'Q_j u`, so the problem is the QCQP `min sigma` s.t. `q_j(u) <= sigma`, `q_j(u) <= c_j^2`,
+//! `u in U` in `m + 1` variables with `sigma = s^2 = J`. After the `O(l n m^2)` reduction,
+//! every Newton step costs `O(l m^2)`, independent of `n`.
+//!
+//! It is solved by a primal log-barrier path-following method: centring by Newton steps on
+//! `t sigma - sum log(sigma - q_j) - sum log(c_j^2 - q_j) - log-barrier(U)` (self-concordant),
+//! with the damped step `1/(1+lambda)` while the Newton decrement `lambda` is large (which
+//! keeps the iterate strictly feasible without evaluating a logarithm), full steps near the
+//! centre, then `t <- mu t`, until the duality-gap bound `nu / t` is below
+//! `max(tol_abs, tol_rel sigma)`. The `(m+1)`-square Newton system is reduced by eliminating
+//! `sigma` (Schur complement, SPD `m x m`, Cholesky).
+//!
+//! # Always admissible
+//!
+//! The warm start is the design's fallback `K_{k+1} x` ([`FallbackLaw::NextGain`]), which is
+//! feasible by construction when `x in T_{k+1}` (Proposition 1). If that start is not
+//! strictly feasible, if the iteration cap is reached, or if the final check of the optimum
+//! in the original form `||L_k'(Phi_j x + G_j u)|| <= c_j` fails (f32 round-off), the
+//! solver returns the fallback projected into U, and the status says which.
+use crate::design::{CoreDesign, Family, InputBound, SetRef};
+use crate::linalg;
+use num_traits::Float;
+
+/// Solver settings (builder). Defaults, for scalar precision `eps = T::epsilon()`:
+/// * `tol_rel = max(1e-10, 1000 eps)` (f64: 1e-10, f32: 1.2e-4): relative gap on `J = s^2`;
+/// * `tol_abs = max(1e-14, 1e4 eps^2)`... i.e. f64 1e-14, f32 1.4e-10: absolute gap on `J`;
+/// * `max_iter = 200`: fixed cap on Newton steps over the whole solve;
+/// * `mu = 12`: barrier parameter growth per outer iteration;
+/// * `center_tol = 0.05`: Newton decrement squared below which a point counts as centred;
+/// * `start_margin = 1e-3`: relative slack of the initial `sigma` above `max_j q_j`;
+/// * `stall_tol_rel = max(1e-8, 1e4 eps)` (f64: 1e-8, f32: 1.2e-3): if centring stalls
+///   (round-off at large `t`) or the cap is hit after a centred point whose gap bound is
+///   below `max(tol_abs, stall_tol_rel sigma)`, that point is returned as `Solved`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SocpSettings<T> {
+    pub tol_rel: T,
+    pub tol_abs: T,
+    pub max_iter: u32,
+    pub mu: T,
+    pub center_tol: T,
+    pub start_margin: T,
+    pub stall_tol_rel: T,
+}
+
+impl<T: Float> Default for SocpSettings<T> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<T: Float> SocpSettings<T> {
+    /// The documented defaults.
+    pub fn new() -> Self {
+        let eps = T::epsilon();
+        let c = |v: f64| T::from(v).unwrap_or_else(T::zero);
+        SocpSettings {
+            tol_rel: c(1e-10).max(c(1000.0) * eps),
+            tol_abs: c(1e-14).max(c(1e4) * eps * eps),
+            max_iter: 200,
+            mu: c(12.0),
+            center_tol: c(0.05),
+            start_margin: c(1e-3),
+            stall_tol_rel: c(1e-8).max(c(1e4) * eps),
+        }
+    }
+    pub fn tol_rel(mut self, v: T) -> Self {
+        self.tol_rel = v;
+        self
+    }
+    pub fn tol_abs(mut self, v: T) -> Self {
+        self.tol_abs = v;
+        self
+    }
+    pub fn max_iter(mut self, v: u32) -> Self {
+        self.max_iter = v;
+        self
+    }
+    pub fn mu(mut self, v: T) -> Self {
+        self.mu = v;
+        self
+    }
+    pub fn center_tol(mut self, v: T) -> Self {
+        self.center_tol = v;
+        self
+    }
+    pub fn start_margin(mut self, v: T) -> Self {
+        self.start_margin = v;
+        self
+    }
+    pub fn stall_tol_rel(mut self, v: T) -> Self {
+        self.stall_tol_rel = v;
+        self
+    }
+}
+
+/// Which target radii `c_j` to impose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Tightening<T> {
+    /// `c_j = 1 - r_{k,j}` (paper (27), THEORY-NOTES section 3-4).
+    Design,
+    /// Age-aware, step 1.2.1.1: `c_j = 1 - r_{k,j} * scale` with `scale = a / h_d`.
+    AgeScaled(T),
+    /// No `c_j` rows (state outside every set): always feasible, uncertified.
+    Unconstrained,
+}
+
+/// The input returned when the optimum is not available (and used as warm start).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FallbackLaw<T, const NU: usize> {
+    /// `K_{k+1} x` of the target's family (`K_k x` if `k` is the last set).
+    NextGain,
+    /// `K_i x` of the given set.
+    Gain(SetRef),
+    /// A given input (e.g. zero).
+    Input([T; NU]),
+}
+
+/// One instance of the online problem.
+#[derive(Clone, Copy, Debug)]
+pub struct OnlineProblem<'a, T, const NU: usize> {
+    /// Family of the target set.
+    pub family: Family,
+    /// Target index `k` (`i(t) - 1`).
+    pub target: usize,
+    /// The (measured) state, at least `n` entries.
+    pub x: &'a [T],
+    pub tightening: Tightening<T>,
+    pub fallback: FallbackLaw<T, NU>,
+}
+
+impl<'a, T: Float, const NU: usize> OnlineProblem<'a, T, NU> {
+    /// Target `T_k^family`, design radii, fallback `K_{k+1} x`.
+    pub fn new(family: Family, target: usize, x: &'a [T]) -> Self {
+        OnlineProblem {
+            family,
+            target,
+            x,
+            tightening: Tightening::Design,
+            fallback: FallbackLaw::NextGain,
+        }
+    }
+    pub fn with_tightening(mut self, t: Tightening<T>) -> Self {
+        self.tightening = t;
+        self
+    }
+    pub fn with_fallback(mut self, f: FallbackLaw<T, NU>) -> Self {
+        self.fallback = f;
+        self
+    }
+}
+
+/// How a solve ended. Every status comes with an admissible `u`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SocpStatus {
+    /// Optimal to tolerance; constraints re-checked in the original form.
+    Solved,
+    /// Iteration cap reached; `u` is the fallback.
+    MaxIter,
+    /// Converged, but the optimum failed the final constraint check (round-off); `u` is
+    /// the fallback.
+    Fallback,
+    /// No strictly feasible start (the fallback violates a `c_j` row, or `c_j <= 0`); `u`
+    /// is the fallback (projected into U).
+    NotStrictlyFeasible,
+    /// Target index out of range, `x` too short or not finite, bad scale: `u` is the
+    /// fallback if it can be formed, else zero.
+    InvalidInput,
+}
+
+impl SocpStatus {
+    /// `u` is the minimiser of (26)-(27).
+    pub fn is_optimal(self) -> bool {
+        self == SocpStatus::Solved
+    }
+    /// `u` is the fallback law, not the minimiser.
+    pub fn used_fallback(self) -> bool {
+        self != SocpStatus::Solved
+    }
+}
+
+/// Result of one solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SocpSolution<T, const NU: usize> {
+    /// The command (first `m` entries), always in U.
+    pub u: [T; NU],
+    /// `max_j ||L_k'(Phi_j x + G_j u)||` at the returned `u`; `s^2` is `J` of (25).
+    pub s: T,
+    /// `min_j (c_j - ||L_k'(Phi_j x + G_j u)||)` at the returned `u` (>= 0: (27) holds);
+    /// `+inf` for [`Tightening::Unconstrained`].
+    pub min_slack: T,
+    pub status: SocpStatus,
+    /// Newton steps taken.
+    pub iterations: u32,
+}
+
+impl<T: Float, const NU: usize> SocpSolution<T, NU> {
+    /// `J = s^2` (paper (25)).
+    pub fn objective(&self) -> T {
+        self.s * self.s
+    }
+}
+
+/// Preallocated per-solve data (no allocation per solve): for each vertex `a_j`, `M_j`,
+/// the quadratic `q_j` and the bound `c_j^2`.
+#[derive(Clone, Debug)]
+pub struct SocpWorkspace<T, const NX: usize, const NU: usize, const NV: usize> {
+    a: [[T; NX]; NV],
+    mm: [[[T; NU]; NX]; NV],
+    alpha: [T; NV],
+    beta: [[T; NU]; NV],
+    q: [[[T; NU]; NU]; NV],
+    c2: [T; NV],
+    // per Newton step
+    w: [[T; NU]; NV],
+}
+
+impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Default
+    for SocpWorkspace<T, NX, NU, NV>
+{
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<T: Float, const NX: usize, const NU: usize, const NV: usize> SocpWorkspace<T, NX, NU, NV> {
+    pub fn new() -> Self {
+        let z = T::zero();
+        SocpWorkspace {
+            a: [[z; NX]; NV],
+            mm: [[[z; NU]; NX]; NV],
+            alpha: [z; NV],
+            beta: [[z; NU]; NV],
+            q: [[[z; NU]; NU]; NV],
+            c2: [z; NV],
+            w: [[z; NU]; NV],
+        }
+    }
+}
+
+/// Settings + workspace: the dedicated dense solver of the online problem.
+#[derive(Clone, Debug)]
+pub struct OnlineSolver<T, const NX: usize, const NU: usize, const NV: usize> {
+    pub settings: SocpSettings<T>,
+    ws: SocpWorkspace<T, NX, NU, NV>,
+}
+
+impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Default
+    for OnlineSolver<T, NX, NU, NV>
+{
+    fn default() -> Self {
+        Self::new(SocpSettings::new())
+    }
+}
+
+/// Problem dimensions of one solve.
+#[derive(Clone, Copy)]
+struct Dims {
+    m: usize,
+    l: usize,
+    capped: bool,
+}
+
+impl<T: Float, const NX: usize, const NU: usize, const NV: usize> OnlineSolver<T, NX, NU, NV> {
+    pub fn new(settings: SocpSettings<T>) -> Self {
+        OnlineSolver {
+            settings,
+            ws: SocpWorkspace::new(),
+        }
+    }
+
+    /// Solve one instance of (25)-(27) for `design`. Never panics on bad input; the
+    /// returned `u` is always in U (see the module docs).
+    pub fn solve<const NS: usize>(
+        &mut self,
+        d: &CoreDesign<T, NX, NU, NV, NS>,
+        p: &OnlineProblem<'_, T, NU>,
+    ) -> SocpSolution<T, NU> {
+        let (n, m, l) = (d.n(), d.m(), d.l());
+        let fam = d.family(p.family);
+        let x_ok = p.x.len() >= n && p.x[..n].iter().all(|v| v.is_finite());
+        // Fallback input (projected into U).
+        let mut u_fb = [T::zero(); NU];
+        if x_ok {
+            u_fb = match p.fallback {
+                FallbackLaw::NextGain => {
+                    let i = if p.target + 1 < fam.len() {
+                        p.target + 1
+                    } else {
+                        p.target
+                    };
+                    d.gain_input(p.family, i, p.x)
+                }
+                FallbackLaw::Gain(r) => d.gain_input(r.family, r.index, p.x),
+                FallbackLaw::Input(u) => u,
+            };
+        }
+        d.project_input(&mut u_fb);
+        let scale = match p.tightening {
+            Tightening::Design => Some(T::one()),
+            Tightening::AgeScaled(s) => Some(s),
+            Tightening::Unconstrained => None,
+        };
+        let bad_scale = matches!(scale, Some(s) if !(s >= T::zero()) || !s.is_finite());
+        if !x_ok || p.target >= fam.len() || bad_scale {
+            return SocpSolution {
+                u: u_fb,
+                s: T::nan(),
+                min_slack: T::nan(),
+                status: SocpStatus::InvalidInput,
+                iterations: 0,
+            };
+        }
+        let k = p.target;
+        let dims = Dims {
+            m,
+            l,
+            capped: scale.is_some(),
+        };
+        // --- per-call reduction: a_j = L_k' Phi_j x, M_j = L_k' G_j, q_j(u) ---
+        let lt = fam.lt(k);
+        let radii = fam.radii(k);
+        let ws = &mut self.ws;
+        let mut any_bad_cap = false;
+        for j in 0..l {
+            let mut v = [T::zero(); NX];
+            linalg::mat_vec(d.phi(j), n, n, p.x, &mut v);
+            linalg::upper_mat_vec(lt, n, &v, &mut ws.a[j]);
+            let g = d.g(j);
+            for r in 0..n {
+                for c in 0..m {
+                    let mut s = T::zero();
+                    for t in r..n {
+                        s = s + lt[r][t] * g[t][c];
+                    }
+                    ws.mm[j][r][c] = s;
+                }
+            }
+            ws.alpha[j] = linalg::dot(&ws.a[j], &ws.a[j], n);
+            for c in 0..m {
+                let mut b = T::zero();
+                for r in 0..n {
+                    b = b + ws.mm[j][r][c] * ws.a[j][r];
+                }
+                ws.beta[j][c] = b;
+                for c2 in c..m {
+                    let mut s = T::zero();
+                    for r in 0..n {
+                        s = s + ws.mm[j][r][c] * ws.mm[j][r][c2];
+                    }
+                    ws.q[j][c][c2] = s;
+                    ws.q[j][c2][c] = s;
+                }
+            }
+            if let Some(sc) = scale {
+                let cj = T::one() - radii[j] * sc;
+                if !(cj > T::zero()) {
+                    any_bad_cap = true;
+                }
+                ws.c2[j] = cj * cj;
+            }
+        }
+        let fallback = |ws: &SocpWorkspace<T, NX, NU, NV>, status, iterations| {
+            let (s, slack) = evaluate_ws(ws, n, dims, &u_fb);
+            SocpSolution {
+                u: u_fb,
+                s,
+                min_slack: slack,
+                status,
+                iterations,
+            }
+        };
+        if any_bad_cap {
+            return fallback(ws, SocpStatus::NotStrictlyFeasible, 0);
+        }
+        // --- strictly feasible start: the fallback, slightly shrunk towards 0 if needed ---
+        let mut u = [T::zero(); NU];
+        let mut found = false;
+        let shrink = [T::one(), T::from(0.999).unwrap(), T::from(0.9).unwrap(), T::zero()];
+        for th in shrink {
+            for c in 0..m {
+                u[c] = u_fb[c] * th;
+            }
+            if strictly_in_u(d.input(), m, &u) && strictly_capped(ws, dims, &u) {
+                found = true;
+                break;
+            }
+        }
+        if !found {
+            return fallback(ws, SocpStatus::NotStrictlyFeasible, 0);
+        }
+        let st = self.settings;
+        let mut qmax = T::zero();
+        for j in 0..l {
+            let qj = qval(ws, j, m, &u);
+            if qj > qmax {
+                qmax = qj;
+            }
+        }
+        let tiny = T::min_positive_value().sqrt();
+        let mut sigma = qmax + st.start_margin * qmax + tiny.max(st.tol_abs);
+        let nu_bar = T::from(l + if dims.capped { l } else { 0 } + 2 * m).unwrap();
+        let mut t = nu_bar / sigma;
+        let mut iters = 0u32;
+        let mut last_centred: Option<([T; NU], T, T)> = None;
+        let quarter = T::from(0.25).unwrap();
+        let half = T::from(0.5).unwrap();
+        loop {
+            // centring at t
+            let mut centred = false;
+            while iters < st.max_iter {
+                iters += 1;
+                let Some((du, ds, lam2)) = newton_direction(ws, d.input(), dims, &u, sigma, t)
+                else {
+                    break;
+                };
+                let lam = lam2.max(T::zero()).sqrt();
+                let mut alpha = if lam > quarter {
+                    T::one() / (T::one() + lam)
+                } else {
+                    T::one()
+                };
+                // feasibility safeguard (round-off): halve until strictly feasible
+                let mut ok = false;
+                for _ in 0..30 {
+                    let mut un = [T::zero(); NU];
+                    for c in 0..m {
+                        un[c] = u[c] + alpha * du[c];
+                    }
+                    let sn = sigma + alpha * ds;
+                    if strictly_in_u(d.input(), m, &un) && strictly_feasible(ws, dims, &un, sn) {
+                        u = un;
+                        sigma = sn;
+                        ok = true;
+                        break;
+                    }
+                    alpha = alpha * half;
+                }
+                if !ok {
+                    break;
+                }
+                if lam2 * half <= st.center_tol {
+                    centred = true;
+                    break;
+                }
+            }
+            if !centred {
+                // Centring stalled (round-off at large t, typically f32) or the cap was hit:
+                // keep the last centred iterate if its gap bound already meets the stall
+                // tolerance, else fall back.
+                match last_centred {
+                    Some((uc, sc, gap_c)) if gap_c <= st.tol_abs.max(st.stall_tol_rel * sc) => {
+                        u = uc;
+                        break;
+                    }
+                    _ => return fallback(ws, SocpStatus::MaxIter, iters),
+                }
+            }
+            let gap = nu_bar / t;
+            if gap <= st.tol_abs.max(st.tol_rel * sigma) {
+                break;
+            }
+            last_centred = Some((u, sigma, gap));
+            t = t * st.mu;
+        }
+        // --- final check in the original form, project into U ---
+        d.project_input(&mut u);
+        let (s, slack) = evaluate_ws(ws, n, dims, &u);
+        if (dims.capped && !(slack >= T::zero())) || !s.is_finite() {
+            return fallback(ws, SocpStatus::Fallback, iters);
+        }
+        SocpSolution {
+            u,
+            s,
+            min_slack: slack,
+            status: SocpStatus::Solved,
+            iterations: iters,
+        }
+    }
+}
+
+/// `q_j(u) = alpha_j + 2 beta_j'u + u'Q_j u`.
+#[inline]
+fn qval<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    j: usize,
+    m: usize,
+    u: &[T; NU],
+) -> T {
+    let two = T::one() + T::one();
+    let mut s = ws.alpha[j];
+    for c in 0..m {
+        let mut qu = T::zero();
+        for c2 in 0..m {
+            qu = qu + ws.q[j][c][c2] * u[c2];
+        }
+        s = s + u[c] * (two * ws.beta[j][c] + qu);
+    }
+    s
+}
+
+fn strictly_in_u<T: Float, const NU: usize>(b: &InputBound<T, NU>, m: usize, u: &[T; NU]) -> bool {
+    match b {
+        InputBound::Box { u_max } => (0..m).all(|c| u[c].abs() < u_max[c]),
+        InputBound::Ball { radius } => linalg::dot(u, u, m) < *radius * *radius,
+    }
+}
+
+fn strictly_capped<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims,
+    u: &[T; NU],
+) -> bool {
+    !dims.capped || (0..dims.l).all(|j| qval(ws, j, dims.m, u) < ws.c2[j])
+}
+
+fn strictly_feasible<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims,
+    u: &[T; NU],
+    sigma: T,
+) -> bool {
+    (0..dims.l).all(|j| {
+        let q = qval(ws, j, dims.m, u);
+        q < sigma && (!dims.capped || q < ws.c2[j])
+    })
+}
+
+/// Newton direction of the barrier function at `(u, sigma)`; returns `(du, dsigma,
+/// lambda^2)` or `None` if the reduced system is not SPD (numerical breakdown).
+fn newton_direction<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    input: &InputBound<T, NU>,
+    dims: Dims,
+    u: &[T; NU],
+    sigma: T,
+    t: T,
+) -> Option<([T; NU], T, T)> {
+    let m = dims.m;
+    let two = T::one() + T::one();
+    let mut huu = [[T::zero(); NU]; NU];
+    let mut hus = [T::zero(); NU];
+    let mut hss = T::zero();
+    let mut gu = [T::zero(); NU];
+    let mut gsig = t;
+    for j in 0..dims.l {
+        // w_j = grad q_j = 2 (beta_j + Q_j u)
+        let mut q = ws.alpha[j];
+        for c in 0..m {
+            let mut qu = T::zero();
+            for c2 in 0..m {
+                qu = qu + ws.q[j][c][c2] * u[c2];
+            }
+            ws.w[j][c] = two * (ws.beta[j][c] + qu);
+            q = q + u[c] * (two * ws.beta[j][c] + qu);
+        }
+        let g = sigma - q;
+        let ig = T::one() / g;
+        let ig2 = ig * ig;
+        // barrier -log(sigma - q): grad (w/g, -1/g); hess ww'/g^2 + 2Q/g, -w/g^2, 1/g^2
+        let mut coef1 = ig; // coefficient of w in gradient
+        let mut coef2 = ig2; // coefficient of ww' in hessian
+        let mut coefq = two * ig; // coefficient of Q
+        gsig = gsig - ig;
+        hss = hss + ig2;
+        for c in 0..m {
+            hus[c] = hus[c] - ws.w[j][c] * ig2;
+        }
+        if dims.capped {
+            let ih = T::one() / (ws.c2[j] - q);
+            coef1 = coef1 + ih;
+            coef2 = coef2 + ih * ih;
+            coefq = coefq + two * ih;
+        }
+        for c in 0..m {
+            let wc = ws.w[j][c];
+            gu[c] = gu[c] + coef1 * wc;
+            for c2 in c..m {
+                huu[c][c2] = huu[c][c2] + coef2 * wc * ws.w[j][c2] + coefq * ws.q[j][c][c2];
+            }
+        }
+    }
+    match input {
+        InputBound::Box { u_max } => {
+            for c in 0..m {
+                let a = T::one() / (u_max[c] - u[c]);
+                let b = T::one() / (u_max[c] + u[c]);
+                gu[c] = gu[c] + a - b;
+                huu[c][c] = huu[c][c] + a * a + b * b;
+            }
+        }
+        InputBound::Ball { radius } => {
+            let bb = *radius * *radius - linalg::dot(u, u, m);
+            let ib = T::one() / bb;
+            for c in 0..m {
+                gu[c] = gu[c] + two * u[c] * ib;
+                for c2 in c..m {
+                    huu[c][c2] = huu[c][c2] + (two * two) * u[c] * u[c2] * ib * ib;
+                }
+                huu[c][c] = huu[c][c] + two * ib;
+            }
+        }
+    }
+    // Schur complement on sigma: (Huu - h h'/hss) du = -gu + h gsig/hss
+    let ihss = T::one() / hss;
+    let mut sch = [[T::zero(); NU]; NU];
+    let mut rhs = [T::zero(); NU];
+    for c in 0..m {
+        for c2 in c..m {
+            let v = huu[c][c2] - hus[c] * hus[c2] * ihss;
+            sch[c][c2] = v;
+            sch[c2][c] = v;
+        }
+        rhs[c] = -gu[c] + hus[c] * gsig * ihss;
+    }
+    linalg::spd_solve_in_place(&mut sch, m, &mut rhs).ok()?;
+    let du = rhs;
+    let mut hd = T::zero();
+    for c in 0..m {
+        hd = hd + hus[c] * du[c];
+    }
+    let ds = (-gsig - hd) * ihss;
+    let mut lam2 = -gsig * ds;
+    for c in 0..m {
+        lam2 = lam2 - gu[c] * du[c];
+    }
+    if !lam2.is_finite() || !ds.is_finite() {
+        return None;
+    }
+    Some((du, ds, lam2))
+}
+
+/// `(max_j ||a_j + M_j u||, min_j (c_j - ||a_j + M_j u||))` in the original form.
+fn evaluate_ws<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    n: usize,
+    dims: Dims,
+    u: &[T; NU],
+) -> (T, T) {
+    let mut smax = T::zero();
+    let mut slack = T::infinity();
+    for j in 0..dims.l {
+        let mut nrm2 = T::zero();
+        for r in 0..n {
+            let mut y = ws.a[j][r];
+            for c in 0..dims.m {
+                y = y + ws.mm[j][r][c] * u[c];
+            }
+            nrm2 = nrm2 + y * y;
+        }
+        let nrm = nrm2.sqrt();
+        if !(nrm <= smax) {
+            smax = nrm;
+        }
+        if dims.capped {
+            let sl = ws.c2[j].sqrt() - nrm;
+            if !(sl >= slack) {
+                slack = sl;
+            }
+        }
+    }
+    (smax, slack)
+}
+
+/// `(s, min_slack)` of a given `u` for target `T_k^family` with tightening `tightening`,
+/// evaluated directly as `||L_k'(Phi_j x + G_j u)||` (for tests and bookkeeping). `None`
+/// for out-of-range `k` or short `x`.
+pub fn evaluate<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
+    d: &CoreDesign<T, NX, NU, NV, NS>,
+    family: Family,
+    k: usize,
+    tightening: Tightening<T>,
+    x: &[T],
+    u: &[T],
+) -> Option<(T, T)> {
+    let (n, m, l) = (d.n(), d.m(), d.l());
+    let fam = d.family(family);
+    if k >= fam.len() || x.len() < n || u.len() < m {
+        return None;
+    }
+    let mut smax = T::zero();
+    let mut slack = T::infinity();
+    for j in 0..l {
+        let mut v = [T::zero(); NX];
+        let mut gu = [T::zero(); NX];
+        linalg::mat_vec(d.phi(j), n, n, x, &mut v);
+        linalg::mat_vec(d.g(j), n, m, u, &mut gu);
+        for r in 0..n {
+            v[r] = v[r] + gu[r];
+        }
+        let mut y = [T::zero(); NX];
+        linalg::upper_mat_vec(fam.lt(k), n, &v, &mut y);
+        let nrm = linalg::dot(&y, &y, n).sqrt();
+        smax = smax.max(nrm);
+        let c = match tightening {
+            Tightening::Design => Some(T::one() - fam.radii(k)[j]),
+            Tightening::AgeScaled(sc) => Some(T::one() - fam.radii(k)[j] * sc),
+            Tightening::Unconstrained => None,
+        };
+        if let Some(c) = c {
+            slack = slack.min(c - nrm);
+        }
+    }
+    Some((smax, slack))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::design::{CoreDesign, InputBound};
+
+    type D<T> = CoreDesign<T, 4, 2, 4, 4>;
+
+    fn c<T: Float>(v: f64) -> T {
+        T::from(v).unwrap()
+    }
+
+    /// n = m = 1: vertices `y_j = phi_j x + g_j u`, `P_k = p`, radii zero.
+    fn scalar_design<T: Float>(vs: &[(f64, f64)], p: f64, ub: f64) -> D<T> {
+        let mut u_max = [T::zero(); 2];
+        u_max[0] = c(ub);
+        let mut d = D::<T>::new(1, 1, vs.len(), InputBound::Box { u_max }).unwrap();
+        for (j, (phi, g)) in vs.iter().enumerate() {
+            d.set_vertex(j, &[c(*phi)], &[c(*g)]).unwrap();
+        }
+        let r = [T::zero(); 4];
+        d.push_set(Family::Dd, &[c(p)], &[T::zero()], &r[..vs.len()])
+            .unwrap();
+        d.push_set(Family::Dd, &[c(p * 0.5)], &[T::zero()], &r[..vs.len()])
+            .unwrap();
+        d
+    }
+
+    fn check_scalar_cases<T: Float + core::fmt::Debug>(tol: f64) {
+        let mut solver = OnlineSolver::<T, 4, 2, 4>::default();
+        // one vertex, G invertible, unconstrained minimiser in U: s = 0
+        let d = scalar_design::<T>(&[(0.9, 0.5)], 1.0, 10.0);
+        let x = [c::<T>(0.8)];
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
+        assert_eq!(sol.status, SocpStatus::Solved);
+        assert!(sol.s.to_f64().unwrap() < tol, "{:?}", sol);
+        assert!((sol.u[0].to_f64().unwrap() + 0.9 * 0.8 / 0.5).abs() < tol.sqrt());
+        // box active: s = |phi x| - g ub
+        let d = scalar_design::<T>(&[(0.9, 0.5)], 1.0, 0.4);
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
+        assert_eq!(sol.status, SocpStatus::Solved);
+        let s_star = 0.9 * 0.8 - 0.5 * 0.4;
+        assert!((sol.s.to_f64().unwrap() - s_star).abs() < tol, "{:?}", sol);
+        // two vertices: min max(|x+u|, |2x+u|) = x/2 at u = -1.5x (P = 4 scales by 2)
+        let d = scalar_design::<T>(&[(1.0, 1.0), (2.0, 1.0)], 4.0, 10.0);
+        let x = [c::<T>(0.2)];
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
+        assert_eq!(sol.status, SocpStatus::Solved);
+        assert!((sol.s.to_f64().unwrap() - 2.0 * 0.1).abs() < tol, "{:?}", sol);
+        assert!((sol.u[0].to_f64().unwrap() + 0.3).abs() < tol.sqrt());
+        assert!(sol.min_slack.to_f64().unwrap() >= 0.0);
+    }
+
+    #[test]
+    fn closed_form_scalar_cases_f64() {
+        check_scalar_cases::<f64>(1e-7);
+    }
+
+    #[test]
+    fn closed_form_scalar_cases_f32() {
+        check_scalar_cases::<f32>(2e-3);
+    }
+
+    /// n = m = 2, G = I, P = I, ball of radius r: `min ||Phi x + u||` over `||u|| <= r` is
+    /// `max(0, ||Phi x|| - r)`.
+    fn check_ball<T: Float + core::fmt::Debug>(tol: f64) {
+        let mut d = D::<T>::new(2, 2, 1, InputBound::Ball { radius: c(0.5) }).unwrap();
+        d.set_vertex(0, &[c(1.0), c(0.2), c(0.0), c(0.9)], &[c(1.0), c(0.0), c(0.0), c(1.0)])
+            .unwrap();
+        let eye = [c(1.0), c(0.0), c(0.0), c(1.0)];
+        d.push_set(Family::Iod, &eye, &[T::zero(); 4], &[T::zero()])
+            .unwrap();
+        let x = [c::<T>(0.6), c::<T>(-0.5)];
+        let px = [0.6 + 0.2 * -0.5, 0.9 * -0.5];
+        let s_star = (px[0] * px[0] + px[1] * px[1]).sqrt() - 0.5;
+        let mut solver = OnlineSolver::<T, 4, 2, 4>::default();
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Iod, 0, &x));
+        assert_eq!(sol.status, SocpStatus::Solved);
+        assert!((sol.s.to_f64().unwrap() - s_star).abs() < tol, "{:?} vs {s_star}", sol);
+        assert!(d.input_ratio(&sol.u).to_f64().unwrap() <= 1.0);
+    }
+
+    #[test]
+    fn ball_input_closed_form_f64() {
+        check_ball::<f64>(1e-8);
+    }
+
+    #[test]
+    fn ball_input_closed_form_f32() {
+        check_ball::<f32>(1e-4);
+    }
+
+    #[test]
+    fn infeasible_caps_fall_back_to_gain() {
+        // target radius 1 - 0.9 = 0.1 is unreachable from x: fallback K_1 x, projected
+        let mut u_max = [0.0f64; 2];
+        u_max[0] = 0.1;
+        let mut d = D::<f64>::new(1, 1, 1, InputBound::Box { u_max }).unwrap();
+        d.set_vertex(0, &[1.0], &[1.0]).unwrap();
+        d.push_set(Family::Dd, &[1.0], &[0.0], &[0.9]).unwrap();
+        d.push_set(Family::Dd, &[0.25], &[-5.0], &[0.0]).unwrap();
+        let x = [1.5];
+        let mut solver = OnlineSolver::<f64, 4, 2, 4>::default();
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
+        assert_eq!(sol.status, SocpStatus::NotStrictlyFeasible);
+        assert_eq!(sol.u[0], -0.1); // K_1 x = -7.5 clipped into U
+        assert!(sol.min_slack < 0.0);
+        // the unconstrained variant is always solvable: s = 1.5 - 0.1
+        let p = OnlineProblem::new(Family::Dd, 0, &x).with_tightening(Tightening::Unconstrained);
+        let sol = solver.solve(&d, &p);
+        assert_eq!(sol.status, SocpStatus::Solved);
+        assert!((sol.s - 1.4).abs() < 1e-8);
+        // age-aware radii: at x = 0.25 the design radius (c = 0.1) is unreachable
+        // (s >= 0.15), scale 0 removes the tightening (c = 1)
+        let x = [0.25];
+        let p = OnlineProblem::new(Family::Dd, 0, &x);
+        assert_eq!(solver.solve(&d, &p).status, SocpStatus::NotStrictlyFeasible);
+        let p = p.with_tightening(Tightening::AgeScaled(0.0));
+        let sol = solver.solve(&d, &p);
+        assert_eq!(sol.status, SocpStatus::Solved);
+        assert!((sol.s - 0.15).abs() < 1e-8, "{sol:?}");
+        // the same state with full radius: c = 0.1, reachable (s = 0.05 <= 0.1)
+        let p = OnlineProblem::new(Family::Dd, 0, &[0.15]);
+        let sol = solver.solve(&d, &p);
+        assert_eq!(sol.status, SocpStatus::Solved, "{sol:?}");
+        assert!((sol.s - 0.05).abs() < 1e-8, "{sol:?}");
+    }
+
+    #[test]
+    fn max_iter_cap_returns_fallback() {
+        let d = scalar_design::<f64>(&[(1.0, 1.0), (2.0, 1.0)], 4.0, 10.0);
+        let x = [0.2];
+        let mut solver = OnlineSolver::<f64, 4, 2, 4>::new(SocpSettings::new().max_iter(2));
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
+        assert_eq!(sol.status, SocpStatus::MaxIter);
+        assert_eq!(sol.u[0], 0.0); // K_1 = 0
+        assert!(sol.iterations <= 2);
+    }
+
+    #[test]
+    fn bad_input_is_reported_not_panicking() {
+        let d = scalar_design::<f64>(&[(1.0, 1.0)], 1.0, 1.0);
+        let mut solver = OnlineSolver::<f64, 4, 2, 4>::default();
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 7, &[0.1]));
+        assert_eq!(sol.status, SocpStatus::InvalidInput);
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &[f64::NAN]));
+        assert_eq!(sol.status, SocpStatus::InvalidInput);
+        assert_eq!(sol.u[0], 0.0);
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Iod, 0, &[0.1]));
+        assert_eq!(sol.status, SocpStatus::InvalidInput);
+        let p = OnlineProblem::new(Family::Dd, 0, &[0.1]).with_tightening(Tightening::AgeScaled(f64::NAN));
+        assert_eq!(solver.solve(&d, &p).status, SocpStatus::InvalidInput);
+    }
+}

@@ -4,4 +4,21 @@
 //! and Monte-Carlo campaigns. The controller and actuator logic is reached only through
 //! the role traits of [`roles`], which the UDP nodes of `netmpc-net` use too: the same
 //! code runs in simulation and over the network.
+//!
+//! - [`engine`]: the sample-by-sample loop (timing documented there);
+//! - [`plant`]: polytopic LTV plant with `alpha(t)` policies, the nonlinear robot;
+//! - [`channel`]: delay/loss/duplicate models, time windows, trace replay, [`channel::SimChannel`];
+//! - [`scenario`]: the scenario file (`docs/scenario-format.md`);
+//! - [`output`]: `trace.csv` and `summary.json`;
+//! - [`simple_roles`]: a minimal linear state-feedback scheme (tests, example of roles).
+pub mod campaign;
+pub mod channel;
+pub mod engine;
+pub mod ncs_roles;
+pub mod ndc;
+pub mod output;
+pub mod plant;
 pub mod roles;
+pub mod run;
+pub mod scenario;
+pub mod simple_roles;

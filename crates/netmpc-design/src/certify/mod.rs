@@ -1,1 +1,87 @@
 //! Solver-free certificates: re-check every claim of a design (`netmpc verify`).
+//!
+//! "Certify, don't trust": every LMI of the offline phase is rebuilt here from the numbers
+//! stored in the artifact, with plain nalgebra (symmetric eigenvalues, Cholesky), without
+//! an SDP solver and without the synthesis code. Margins are evaluated in the scaled
+//! coordinates the SDPs were solved in ([`coords`]) and normalised so that they are
+//! comparable. Claim names and statuses are documented in `docs/design-format.md`.
+//!
+//! What is checked:
+//! - terminal laws (THEORY-NOTES §2): [`terminal`];
+//! - one-step controllable sequences (paper 3.2, THEORY-NOTES §3): [`sequence`];
+//! - delay tightening, Proposition 1: [`radii`];
+//! - conditions (21)-(24) and `T_sup` (THEORY-NOTES §4): [`conditions`];
+//! - sampled one-step feasibility and terminal simulations (empirical): [`sampling`].
+pub mod analytic;
+pub mod conditions;
+pub mod coords;
+pub mod eig;
+pub mod radii;
+pub mod report;
+pub mod sampling;
+pub mod sequence;
+pub mod terminal;
+
+pub use report::{CertReport, CertifySettings, Check, ClaimMismatch};
+
+use crate::artifact::{DesignArtifact, FamilyId};
+use crate::model::InputSet;
+use coords::Scaled;
+use sequence::FamilyScaled;
+
+/// Re-check a design. Never panics on a malformed artifact: structural problems are
+/// reported as a violated `structure` check.
+pub fn certify(a: &DesignArtifact, s: &CertifySettings) -> CertReport {
+    let mut checks = Vec::new();
+    if let Err(msg) = a.check_structure().and_then(|_| check_input(a)) {
+        checks.push(Check::certified("structure", false, -1.0, msg));
+        return CertReport { checks };
+    }
+    let (sc, scaling) = Scaled::new(a);
+    if let Err(msg) = scaling {
+        checks.push(Check::certified("structure", false, -1.0, msg));
+        return CertReport { checks };
+    }
+    let dd = FamilyScaled::new(FamilyId::Dd, &a.dd, &sc);
+    let iod = FamilyScaled::new(FamilyId::Iod, &a.iod, &sc);
+    for fs in [&dd, &iod] {
+        let f = a.family(fs.id);
+        let (tc, lyap) = terminal::check_terminal(a, fs.id, &sc, s);
+        checks.extend(tc);
+        if let Some(l) = lyap {
+            checks.push(sampling::check_terminal_sim(a, fs.id, &l, s));
+        }
+        checks.extend(sequence::check_sequence(f, fs, &sc, s));
+        checks.extend(radii::check_radii(f, fs, &sc, s));
+        checks.extend(sampling::check_boundary(fs, &sc, s));
+    }
+    checks.extend(conditions::check_conditions(a, &dd, &iod, &sc, s));
+    CertReport { checks }
+}
+
+/// The input set must match the input dimension and be positive.
+fn check_input(a: &DesignArtifact) -> Result<(), String> {
+    let m = a.model.vertices[0].g.ncols();
+    match &a.model.input {
+        InputSet::Box { u_max } => {
+            if u_max.len() != m {
+                return Err(format!(
+                    "model.input.u_max has {} entries, expected {m}",
+                    u_max.len()
+                ));
+            }
+            if u_max.iter().any(|v| !v.is_finite() || *v <= 0.0) {
+                return Err("model.input.u_max must be finite and positive".into());
+            }
+        }
+        InputSet::Ball { u_radius } => {
+            if !u_radius.is_finite() || *u_radius <= 0.0 {
+                return Err("model.input.u_radius must be finite and positive".into());
+            }
+        }
+    }
+    if a.model.x_max.iter().any(|v| !v.is_finite() || *v <= 0.0) {
+        return Err("model.x_max must be finite and positive".into());
+    }
+    Ok(())
+}

@@ -22,10 +22,7 @@ pub(crate) fn positive_entries(at: At<'_>, field: &str, v: &[f64]) -> Result<(),
 pub(crate) fn nonnegative_entries(at: At<'_>, field: &str, v: &[f64]) -> Result<(), ModelError> {
     for (i, x) in v.iter().enumerate() {
         if *x < 0.0 {
-            return Err(at.non_positive(
-                format!("{field}[{i}]"),
-                format!("must be >= 0, got {x}"),
-            ));
+            return Err(at.non_positive(format!("{field}[{i}]"), format!("must be >= 0, got {x}")));
         }
     }
     Ok(())

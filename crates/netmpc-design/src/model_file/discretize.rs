@@ -88,7 +88,11 @@ const THETA13: f64 = 5.371920351148152;
 pub fn expm(a: &Mat) -> Result<Mat, String> {
     let n = a.nrows();
     if a.ncols() != n {
-        return Err(format!("expm needs a square matrix, got {}x{}", n, a.ncols()));
+        return Err(format!(
+            "expm needs a square matrix, got {}x{}",
+            n,
+            a.ncols()
+        ));
     }
     if a.iter().any(|x| !x.is_finite()) {
         return Err("expm input is not finite".into());
@@ -180,9 +184,16 @@ mod tests {
         let e = expm(&a).unwrap();
         for (i, di) in d.iter().enumerate() {
             let r = di.exp();
-            assert!((e[(i, i)] - r).abs() <= 1e-14 * r.max(1.0), "{i}: {} vs {r}", e[(i, i)]);
+            assert!(
+                (e[(i, i)] - r).abs() <= 1e-14 * r.max(1.0),
+                "{i}: {} vs {r}",
+                e[(i, i)]
+            );
         }
-        assert!(e.iter().enumerate().all(|(k, x)| k % 6 == 0 || x.abs() < 1e-300));
+        assert!(e
+            .iter()
+            .enumerate()
+            .all(|(k, x)| k % 6 == 0 || x.abs() < 1e-300));
         // Scalar ZOH of x' = a x + u: G = (e^{a t} - 1)/a.
         let (phi, g) = zoh(
             &Mat::from_element(1, 1, -2.0),
@@ -223,7 +234,10 @@ mod tests {
         // |Phi_zoh - Phi_euler| = O(tc^2 |A|^2 / 2): 1e-6 * 17/2 < 1e-5.
         assert!(max_abs_diff(&pe, &pz) < 1e-5);
         assert!(max_abs_diff(&ge, &gz) < 1e-6);
-        assert!(max_abs_diff(&pe, &pz) > 1e-8, "the two methods must differ at O(tc^2)");
+        assert!(
+            max_abs_diff(&pe, &pz) > 1e-8,
+            "the two methods must differ at O(tc^2)"
+        );
     }
 
     #[test]
@@ -232,5 +246,36 @@ mod tests {
         assert!(expm(&a).is_err());
         assert!(expm(&Mat::from_element(1, 1, f64::NAN)).is_err());
         assert!(expm(&Mat::zeros(2, 3)).is_err());
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 200, ..Default::default() })]
+
+        /// Symmetric A: compare with the independent eigen-decomposition
+        /// `exp(A) = V diag(exp(lambda)) V'`, over norms that need up to ~4 squarings.
+        #[test]
+        fn symmetric_matches_eigen_decomposition(
+            v in proptest::collection::vec(-8.0f64..8.0, 16)
+        ) {
+            let m = Mat::from_row_slice(4, 4, &v);
+            let a = (&m + m.transpose()) * 0.5;
+            let e = expm(&a).unwrap();
+            let eig = a.clone().symmetric_eigen();
+            let d = Mat::from_diagonal(&eig.eigenvalues.map(f64::exp));
+            let r = &eig.eigenvectors * d * eig.eigenvectors.transpose();
+            let scale = r.iter().map(|x| x.abs()).fold(1.0, f64::max);
+            proptest::prop_assert!(max_abs_diff(&e, &r) <= 1e-11 * scale, "diff {}", max_abs_diff(&e, &r));
+        }
+
+        /// Non-normal A of moderate norm: compare with a 60-term Taylor series, and check
+        /// `exp(A) exp(-A) = I`.
+        #[test]
+        fn general_matches_taylor(v in proptest::collection::vec(-1.0f64..1.0, 9)) {
+            let a = Mat::from_row_slice(3, 3, &v);
+            let e = expm(&a).unwrap();
+            proptest::prop_assert!(max_abs_diff(&e, &expm_taylor(&a, 60)) < 1e-13);
+            let prod = &e * expm(&(-&a)).unwrap();
+            proptest::prop_assert!(max_abs_diff(&prod, &Mat::identity(3, 3)) < 1e-12);
+        }
     }
 }

@@ -71,7 +71,7 @@ pub enum ModelError {
         reason: String,
     },
     /// A bound or count that must be positive (or non-negative) is not.
-    #[error("{file}: field `{field}` must be positive: {reason}")]
+    #[error("{file}: field `{field}` is too small: {reason}")]
     NonPositive {
         file: String,
         field: String,
@@ -213,7 +213,11 @@ pub(crate) struct At<'f> {
 
 macro_rules! ctor {
     ($name:ident, $variant:ident) => {
-        pub(crate) fn $name(&self, field: impl Into<String>, reason: impl Into<String>) -> ModelError {
+        pub(crate) fn $name(
+            &self,
+            field: impl Into<String>,
+            reason: impl Into<String>,
+        ) -> ModelError {
             ModelError::$variant {
                 file: self.file.to_string(),
                 field: field.into(),

@@ -32,7 +32,11 @@ pub(crate) struct Plant {
 
 /// Read `[[vertex]]` or `[robot]` from the root table. `x_max` is needed by the robot
 /// generator (the PLDI box depends on the operating region).
-pub(crate) fn read_plant(root: &TableReader<'_>, tc: f64, x_max: &[f64]) -> Result<Plant, ModelError> {
+pub(crate) fn read_plant(
+    root: &TableReader<'_>,
+    tc: f64,
+    x_max: &[f64],
+) -> Result<Plant, ModelError> {
     let at = root.at();
     match (root.has("robot"), root.has("vertex")) {
         (true, true) => Err(at.vertex_form(
@@ -154,12 +158,10 @@ fn read_vertices(root: &TableReader<'_>, tc: f64) -> Result<Plant, ModelError> {
         let disc = v.has("phi") || v.has("g");
         let cont = v.has("a") || v.has("b");
         let form = match (disc, cont) {
-            (true, true) => {
-                return Err(at.vertex_form(
-                    format!("vertex[{i}]"),
-                    "give either the discrete form (phi, g) or the continuous form (a, b), not both",
-                ))
-            }
+            (true, true) => return Err(at.vertex_form(
+                format!("vertex[{i}]"),
+                "give either the discrete form (phi, g) or the continuous form (a, b), not both",
+            )),
             (false, false) => {
                 return Err(at.vertex_form(
                     format!("vertex[{i}]"),
@@ -306,7 +308,10 @@ mod tests {
             robot_field("x_max[3] (heading error bound) must be < pi, got 4"),
             "x_max[3]"
         );
-        assert_eq!(robot_field("v_min = v_ref - x_max[2] = -0.1 must be positive"), "x_max[2]");
+        assert_eq!(
+            robot_field("v_min = v_ref - x_max[2] = -0.1 must be positive"),
+            "x_max[2]"
+        );
         assert_eq!(robot_field("something else"), "robot");
     }
 }

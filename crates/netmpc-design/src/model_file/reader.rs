@@ -185,10 +185,16 @@ impl<'a> TableReader<'a> {
     ) -> Result<Option<TableReader<'a>>, ModelError> {
         match self.get(key) {
             None => Ok(None),
-            Some(Value::Table(t)) => TableReader::open(self.at, self.field(key), t, known).map(Some),
+            Some(Value::Table(t)) => {
+                TableReader::open(self.at, self.field(key), t, known).map(Some)
+            }
             Some(v) => Err(self.at.wrong_type(
                 self.field(key),
-                format!("expected a table `[{}]`, found {}", self.field(key), describe(v)),
+                format!(
+                    "expected a table `[{}]`, found {}",
+                    self.field(key),
+                    describe(v)
+                ),
             )),
         }
     }
@@ -206,7 +212,10 @@ impl<'a> TableReader<'a> {
         let Value::Array(items) = v else {
             return Err(self.at.wrong_type(
                 &field,
-                format!("expected an array of tables `[[{field}]]`, found {}", describe(v)),
+                format!(
+                    "expected an array of tables `[[{field}]]`, found {}",
+                    describe(v)
+                ),
             ));
         };
         items
@@ -238,10 +247,7 @@ fn number(at: At<'_>, field: &str, v: &Value) -> Result<f64, ModelError> {
         }
     };
     if !x.is_finite() {
-        return Err(at.non_finite(
-            field,
-            format!("got {x}; NaN and infinity are not allowed"),
-        ));
+        return Err(at.non_finite(field, format!("got {x}; NaN and infinity are not allowed")));
     }
     Ok(x)
 }
@@ -315,7 +321,10 @@ mod tests {
         assert_eq!(edit_distance("mati", "mati"), 0);
         assert_eq!(edit_distance("mtai", "mati"), 2);
         assert_eq!(edit_distance("phii", "phi"), 1);
-        assert_eq!(closest("sampling_tim", &["sampling_time", "name"]), Some("sampling_time"));
+        assert_eq!(
+            closest("sampling_tim", &["sampling_time", "name"]),
+            Some("sampling_time")
+        );
         assert_eq!(closest("zzzzzz", &["sampling_time", "name"]), None);
     }
 }

@@ -1,9 +1,89 @@
-//! `netmpc design` (not yet implemented).
+//! `netmpc design MODEL.toml -o DESIGN.json`: the offline phase (paper Section 3).
+//!
+//! Loads and validates the model, runs the synthesis pipeline
+//! (`netmpc_design::synth::design`) with a progress bar on stderr, and writes the artifact
+//! **only on success** (atomically); on failure it prints the step and the reason and
+//! exits non-zero. Ends with a readable summary per family.
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use netmpc_design::artifact::FamilyId;
+use netmpc_design::model_file::load_model;
+use netmpc_design::synth::{design, DesignSettings, Progress};
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Mutex;
 
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Plant model file (TOML, see docs/model-format.md).
+    pub model: PathBuf,
+    /// Where to write the design artifact (DESIGN.json); written only on success.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Also write the summary as JSON.
+    #[arg(long)]
+    pub summary_json: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress bar (stage messages and the summary are still printed).
+    #[arg(long)]
+    pub quiet: bool,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`netmpc design` is not implemented yet")
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let model = load_model(&args.model).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut settings = DesignSettings::default();
+    if let Some(t) = args.threads {
+        settings = settings.threads(t);
+    }
+    let n = model.options.horizon as u64;
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(2 * n)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} sequence steps  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let steps = Mutex::new([0u64; 2]);
+    let progress = |p: Progress| match p {
+        Progress::Stage { name } => {
+            bar.println(format!("== {name}"));
+            bar.set_message(name);
+        }
+        Progress::Step { family, index, .. } => {
+            let mut s = steps.lock().unwrap();
+            let i = match family {
+                FamilyId::Dd => 0,
+                FamilyId::Iod => 1,
+            };
+            s[i] = index as u64;
+            bar.set_position(s[0] + s[1]);
+        }
+        Progress::Solve(_) => {}
+        Progress::Note(t) => bar.println(format!("   {t}")),
+    };
+    let res = design(&model, &settings, &progress);
+    bar.finish_and_clear();
+    let out = match res {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("design failed: {e}");
+            eprintln!("no design written ({} untouched)", args.output.display());
+            return Ok(ExitCode::FAILURE);
+        }
+    };
+    out.artifact
+        .save(&args.output)
+        .with_context(|| format!("writing {}", args.output.display()))?;
+    if let Some(p) = &args.summary_json {
+        let text = serde_json::to_string_pretty(&out.summary)?;
+        std::fs::write(p, text).with_context(|| format!("writing {}", p.display()))?;
+    }
+    println!("{}", out.summary.to_text());
+    println!("wrote {}", args.output.display());
+    Ok(ExitCode::SUCCESS)
 }

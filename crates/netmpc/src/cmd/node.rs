@@ -1,9 +1,218 @@
-//! `netmpc node` (not yet implemented).
+//! `netmpc node plant|controller`: one real-time UDP node (docs/network.md, "Nodes").
+use anyhow::Context;
+use netmpc_design::artifact::DesignArtifact;
+use netmpc_net::node::controller::ControllerNodeConfig;
+use netmpc_net::node::merge::{merge, MergeConfig};
+use netmpc_net::setup::{controller_node, plant_node, AuthMode, PlantOptions};
+use netmpc_net::{ready, shutdown, Key};
+use netmpc_sim::output::TraceWriter;
+use netmpc_sim::scenario::Precision;
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    #[command(subcommand)]
+    pub role: Role,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`netmpc node` is not implemented yet")
+#[derive(clap::Subcommand)]
+pub enum Role {
+    /// The simulated plant in real time, with the sensor and actuator logic.
+    Plant(PlantArgs),
+    /// The controller.
+    Controller(ControllerArgs),
+}
+
+/// Authentication flags (exactly one).
+#[derive(clap::Args, Clone)]
+#[group(required = true, multiple = false)]
+pub struct AuthArgs {
+    /// 32-byte key file (raw or 64 hex characters), mode 0600.
+    #[arg(long)]
+    pub key: Option<PathBuf>,
+    /// Send and accept unauthenticated packets (explicit opt-out of the MAC).
+    #[arg(long)]
+    pub insecure_no_auth: bool,
+}
+
+impl AuthArgs {
+    pub fn mode(&self) -> anyhow::Result<AuthMode> {
+        match (&self.key, self.insecure_no_auth) {
+            (Some(p), false) => Ok(AuthMode::Key(Key::load(p)?)),
+            (None, true) => Ok(AuthMode::Insecure),
+            _ => anyhow::bail!("give exactly one of --key FILE or --insecure-no-auth"),
+        }
+    }
+}
+
+#[derive(clap::Args)]
+pub struct PlantArgs {
+    #[arg(long)]
+    pub design: PathBuf,
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// Address to receive commands (and clock-sync requests) on.
+    #[arg(long)]
+    pub listen: SocketAddr,
+    /// Where measurements go (a relay in front of the controller).
+    #[arg(long)]
+    pub controller: SocketAddr,
+    #[command(flatten)]
+    pub auth: AuthArgs,
+    /// Speed-up over real time (tick = T_c / speed).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Plant seconds to run (at most the scenario's duration).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// UNIX time (ns) of tick 0; default now + --preroll.
+    #[arg(long)]
+    pub epoch_unix_ns: Option<i64>,
+    /// Wall seconds before tick 0 (for the controller's clock sync).
+    #[arg(long, default_value_t = 1.0)]
+    pub preroll: f64,
+    /// Samples without a command before the zero fallback (default: the MATI).
+    #[arg(long)]
+    pub hold_limit: Option<u64>,
+    /// Override the scenario's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output directory: plant.jsonl, counters-plant.json, trace.csv, summary.json.
+    #[arg(long, default_value = ".")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub ready_file: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub struct ControllerArgs {
+    #[arg(long)]
+    pub design: PathBuf,
+    /// Address to receive measurements (and clock-sync responses) on.
+    #[arg(long)]
+    pub listen: SocketAddr,
+    /// Where commands go (a relay in front of the plant).
+    #[arg(long)]
+    pub plant: SocketAddr,
+    #[command(flatten)]
+    pub auth: AuthArgs,
+    /// Wall seconds to run (default: until SIGINT/SIGTERM).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Core arithmetic.
+    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
+    pub precision: String,
+    /// Answered clock-sync rounds wanted.
+    #[arg(long, default_value_t = 8)]
+    pub sync_rounds: u32,
+    /// Output directory: controller.jsonl (appended), counters-controller.json.
+    #[arg(long, default_value = ".")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub ready_file: Option<PathBuf>,
+}
+
+pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    shutdown::install();
+    match a.role {
+        Role::Plant(p) => plant(p),
+        Role::Controller(c) => controller(c),
+    }
+}
+
+fn load_design(p: &Path) -> anyhow::Result<DesignArtifact> {
+    DesignArtifact::load(p).with_context(|| format!("loading design {}", p.display()))
+}
+
+fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {
+    ready::write_atomic(path, (serde_json::to_string_pretty(v)? + "\n").as_bytes())
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
+    let design = load_design(&a.design)?;
+    let sc = netmpc_sim::scenario::load_scenario(&a.scenario)?;
+    let auth = a.auth.mode()?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let log = a.out.join("plant.jsonl");
+    let _ = std::fs::remove_file(&log);
+    let opts = PlantOptions {
+        speed: a.speed,
+        epoch_ns: a.epoch_unix_ns,
+        preroll_ns: (a.preroll.max(0.0) * 1e9) as i64,
+        duration: a.duration,
+        hold_limit: a.hold_limit,
+        seed: a.seed,
+        log: Some(log),
+    };
+    let mut node = plant_node(&design, &sc, a.listen, a.controller, &auth, &opts)?;
+    let base = node.time_base();
+    let addr = node.io.local_addr()?;
+    ready::announce(
+        "plant",
+        addr,
+        serde_json::json!({"epoch_unix_ns": base.epoch_ns, "tick_ns": base.tick_ns,
+                           "steps": node.cfg.steps}),
+        a.ready_file.as_deref(),
+    )?;
+    let run = node.run(&shutdown::requested)?;
+    write_json(
+        &a.out.join("counters-plant.json"),
+        &serde_json::to_value(&run.counters)?,
+    )?;
+    let n = design.model.vertices[0].phi.nrows();
+    let m = design.model.vertices[0].g.ncols();
+    let net = &design.model.network;
+    let cfg = MergeConfig {
+        scheme: "ncs-mpc".into(),
+        seed: a.seed.unwrap_or(sc.seed),
+        sampling_time: design.model.sampling_time,
+        data_loss_age: net.mati.saturating_sub(net.tau_c_max),
+        n,
+        m,
+    };
+    let mut w = TraceWriter::create(&a.out.join("trace.csv"), n, m)?;
+    let summary = merge(&cfg, &run.rows, &[], Some(&mut w))?;
+    summary.save(&a.out.join("summary.json"))?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn controller(a: ControllerArgs) -> anyhow::Result<ExitCode> {
+    let design = load_design(&a.design)?;
+    let auth = a.auth.mode()?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let precision = if a.precision == "f32" {
+        Precision::F32
+    } else {
+        Precision::F64
+    };
+    let cfg = ControllerNodeConfig {
+        sync_rounds: a.sync_rounds.max(1),
+        duration_ns: a.duration.map(|d| (d * 1e9) as i64),
+        log: Some(a.out.join("controller.jsonl")),
+        ..Default::default()
+    };
+    let mut node = controller_node(&design, precision, a.listen, a.plant, &auth, cfg)?;
+    let addr = node.io.local_addr()?;
+    ready::announce(
+        "controller",
+        addr,
+        serde_json::json!({}),
+        a.ready_file.as_deref(),
+    )?;
+    let run = node.run(&shutdown::requested)?;
+    let mut v = serde_json::to_value(&run.counters)?;
+    if let (Some(o), Some(s)) = (v.as_object_mut(), run.sync) {
+        o.insert("clock".into(), serde_json::to_value(s)?);
+    }
+    // Several controller lifetimes (restarts) append their own file.
+    let name = format!("counters-controller-{}.json", std::process::id());
+    write_json(&a.out.join(name), &v)?;
+    if run.sync.is_none() {
+        eprintln!("netmpc node controller: clock sync with the plant did not complete");
+        return Ok(ExitCode::from(3));
+    }
+    Ok(ExitCode::SUCCESS)
 }

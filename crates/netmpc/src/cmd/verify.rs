@@ -1,9 +1,124 @@
-//! `netmpc verify` (not yet implemented).
+//! `netmpc verify DESIGN.json`: re-check every claim of a design without an optimizer
+//! (issue 2 §5). Loads the artifact, runs `netmpc_design::certify::certify`, prints the
+//! checks and compares them with the claims stored in the file.
+//!
+//! Exit status 0 only if no check is violated and every stored `certified` claim is
+//! re-certified (a stored claim the re-check does not produce also fails). Empirical
+//! checks without a counterexample never fail verification: they are measurements,
+//! not guarantees. A counterexample found by sampling does fail it.
+use netmpc_design::artifact::{ClaimStatus, DesignArtifact};
+use netmpc_design::certify::{certify, CertReport, CertifySettings, ClaimMismatch};
+use serde::Serialize;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// The design artifact (`DESIGN.json`, schema netmpc.design.v1).
+    pub design: PathBuf,
+    /// Boundary samples per set for the sampled checks.
+    #[arg(long, default_value_t = CertifySettings::default().boundary_samples)]
+    pub samples: usize,
+    /// Seed of the sampled checks.
+    #[arg(long, default_value_t = CertifySettings::default().seed)]
+    pub seed: u64,
+    /// Print the report as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Print only violated checks and the verdict (table mode).
+    #[arg(long)]
+    pub quiet: bool,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`netmpc verify` is not implemented yet")
+#[derive(Serialize)]
+struct JsonOut<'a> {
+    file: String,
+    verified: bool,
+    certified: usize,
+    empirical: usize,
+    violated: usize,
+    report: &'a CertReport,
+    stored_claim_mismatches: &'a [ClaimMismatch],
+}
+
+fn status_str(s: ClaimStatus) -> &'static str {
+    match s {
+        ClaimStatus::Certified => "certified",
+        ClaimStatus::Empirical => "empirical",
+        ClaimStatus::Violated => "VIOLATED",
+    }
+}
+
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    // The error names the file and the problem (ArtifactError).
+    let art = DesignArtifact::load(&args.design)?;
+    let settings = CertifySettings::default()
+        .with_samples(args.samples)
+        .with_seed(args.seed);
+    let report = certify(&art, &settings);
+    let mismatches = report.compare_with_stored(&art.claims);
+    let verified = report.all_hold() && mismatches.is_empty();
+    let (nc, ne, nv) = (
+        report.count(ClaimStatus::Certified),
+        report.count(ClaimStatus::Empirical),
+        report.count(ClaimStatus::Violated),
+    );
+    if args.json {
+        let out = JsonOut {
+            file: args.design.display().to_string(),
+            verified,
+            certified: nc,
+            empirical: ne,
+            violated: nv,
+            report: &report,
+            stored_claim_mismatches: &mismatches,
+        };
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        let w = report
+            .checks
+            .iter()
+            .map(|c| c.name.len())
+            .max()
+            .unwrap_or(5)
+            .max(5);
+        println!("{:<w$}  {:<9}  {:>13}", "check", "status", "margin");
+        for c in &report.checks {
+            if args.quiet && c.holds() {
+                continue;
+            }
+            println!(
+                "{:<w$}  {:<9}  {:>13.6e}",
+                c.name,
+                status_str(c.status),
+                c.margin
+            );
+            if !c.holds() {
+                println!("{:<w$}    {}", "", c.detail);
+            }
+        }
+        for m in &mismatches {
+            println!(
+                "stored claim {:?} ({}): {}",
+                m.name,
+                status_str(m.stored),
+                m.problem
+            );
+        }
+        println!(
+            "note: empirical checks are measurements (sampling, simulation), not guarantees; they fail verification only when they find a counterexample"
+        );
+        println!(
+            "{}: {} — {nc} certified, {ne} empirical, {nv} violated, {} stored claims ({} unsupported)",
+            if verified { "VERIFIED" } else { "FAILED" },
+            args.design.display(),
+            art.claims.len(),
+            mismatches.len()
+        );
+    }
+    Ok(if verified {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }

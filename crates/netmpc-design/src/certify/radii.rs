@@ -1,0 +1,234 @@
+//! Delay tightening of the sequences (Proposition 1; THEORY-NOTES §3): the stored radii
+//! must be at least `r_{k,j} = h_d ||P_k^(1/2) A_j D^(1/2)||_2`, and for the `global`
+//! increment model `E(D)` must contain every increment `(A_j - I) X_op + B_j U`.
+use super::coords::Scaled;
+use super::eig::{chol, lambda_max, psd_margin, solve_lower, spec_norm_sq, sym};
+use super::report::{CertifySettings, Check};
+use super::sequence::FamilyScaled;
+use crate::artifact::FamilyRecord;
+use crate::matrix::Mat;
+use crate::model::{IncrementModel, InputSet};
+use rand::rngs::StdRng;
+use rand::SeedableRng;
+
+/// Radii checks, the global increment containment, and the delay-robustness claim.
+pub fn check_radii(
+    f: &FamilyRecord,
+    fs: &FamilyScaled,
+    sc: &Scaled,
+    st: &CertifySettings,
+) -> Vec<Check> {
+    let fam = fs.id.as_str();
+    let tol = st.tol;
+    let n = sc.n;
+    let hd = f.certified_delay_margin as f64;
+    let mut out = Vec::new();
+    let mut sound = true;
+    let mut proved = true;
+    let mut min_margin = f64::INFINITY;
+    // Global: D in scaled coordinates.
+    let d_hat = match (f.increment_model, &f.increment_shape) {
+        (IncrementModel::Global, Some(d)) if d.nrows() == n && d.ncols() == n => {
+            Some(sym(&sc.cov(d)))
+        }
+        (IncrementModel::Global, _) => {
+            out.push(Check::certified(
+                format!("{fam}.increment.contains"),
+                false,
+                -1.0,
+                format!("global increment model but increment_shape is missing or not {n}x{n}"),
+            ));
+            sound = false;
+            None
+        }
+        (IncrementModel::Free, _) => None,
+    };
+    if let Some(d) = &d_hat {
+        let (c, status) = increment_containment(fam, d, sc, st);
+        sound &= status != Containment::Violated;
+        proved &= status == Containment::Proved;
+        min_margin = min_margin.min(c.margin);
+        out.push(c);
+    }
+    for i in 1..fs.p.len() {
+        let k = i - 1;
+        let Some(lk) = &fs.l[k] else { continue };
+        let mut worst = (f64::INFINITY, 0usize, 0.0, 0.0);
+        for j in 0..sc.a.len() {
+            // ||L_k' A_j D_j^(1/2)||^2 = lambda_max(L_k' A_j D_j A_j' L_k).
+            let dj = match &d_hat {
+                Some(d) => d.clone(),
+                None => match &fs.w[k] {
+                    Some(w) => {
+                        let am = &sc.a[j] - Mat::identity(n, n);
+                        sym(&(&am * w * am.transpose()))
+                    }
+                    None => Mat::from_element(n, n, f64::NAN),
+                },
+            };
+            let g = lk.transpose() * &sc.a[j];
+            let req = hd * lambda_max(&(&g * &dj * g.transpose())).max(0.0).sqrt();
+            let stored = fs.radii[k][j];
+            let mj = stored - req;
+            if mj < worst.0 || mj.is_nan() {
+                worst = (mj, j, stored, req);
+            }
+        }
+        min_margin = min_margin.min(worst.0);
+        let holds = worst.0 >= -tol;
+        sound &= holds;
+        out.push(Check::certified(
+            format!("{fam}.radii.step{i}"),
+            holds,
+            worst.0,
+            format!(
+                "stored r_{{{k},j}} >= h_d ||P_{k}^(1/2) A_j D^(1/2)||_2 with h_d = {}, {} D, all j; worst vertex {} (stored {:.6}, required {:.6})",
+                f.certified_delay_margin,
+                match f.increment_model { IncrementModel::Global => "global", IncrementModel::Free => "free" },
+                worst.1, worst.2, worst.3
+            ),
+        ));
+    }
+    let m = if min_margin.is_finite() {
+        min_margin
+    } else {
+        0.0
+    };
+    let name = format!("{fam}.delay_robust");
+    if f.certified_delay_margin == 0 {
+        out.push(Check::certified(
+            name,
+            sound,
+            m,
+            "h_d = 0: the sequence charges no delay and claims no delay robustness".into(),
+        ));
+    } else {
+        match f.increment_model {
+            IncrementModel::Global if proved || !sound => out.push(Check::certified(
+                name,
+                sound,
+                m,
+                format!("one-step feasibility holds for measurement ages <= h_d = {} (global increment model: sound while the state stays in X_op, which every set is checked to lie in)", f.certified_delay_margin),
+            )),
+            IncrementModel::Global => out.push(Check::empirical(
+                name,
+                sound,
+                m,
+                format!("global increment model with h_d = {}, but the containment of the increments in E(D) was only sampled (ball U): not a guarantee", f.certified_delay_margin),
+            )),
+            IncrementModel::Free => out.push(Check::empirical(
+                name,
+                sound,
+                m,
+                format!("free increment model (heuristic, THEORY-NOTES §3): radii charge h_d = {} but assume the states of the delay window lie in the target set; not a guarantee", f.certified_delay_margin),
+            )),
+        }
+    }
+    out
+}
+
+#[derive(PartialEq)]
+enum Containment {
+    Proved,
+    Sampled,
+    Violated,
+}
+
+/// `E(D) ⊇ (A_j - I) X_op + B_j U` for every vertex (scaled coordinates). The gauge of
+/// an increment `v` is `||L_D^-1 v||^2`; the maximum of this convex function over the
+/// box (times the box or ball U) is attained at extreme points, so the box vertices are
+/// enumerated. For a ball U the triangle bound `(||L_D^-1 c|| + r ||L_D^-1 B||_2)^2`
+/// is used (sound); if it fails, the sphere is sampled and the result is only empirical.
+fn increment_containment(
+    fam: &str,
+    d: &Mat,
+    sc: &Scaled,
+    st: &CertifySettings,
+) -> (Check, Containment) {
+    let name = format!("{fam}.increment.contains");
+    let n = sc.n;
+    let ld = match chol(d) {
+        Some(l) => l,
+        None => {
+            return (
+                Check::certified(
+                    name,
+                    false,
+                    psd_margin(d),
+                    "increment_shape D is not positive definite".into(),
+                ),
+                Containment::Violated,
+            )
+        }
+    };
+    let inv = |v: &Mat| {
+        solve_lower(&ld, v).unwrap_or_else(|| Mat::from_element(v.nrows(), v.ncols(), f64::NAN))
+    };
+    let x_vertices = box_vertices(&sc.xbar);
+    let mut gmax = f64::NEG_INFINITY;
+    match &sc.input {
+        InputSet::Box { u_max } => {
+            let u_vertices = box_vertices(u_max);
+            for j in 0..sc.a.len() {
+                let am = inv(&(&sc.a[j] - Mat::identity(n, n)));
+                let bm = inv(&sc.b[j]);
+                let cx: Vec<Mat> = x_vertices.iter().map(|x| &am * x).collect();
+                let cu: Vec<Mat> = u_vertices.iter().map(|u| &bm * u).collect();
+                for a in &cx {
+                    for b in &cu {
+                        gmax = gmax.max((a + b).norm_squared());
+                    }
+                }
+            }
+            let m = 1.0 - gmax;
+            let ok = m >= -st.tol;
+            (
+                Check::certified(name, ok, m, format!("E(D) contains (A_j - I) X_op + B_j U for all j: every vertex of X_op x U enumerated ({} x {}); margin = 1 - max gauge^2", x_vertices.len(), u_vertices.len())),
+                if ok { Containment::Proved } else { Containment::Violated },
+            )
+        }
+        InputSet::Ball { u_radius } => {
+            let mut bound = f64::NEG_INFINITY;
+            for j in 0..sc.a.len() {
+                let am = inv(&(&sc.a[j] - Mat::identity(n, n)));
+                let bn = u_radius * spec_norm_sq(&inv(&sc.b[j])).sqrt();
+                for x in &x_vertices {
+                    let c = (&am * x).norm();
+                    bound = bound.max((c + bn).powi(2));
+                }
+            }
+            if 1.0 - bound >= -st.tol {
+                return (
+                    Check::certified(name, true, 1.0 - bound, "E(D) contains (A_j - I) X_op + B_j U for all j (ball U: sound triangle bound)".into()),
+                    Containment::Proved,
+                );
+            }
+            let mut rng = StdRng::seed_from_u64(st.seed);
+            for j in 0..sc.a.len() {
+                let am = inv(&(&sc.a[j] - Mat::identity(n, n)));
+                let bm = inv(&sc.b[j]);
+                for x in &x_vertices {
+                    let c = &am * x;
+                    for _ in 0..st.boundary_samples.max(1) {
+                        let u = super::sampling::unit_sphere(&mut rng, sc.m) * *u_radius;
+                        gmax = gmax.max((&c + &bm * u).norm_squared());
+                    }
+                }
+            }
+            let m = 1.0 - gmax;
+            let ok = m >= -st.tol;
+            (
+                Check::empirical(name, ok, m, format!("ball U: triangle bound fails ({bound:.4}), sampled the sphere ({} points per X_op vertex and vertex): containment only measured", st.boundary_samples)),
+                if ok { Containment::Sampled } else { Containment::Violated },
+            )
+        }
+    }
+}
+
+/// The `2^n` vertices of the box `|x_k| <= b_k`, as column vectors.
+fn box_vertices(b: &[f64]) -> Vec<Mat> {
+    let n = b.len();
+    (0..1usize << n)
+        .map(|mask| Mat::from_fn(n, 1, |k, _| if mask >> k & 1 == 1 { b[k] } else { -b[k] }))
+        .collect()
+}

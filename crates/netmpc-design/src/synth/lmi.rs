@@ -1,0 +1,37 @@
+//! Shared LMI rows used by several syntheses (scaled coordinates).
+use super::sdp::{Affine, MatExpr, Problem};
+use crate::model::InputSet;
+
+/// Input rows that put `K E(W)` inside U, with `Y = K W` and the matrix `W_expr` standing
+/// for `W` (THEORY-NOTES §2-3): box `[ubar_k^2, y_k; y_k', W] >= 0` per input, ball
+/// `[r^2 I, Y; Y', W] >= 0`.
+pub fn input_rows(p: &mut Problem, input: &InputSet, y: &MatExpr, w: &MatExpr, label: &str) {
+    match input {
+        InputSet::Box { u_max } => {
+            for (k, ub) in u_max.iter().enumerate() {
+                let yk = MatExpr::from_fn(1, y.cols, |_, c| y.get(k, c).clone());
+                let ykt = yk.transpose();
+                let c = MatExpr::identity(1, ub * ub);
+                p.psd(
+                    &MatExpr::blocks(&[vec![Some(&c), Some(&yk)], vec![Some(&ykt), Some(w)]]),
+                    format!("{label}.input{k}"),
+                );
+            }
+        }
+        InputSet::Ball { u_radius } => {
+            let c = MatExpr::identity(y.rows, u_radius * u_radius);
+            let yt = y.transpose();
+            p.psd(
+                &MatExpr::blocks(&[vec![Some(&c), Some(y)], vec![Some(&yt), Some(w)]]),
+                format!("{label}.input"),
+            );
+        }
+    }
+}
+
+/// X_op containment of `E(W)`: `e_k' W e_k <= xbar_k^2` (THEORY-NOTES §1).
+pub fn xop_rows(p: &mut Problem, w: &MatExpr, xbar: &[f64], label: &str) {
+    for (k, xb) in xbar.iter().enumerate() {
+        p.le(w.get(k, k), &Affine::constant(xb * xb), format!("{label}.xop{k}"));
+    }
+}

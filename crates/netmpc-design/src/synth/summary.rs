@@ -1,0 +1,174 @@
+//! The readable design summary (also written as JSON by `netmpc design --summary-json`).
+use crate::artifact::{FamilyId, SolveRecord};
+use serde::{Deserialize, Serialize};
+
+/// Aggregate of the SDPs of one stage.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StageStats {
+    pub stage: String,
+    pub solves: usize,
+    pub iterations: u64,
+    pub seconds: f64,
+    pub max_seconds: f64,
+}
+
+/// One family's figures.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FamilySummary {
+    pub family: FamilyId,
+    pub construction: String,
+    /// DD: `tau_max`; IOD: `mati - 1`.
+    pub delay_bound: u32,
+    /// Budget requested (given, or the family's automatic choice).
+    pub requested_budget: u32,
+    /// `h_d` actually charged.
+    pub certified_delay_margin: u32,
+    /// Loud message when the certified margin falls short of the request.
+    pub shortfall: Option<String>,
+    pub horizon: usize,
+    /// Sets built (`N` reached).
+    pub n_reached: usize,
+    /// `log(vol E(P) / vol(unit ball))` of `T_0` and `T_N`, original coordinates.
+    pub log_volume_t0: f64,
+    pub log_volume_tn: f64,
+    /// Log-volume of every set, to show the growth.
+    pub log_volumes: Vec<f64>,
+    /// First index after which the sets stop growing (log-volume gain < 1e-6), if any.
+    pub stalled_from: Option<usize>,
+    pub cond_p0: f64,
+    pub cond_pn: f64,
+    /// Smallest LMI eigenvalue margin of the terminal SDP (scaled problem).
+    pub terminal_margin: f64,
+    /// Smallest LMI eigenvalue margin over the sequence SDPs (scaled problem).
+    pub min_sequence_margin: f64,
+}
+
+/// The whole summary.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DesignSummary {
+    pub model: String,
+    pub tau_max: u32,
+    /// `"given"` or `"computed"`.
+    pub tau_max_source: String,
+    pub families: Vec<FamilySummary>,
+    /// `(name, holds, margin, detail)` of (21)-(24) as evaluated by the synthesis.
+    pub conditions: Vec<ConditionSummary>,
+    pub t_sup: String,
+    pub stages: Vec<StageStats>,
+    pub notes: Vec<String>,
+    pub total_seconds: f64,
+    pub total_solves: usize,
+    /// Claim counts after certification: certified / empirical / violated.
+    pub claims: [usize; 3],
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ConditionSummary {
+    pub name: String,
+    pub holds: bool,
+    pub margin: f64,
+    pub detail: String,
+}
+
+/// Group solve records by stage: the text before " at ", " step ", " eps=", " lam=" or
+/// " round ".
+pub fn stage_stats(solves: &[SolveRecord]) -> Vec<StageStats> {
+    let mut out: Vec<StageStats> = Vec::new();
+    for s in solves {
+        let stage = stage_of(&s.step);
+        match out.iter_mut().find(|x| x.stage == stage) {
+            Some(x) => {
+                x.solves += 1;
+                x.iterations += s.iterations as u64;
+                x.seconds += s.seconds;
+                x.max_seconds = x.max_seconds.max(s.seconds);
+            }
+            None => out.push(StageStats {
+                stage,
+                solves: 1,
+                iterations: s.iterations as u64,
+                seconds: s.seconds,
+                max_seconds: s.seconds,
+            }),
+        }
+    }
+    out
+}
+
+fn stage_of(step: &str) -> String {
+    let mut end = step.len();
+    for pat in [" at ", " step ", " eps=", " lam=", ", round "] {
+        if let Some(i) = step.find(pat) {
+            end = end.min(i);
+        }
+    }
+    step[..end].to_string()
+}
+
+impl DesignSummary {
+    /// Human-readable multi-line text.
+    pub fn to_text(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let _ = writeln!(s, "design of {:?}: tau_max = {} ({})", self.model, self.tau_max, self.tau_max_source);
+        for f in &self.families {
+            let _ = writeln!(s, "\n[{}] terminal: {}", f.family.as_str(), f.construction);
+            let _ = writeln!(s, "  delay bound              {}", f.delay_bound);
+            let _ = writeln!(
+                s,
+                "  certified delay margin   {} (requested {})",
+                f.certified_delay_margin, f.requested_budget
+            );
+            if let Some(m) = &f.shortfall {
+                let _ = writeln!(s, "  !! {m}");
+            }
+            let _ = writeln!(s, "  sets                     N = {} of {}", f.n_reached, f.horizon);
+            let _ = writeln!(
+                s,
+                "  log-volume T_0 / T_N     {:.4} / {:.4}  (gain {:.4})",
+                f.log_volume_t0,
+                f.log_volume_tn,
+                f.log_volume_tn - f.log_volume_t0
+            );
+            if let Some(k) = f.stalled_from {
+                let _ = writeln!(s, "  !! the sets stop growing from T_{k} on (log-volume gain < 1e-6 per step)");
+            }
+            let _ = writeln!(s, "  cond(P_0) / cond(P_N)    {:.3e} / {:.3e}", f.cond_p0, f.cond_pn);
+            let _ = writeln!(
+                s,
+                "  min LMI margin           terminal {:.3e}, sequence {:.3e}",
+                f.terminal_margin, f.min_sequence_margin
+            );
+        }
+        let _ = writeln!(s, "\nconditions:");
+        for c in &self.conditions {
+            let _ = writeln!(
+                s,
+                "  {:<8} {:<9} margin {:+.3e}  {}",
+                c.name,
+                if c.holds { "holds" } else { "VIOLATED" },
+                c.margin,
+                c.detail
+            );
+        }
+        let _ = writeln!(s, "  T_sup    {}", self.t_sup);
+        let _ = writeln!(s, "\nSDPs ({} solves, {:.2} s wall total):", self.total_solves, self.total_seconds);
+        let _ = writeln!(s, "  {:<44} {:>6} {:>7} {:>9} {:>8}", "stage", "solves", "iters", "seconds", "max");
+        for st in &self.stages {
+            let _ = writeln!(
+                s,
+                "  {:<44} {:>6} {:>7} {:>9.3} {:>8.3}",
+                st.stage, st.solves, st.iterations, st.seconds, st.max_seconds
+            );
+        }
+        let _ = writeln!(
+            s,
+            "claims: {} certified, {} empirical, {} violated",
+            self.claims[0], self.claims[1], self.claims[2]
+        );
+        for n in &self.notes {
+            let _ = writeln!(s, "note: {n}");
+        }
+        s
+    }
+}

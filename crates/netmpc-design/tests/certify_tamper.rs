@@ -1,0 +1,158 @@
+//! Tampered designs must fail certification (issue 2 §5): the analytic design always,
+//! and the synthesised fixtures `tests/fixtures/designs/*.json` when they exist.
+use netmpc_design::artifact::DesignArtifact;
+use netmpc_design::certify::{analytic::analytic_design, certify, CertifySettings};
+use std::path::Path;
+
+fn settings() -> CertifySettings {
+    CertifySettings::default()
+        .with_samples(200)
+        .with_sim_steps(50)
+}
+
+/// Scaling a set no constraint is tight on can leave a *valid* design; it is then caught
+/// only by the recorded margins of the stored claims (what `netmpc verify` compares).
+fn assert_fails_or_margins_differ(a: &DesignArtifact, what: &str) {
+    let r = certify(a, &settings());
+    if r.all_hold() {
+        let mm = r.compare_with_stored(&a.claims);
+        assert!(
+            !mm.is_empty(),
+            "{what}: neither a failed check nor a margin mismatch"
+        );
+        eprintln!(
+            "{what}: still a valid design; caught by {} recorded margins",
+            mm.len()
+        );
+    }
+}
+
+fn assert_fails(a: &DesignArtifact, what: &str, expect_prefix: &[&str]) {
+    let r = certify(a, &settings());
+    let f = r.failures();
+    assert!(!f.is_empty(), "{what}: certify reported no failure");
+    assert!(
+        f.iter()
+            .any(|c| expect_prefix.iter().any(|p| c.name.starts_with(p))),
+        "{what}: failures {:?} do not include {expect_prefix:?}",
+        f.iter().map(|c| &c.name).collect::<Vec<_>>()
+    );
+}
+
+/// The tampering suite of the issue, on any valid design.
+fn tamper_suite(base: &DesignArtifact, tag: &str) {
+    let r = certify(base, &settings());
+    assert!(
+        r.all_hold(),
+        "{tag}: base design fails: {:#?}",
+        r.failures()
+    );
+    let nd = base.dd.sets.len() - 1;
+    let i = (nd / 2).max(1);
+    for fac in [1.05, 0.95] {
+        let mut a = base.clone();
+        a.dd.sets[i] *= fac;
+        if base.dd.increment_model == netmpc_design::model::IncrementModel::Global {
+            // Global radii scale with sqrt(P): always caught by the radii or a tight set.
+            assert_fails(
+                &a,
+                &format!("{tag}: dd P_{i} scaled by {fac}"),
+                &["dd.", "cond2"],
+            );
+        } else {
+            assert_fails_or_margins_differ(&a, &format!("{tag}: dd P_{i} scaled by {fac}"));
+        }
+        let ni = base.iod.sets.len() - 1;
+        let k = (ni / 2).max(1);
+        let mut a = base.clone();
+        a.iod.sets[k] *= fac;
+        assert_fails_or_margins_differ(&a, &format!("{tag}: iod P_{k} scaled by {fac}"));
+    }
+    // Terminal gain entry.
+    let mut a = base.clone();
+    let g = a.dd.gain[(0, 0)];
+    a.dd.gain[(0, 0)] = g + 1e-3 * (1.0 + g.abs());
+    assert_fails(
+        &a,
+        &format!("{tag}: dd gain perturbed"),
+        &["dd.terminal.gain"],
+    );
+    // A radius set to 0 (the family charges a delay, so every radius is positive).
+    let mut a = base.clone();
+    let j = 0;
+    a.dd.radii[0][j] = 0.0;
+    assert_fails(
+        &a,
+        &format!("{tag}: dd radius zeroed"),
+        &["dd.radii.step1", "dd.delay_robust"],
+    );
+    // Two sets swapped.
+    let mut a = base.clone();
+    a.dd.sets.swap(1, nd);
+    assert_fails(
+        &a,
+        &format!("{tag}: dd sets 1 and {nd} swapped"),
+        &["dd.seq"],
+    );
+    // t_sup index too small.
+    if base.t_sup.index > 0 {
+        let mut a = base.clone();
+        a.t_sup.index -= 1;
+        assert_fails(&a, &format!("{tag}: t_sup too small"), &["cond22.tsup"]);
+    }
+    // tau_max breaking (24).
+    let mut a = base.clone();
+    a.tau_max = a.model.network.mati / 2 + 1;
+    assert_fails(&a, &format!("{tag}: tau_max breaks (24)"), &["cond24"]);
+}
+
+#[test]
+fn tampered_analytic_design_fails() {
+    tamper_suite(&analytic_design(4), "analytic");
+}
+
+#[test]
+fn analytic_specific_tampering_fails() {
+    let base = analytic_design(4);
+    // A sequence gain entry: the step and the input rows break.
+    let mut a = base.clone();
+    a.dd.gains[2][(0, 1)] = 3.0;
+    assert_fails(
+        &a,
+        "dd K_2 perturbed",
+        &["dd.seq.step2", "dd.seq.input.set2"],
+    );
+    // A free-model radius zeroed.
+    let mut a = base.clone();
+    a.iod.radii[1][1] = 0.0;
+    assert_fails(&a, "iod radius zeroed", &["iod.radii.step2"]);
+    // The terminal certificate: Pb scaled breaks lk_p consistency and the LMI's T_0.
+    let mut a = base.clone();
+    if let netmpc_design::artifact::TerminalCertificate::DescriptorLk { pb, .. } =
+        &mut a.dd.terminal.certificate
+    {
+        *pb *= 3.0;
+    }
+    assert_fails(&a, "Pb scaled", &["dd.terminal"]);
+    // Increment shape too small for the operating region.
+    let mut a = base.clone();
+    a.dd.increment_shape = Some(netmpc_design::matrix::Mat::identity(2, 2) * 100.0);
+    assert_fails(&a, "D too small", &["dd.increment.contains"]);
+}
+
+#[test]
+fn tampered_fixtures_fail() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/designs");
+    let mut seen = 0;
+    for name in ["robot.json", "textbook.json"] {
+        let p = dir.join(name);
+        if !p.exists() {
+            eprintln!("fixture {} not present yet: skipped", p.display());
+            continue;
+        }
+        let a = DesignArtifact::load(&p).expect("fixture loads");
+        tamper_suite(&a, name);
+        seen += 1;
+    }
+    eprintln!("{seen} fixtures tampered");
+}

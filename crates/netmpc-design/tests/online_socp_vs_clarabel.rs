@@ -1,0 +1,233 @@
+//! The online SOCP of `netmpc-core` (paper (25)-(27)) against Clarabel's conic solve of the
+//! same problem (`to_core::socp_reference`), on random states drawn from designs: states
+//! in `T_i \ T_{i-1}` of random sets of both families, 10 % of them within 1e-9 of the
+//! boundary of `T_i`, targets `T_{i-1}`, and all three tightening variants.
+//!
+//! Checks: the objective `J = s^2` agrees within 1e-6 relative (objectives, not `u`: the
+//! optimum is flat, DEPENDENCY-NOTES); the core's `u` satisfies (27) and `u in U` within
+//! 1e-9 (f64), evaluated independently with nalgebra; every returned `u` is in U; the
+//! fallback is used only where the core says so. f32 is checked on the same instances with
+//! looser bounds.
+#[path = "support/synthetic_design.rs"]
+mod synthetic_design;
+
+use netmpc_design::artifact::{DesignArtifact, FamilyId};
+use netmpc_design::model::InputSet;
+use netmpc_design::to_core::sampling::{draw_instances, Instance};
+use netmpc_design::to_core::socp_reference::ReferenceSocp;
+use netmpc_design::to_core::{load_core, CoreLoadError};
+use netmpc_core::design::{DefaultDesign, Family};
+use netmpc_core::lookup::{find_set, find_set_linear, Membership};
+use netmpc_core::socp::{OnlineProblem, OnlineSolver, SocpStatus, Tightening};
+use std::path::PathBuf;
+
+fn fixture(name: &str) -> Option<DesignArtifact> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/designs")
+        .join(name);
+    if !p.exists() {
+        eprintln!("fixture {} not present: skipped", p.display());
+        return None;
+    }
+    Some(DesignArtifact::load(&p).expect("fixture parses"))
+}
+
+fn fam(f: FamilyId) -> Family {
+    match f {
+        FamilyId::Dd => Family::Dd,
+        FamilyId::Iod => Family::Iod,
+    }
+}
+
+/// Independent evaluation: `(max_j ||L_k'(Phi_j x + G_j u)||, max_j (||.|| - c_j), ratio in U)`.
+fn independent_check(
+    a: &DesignArtifact,
+    f: FamilyId,
+    k: usize,
+    scale: Option<f64>,
+    x: &[f64],
+    u: &[f64],
+) -> (f64, f64, f64) {
+    let fr = a.family(f);
+    let p = &fr.sets[k];
+    let xv = nalgebra::DVector::from_column_slice(x);
+    let uv = nalgebra::DVector::from_column_slice(u);
+    let mut smax: f64 = 0.0;
+    let mut viol = f64::NEG_INFINITY;
+    for (j, v) in a.model.vertices.iter().enumerate() {
+        let y = &v.phi * &xv + &v.g * &uv;
+        let nrm = (y.transpose() * p * &y)[(0, 0)].max(0.0).sqrt();
+        smax = smax.max(nrm);
+        if let Some(sc) = scale {
+            viol = viol.max(nrm - (1.0 - fr.radii[k][j] * sc));
+        }
+    }
+    (smax, viol, a.model.input.ratio(u))
+}
+
+#[derive(Default, Debug)]
+struct Tally {
+    compared: usize,
+    core_fallback: usize,
+    ref_failed: usize,
+    max_rel_gap: f64,
+    max_violation: f64,
+    f32_max_rel_gap: f64,
+    f32_fallback: usize,
+}
+
+/// Run `count` instances of design `a` with seed `seed`; asserts per instance.
+fn run_design(a: &DesignArtifact, count: usize, seed: u64, expect_all_solved: bool) -> Tally {
+    let d64: Box<DefaultDesign<f64>> = load_core(a).expect("loads into f64 core storage");
+    let d32: Box<DefaultDesign<f32>> = load_core(a).expect("loads into f32 core storage");
+    let mut s64 = OnlineSolver::<f64, 8, 4, 16>::default();
+    let mut s32 = OnlineSolver::<f32, 8, 4, 16>::default();
+    let inst: Vec<Instance> = draw_instances(a, count, 0.1, seed);
+    assert!(inst.len() >= count * 9 / 10, "could not draw enough states");
+    let mut t = Tally::default();
+    for (q, it) in inst.iter().enumerate() {
+        let f = fam(it.family);
+        // lookup: bisection agrees with the linear scan; the state lies in T_i \ T_{i-1}
+        let mem = find_set(&*d64, f, &it.x);
+        assert_eq!(mem, find_set_linear(&*d64, f, &it.x));
+        let Membership::In(i) = mem else {
+            panic!("drawn state outside every set")
+        };
+        assert!(i <= it.set && i >= 1, "lookup {i} for a state drawn in set {}", it.set);
+        let k = i - 1;
+        let (tight, scale) = match q % 5 {
+            0 => (Tightening::Unconstrained, None),
+            1 => {
+                let sc = 0.25 * (q % 7) as f64;
+                (Tightening::AgeScaled(sc), Some(sc))
+            }
+            _ => (Tightening::Design, Some(1.0)),
+        };
+        let prob = OnlineProblem::new(f, k, &it.x).with_tightening(tight);
+        let sol = s64.solve(&*d64, &prob);
+        let (s_ind, viol, ratio) = independent_check(a, it.family, k, scale, &it.x, &sol.u[..2.min(d64.m())]);
+        assert!(ratio <= 1.0 + 1e-12, "u outside U (ratio {ratio})");
+        if sol.status != SocpStatus::Solved {
+            t.core_fallback += 1;
+            assert!(
+                !expect_all_solved || !matches!(tight, Tightening::Design),
+                "instance {q}: status {:?} on a real design with design radii",
+                sol.status
+            );
+            continue;
+        }
+        assert!((s_ind - sol.s).abs() <= 1e-9 * (1.0 + s_ind), "reported s differs from u's");
+        t.max_violation = t.max_violation.max(viol);
+        assert!(viol <= 1e-9, "instance {q}: (27) violated by {viol}");
+        let mut r = ReferenceSocp::new(a, it.family, k, scale, &it.x).expect("reference builds");
+        let rs = r.solve_at(&it.x);
+        if !matches!(rs.status, clarabel::solver::SolverStatus::Solved) {
+            if t.ref_failed < 3 {
+                eprintln!("Clarabel: {:?} on instance {q}", rs.status);
+            }
+            t.ref_failed += 1;
+            continue;
+        }
+        let (j_core, j_ref) = (sol.s * sol.s, rs.s * rs.s);
+        let rel = (j_core - j_ref).abs() / j_ref.max(1e-12);
+        t.max_rel_gap = t.max_rel_gap.max(rel);
+        assert!(
+            rel <= 1e-6,
+            "instance {q} (family {:?}, k {k}, {tight:?}): J core {j_core:e} vs Clarabel {j_ref:e} (rel {rel:e})",
+            it.family
+        );
+        t.compared += 1;
+        // f32 on the same instance
+        let x32: Vec<f32> = it.x.iter().map(|v| *v as f32).collect();
+        let tight32 = match tight {
+            Tightening::Design => Tightening::Design,
+            Tightening::AgeScaled(s) => Tightening::AgeScaled(s as f32),
+            Tightening::Unconstrained => Tightening::Unconstrained,
+        };
+        let p32 = OnlineProblem::new(f, k, &x32).with_tightening(tight32);
+        let s32sol = s32.solve(&*d32, &p32);
+        let u32v: Vec<f64> = s32sol.u[..d64.m()].iter().map(|v| *v as f64).collect();
+        let (s32_ind, viol32, ratio32) = independent_check(a, it.family, k, scale, &it.x, &u32v);
+        assert!(ratio32 <= 1.0 + 1e-6, "f32 u outside U (ratio {ratio32})");
+        if s32sol.status == SocpStatus::Solved {
+            assert!(viol32 <= 1e-5, "f32 instance {q}: (27) violated by {viol32}");
+            let rel32 = (s32_ind * s32_ind - j_ref).abs() / j_ref.max(1e-6);
+            t.f32_max_rel_gap = t.f32_max_rel_gap.max(rel32);
+            assert!(rel32 <= 1e-3, "f32 instance {q}: rel gap {rel32:e}");
+        } else {
+            if t.f32_fallback < 5 {
+                eprintln!("f32 {:?} after {} its, {tight:?}, J_ref {j_ref:e}, slack {:e}", s32sol.status, s32sol.iterations, s32sol.min_slack);
+            }
+            t.f32_fallback += 1;
+        }
+    }
+    t
+}
+
+#[test]
+fn synthetic_box_design_matches_clarabel() {
+    let a = synthetic_design::synthetic_artifact(7, false);
+    let t = run_design(&a, 3000, 1, false);
+    eprintln!("synthetic box: {t:?}");
+    assert!(t.compared >= 2700, "{t:?}");
+    assert!(t.f32_fallback <= 30, "{t:?}");
+}
+
+#[test]
+fn synthetic_ball_design_matches_clarabel() {
+    let a = synthetic_design::synthetic_artifact(11, true);
+    assert!(matches!(a.model.input, InputSet::Ball { .. }));
+    let t = run_design(&a, 1500, 2, false);
+    eprintln!("synthetic ball: {t:?}");
+    assert!(t.compared >= 1350, "{t:?}");
+    assert!(t.f32_fallback <= 15, "{t:?}");
+}
+
+#[test]
+fn robot_fixture_matches_clarabel() {
+    let Some(a) = fixture("robot.json") else {
+        return;
+    };
+    let t = run_design(&a, 7000, 3, true);
+    eprintln!("robot fixture: {t:?}");
+    assert!(t.compared >= 6000, "{t:?}");
+}
+
+#[test]
+fn textbook_fixture_matches_clarabel() {
+    let Some(a) = fixture("textbook.json") else {
+        return;
+    };
+    let t = run_design(&a, 4000, 4, true);
+    eprintln!("textbook fixture: {t:?}");
+    assert!(t.compared >= 3400, "{t:?}");
+}
+
+#[test]
+fn loader_reports_capacity_and_pd_errors() {
+    let a = synthetic_design::synthetic_artifact(7, false);
+    // 51 sets do not fit a capacity of 32
+    let e = load_core::<f64, 8, 4, 16, 32>(&a).unwrap_err();
+    assert_eq!(
+        e,
+        CoreLoadError::Capacity {
+            dim: "sets per family N+1",
+            value: 51,
+            limit: 32
+        }
+    );
+    let e = load_core::<f64, 4, 4, 16, 64>(&a).unwrap_err();
+    assert!(matches!(e, CoreLoadError::Capacity { dim: "states n", value: 5, limit: 4 }), "{e}");
+    // a non-PD set is named
+    let mut b = a.clone();
+    b.iod.sets[3][(2, 2)] = -1.0;
+    let e = load_core::<f64, 8, 4, 16, 64>(&b).unwrap_err();
+    assert!(matches!(e, CoreLoadError::NotPositiveDefinite { family: "iod", index: 3, .. }), "{e}");
+    // f32 overflow is reported, f64 accepts it
+    let mut c = a.clone();
+    c.dd.gains[5][(0, 0)] = 1e300;
+    assert!(load_core::<f64, 8, 4, 16, 64>(&c).is_ok());
+    let e = load_core::<f32, 8, 4, 16, 64>(&c).unwrap_err();
+    assert!(matches!(e, CoreLoadError::Overflow { .. }), "{e}");
+    assert!(e.to_string().contains("dd.gains[5]"), "{e}");
+}

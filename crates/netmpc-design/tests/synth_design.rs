@@ -1,0 +1,76 @@
+//! End-to-end design of the textbook plant (examples/textbook/double_integrator.toml)
+//! with a small N: nesting, input admissibility, and infeasible cases naming the step.
+use netmpc_design::matrix::Mat;
+use netmpc_design::model::Model;
+use netmpc_design::model_file::load_model;
+use netmpc_design::synth::{design, DesignError, DesignSettings};
+use std::path::PathBuf;
+
+fn textbook(n: usize) -> Model {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/textbook/double_integrator.toml");
+    let mut m = load_model(&p).expect("textbook model loads");
+    m.options.horizon = n;
+    m
+}
+
+fn settings() -> DesignSettings {
+    DesignSettings::default().certify(false)
+}
+
+#[test]
+fn textbook_designs_nested_and_admissible() {
+    let m = textbook(4);
+    let out = design(&m, &settings(), &|_| {}).expect("textbook design succeeds");
+    let a = &out.artifact;
+    a.check_structure().unwrap();
+    for f in [&a.dd, &a.iod] {
+        assert_eq!(f.sets.len(), 5);
+        for i in 0..f.sets.len() {
+            let w = f.sets[i].clone().try_inverse().unwrap();
+            if i > 0 {
+                // Nested: P_{i-1} - P_i >= 0 (E_{i-1} inside E_i).
+                let d = &f.sets[i - 1] - &f.sets[i];
+                let e = ((&d + d.transpose()) * 0.5).symmetric_eigenvalues().min();
+                assert!(e > -1e-7 * f.sets[i - 1].norm(), "set {i} not nested: {e}");
+            }
+            // K_i E_i inside the ball U: ||K_i W_i K_i'|| <= r^2.
+            let kwk: Mat = &f.gains[i] * &w * f.gains[i].transpose();
+            let r = 1.0; // u_radius of the example
+            assert!(kwk.symmetric_eigenvalues().max() <= r * r * (1.0 + 1e-5), "set {i}: {kwk}");
+        }
+    }
+    assert!(out.summary.families.iter().all(|f| f.n_reached == 4));
+}
+
+#[test]
+fn exact_budget_too_large_names_step_and_largest() {
+    let mut m = textbook(2);
+    m.options.dd.delay_budget = Some(500);
+    match design(&m, &settings(), &|_| {}) {
+        Err(DesignError::Step { step, reason, largest }) => {
+            assert!(step.starts_with("dd sequence step"), "{step}");
+            assert!(reason.contains("h_d = 500"), "{reason}");
+            assert!(largest.is_some_and(|h| h < 500));
+        }
+        other => panic!("expected a step error, got {other:?}"),
+    }
+}
+
+#[test]
+fn impossible_network_is_a_model_error() {
+    let mut m = textbook(2);
+    m.network.tau_c_max = 5; // 2 * 5 > mati = 8: (23)-(24) cannot both hold
+    m.network.tau_max = None;
+    assert!(matches!(design(&m, &settings(), &|_| {}), Err(DesignError::Model(_))));
+}
+
+/// The full robot design (slow: belongs to the benchmark; run with `--ignored`).
+#[test]
+#[ignore]
+fn robot_full_design() {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/robot/robot.toml");
+    let m = load_model(&p).unwrap();
+    let out = design(&m, &DesignSettings::default(), &|_| {}).unwrap();
+    assert_eq!(out.artifact.dd.sets.len(), 51);
+    assert_eq!(out.artifact.iod.sets.len(), 51);
+}

@@ -1,0 +1,221 @@
+//! The controller node: the clock-sync client, then the scheme's controller role once
+//! per sample at phase [`CONTROLLER_PHASE`].
+use super::log::{ControllerRow, RowWriter};
+use super::CONTROLLER_PHASE;
+use crate::clock::{NodeClock, SyncClient, SyncEstimate, TimeBase};
+use crate::udp::{SharedAuth, UdpTransport};
+use crate::Counters;
+use netmpc_sim::roles::{ControllerRole, Transport};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Controller node settings.
+#[derive(Clone, Debug)]
+pub struct ControllerNodeConfig {
+    /// Answered rounds wanted from the clock-sync exchange (default 8).
+    pub sync_rounds: u32,
+    /// Wall ns between two sync requests (default 20 ms).
+    pub sync_interval_ns: i64,
+    /// Stop after this many wall ns (`None`: until a stop request).
+    pub duration_ns: Option<i64>,
+    /// Stop at this tick (e.g. the scenario's last sample).
+    pub last_tick: Option<u64>,
+    /// Where to append the per-sample log.
+    pub log: Option<PathBuf>,
+}
+
+impl Default for ControllerNodeConfig {
+    fn default() -> Self {
+        ControllerNodeConfig {
+            sync_rounds: 8,
+            sync_interval_ns: 20_000_000,
+            duration_ns: None,
+            last_tick: None,
+            log: None,
+        }
+    }
+}
+
+/// What a controller run returns.
+#[derive(Debug)]
+pub struct ControllerRun {
+    pub rows: Vec<ControllerRow>,
+    pub counters: Counters,
+    pub sync: Option<SyncEstimate>,
+}
+
+/// The controller node.
+pub struct ControllerNode {
+    pub io: UdpTransport,
+    pub controller: Box<dyn ControllerRole>,
+    pub cfg: ControllerNodeConfig,
+    pub sync_auth: SharedAuth,
+    clock: NodeClock,
+}
+
+impl ControllerNode {
+    pub fn new(
+        io: UdpTransport,
+        controller: Box<dyn ControllerRole>,
+        cfg: ControllerNodeConfig,
+        sync_auth: SharedAuth,
+    ) -> Self {
+        ControllerNode {
+            io,
+            controller,
+            cfg,
+            sync_auth,
+            clock: NodeClock::new(),
+        }
+    }
+
+    /// The NTP-like exchange with the plant (the time master). Retries until enough
+    /// rounds are answered, the deadline passes or a stop is requested.
+    pub fn sync(
+        &mut self,
+        deadline_ns: i64,
+        stop: &dyn Fn() -> bool,
+    ) -> Option<(SyncEstimate, TimeBase)> {
+        let clock = self.clock;
+        let mut client = SyncClient::new();
+        let auth = self.sync_auth.clone();
+        // Codec datagrams arriving before the time base is known are filtered at tick -1
+        // (nothing is future) and discarded below.
+        let dummy = TimeBase {
+            epoch_ns: i64::MAX / 4,
+            tick_ns: 1,
+        };
+        let mut buf = Vec::with_capacity(80);
+        while (client.answered() as u32) < self.cfg.sync_rounds {
+            let now = clock.now_ns();
+            if now >= deadline_ns || stop() {
+                break;
+            }
+            client.request(auth.as_ref(), clock.now_ns(), &mut buf);
+            self.io.send_raw(&buf);
+            let until = (now + self.cfg.sync_interval_ns).min(deadline_ns);
+            let a2 = auth.clone();
+            let c = &mut client;
+            self.io.poll_until(
+                &clock,
+                &dummy,
+                until,
+                &mut |d, t4, io: &mut UdpTransport| {
+                    if let Err(e) = c.on_response(a2.as_ref(), d, t4) {
+                        io.counters.reject(e.reason());
+                    }
+                },
+                stop,
+            );
+        }
+        let mut junk = Vec::new();
+        self.io.recv(0, &mut junk);
+        self.io.clear_accepted();
+        client.estimate()
+    }
+
+    /// Sync, then run until the duration, the last tick or a stop request.
+    pub fn run(&mut self, stop: &dyn Fn() -> bool) -> std::io::Result<ControllerRun> {
+        let clock = self.clock;
+        let start = clock.now_ns();
+        let end = self
+            .cfg
+            .duration_ns
+            .map(|d| start + d)
+            .unwrap_or(i64::MAX);
+        let mut counters_extra = Counters::default();
+        let mut rows = Vec::new();
+        let Some((est, base)) = self.sync(end, stop) else {
+            let mut counters = self.io.counters.clone();
+            counters.add("sync_failed", 1);
+            return Ok(ControllerRun {
+                rows,
+                counters,
+                sync: None,
+            });
+        };
+        let mut log = match &self.cfg.log {
+            Some(p) => Some(RowWriter::append(p, 50)?),
+            None => None,
+        };
+        // Late-sync fences: a restarted controller does not answer samples it missed.
+        let first = (base.tick_at(clock.now_ns()) + 1).max(0) as u64;
+        let mut on_sync = |d: &[u8], _t: i64, io: &mut UdpTransport| {
+            // Stray sync responses after the exchange: unknown sequence.
+            let _ = d;
+            io.counters.reject("replay");
+        };
+        let mut arrived: Vec<Vec<u8>> = Vec::new();
+        let mut out = Vec::with_capacity(128);
+        let mut newest_meas: Option<u64> = None;
+        let mut t = first;
+        loop {
+            if self.cfg.last_tick.is_some_and(|l| t > l) {
+                break;
+            }
+            let due = base.at(t, CONTROLLER_PHASE);
+            if due >= end {
+                break;
+            }
+            self.io.poll_until(&clock, &base, due, &mut on_sync, stop);
+            if stop() {
+                break;
+            }
+            // If the node fell behind by more than a tick, skip to the current one.
+            let now_tick = base.tick_at(clock.now_ns());
+            if now_tick > t as i64 + 1 {
+                counters_extra.add("skipped_ticks", now_tick as u64 - t - 1);
+                t = now_tick as u64 - 1;
+            }
+            arrived.clear();
+            self.io.recv(t, &mut arrived);
+            for a in &self.io.accepted {
+                newest_meas = Some(newest_meas.map_or(a.stamp, |o| o.max(a.stamp)));
+            }
+            self.io.clear_accepted();
+            out.clear();
+            let t0 = Instant::now();
+            let rep = self.controller.step(t, &arrived, &mut out);
+            let step_ns = t0.elapsed().as_nanos() as u64;
+            let tx_bits = 8 * out.len() as u64;
+            if !out.is_empty() {
+                self.io.send(t, &out);
+            }
+            let row = ControllerRow {
+                t,
+                tau_sc: newest_meas.map_or(-1, |s| t as i64 - s as i64),
+                branch: rep.branch.to_string(),
+                family: rep.family.map(str::to_string),
+                index: rep.index,
+                certified: rep.certified,
+                solve_ns: rep.solve_ns,
+                step_ns,
+                infeasible: rep.infeasible,
+                tx_bits,
+                rejected: rep
+                    .rejected
+                    .iter()
+                    .map(|(r, k)| (r.to_string(), *k))
+                    .collect(),
+            };
+            if let Some(l) = log.as_mut() {
+                l.write(&row)?;
+            }
+            rows.push(row);
+            t += 1;
+        }
+        if let Some(l) = log.as_mut() {
+            l.flush()?;
+        }
+        let mut counters = self.io.counters.clone();
+        for (k, v) in counters_extra.extra {
+            counters.add(&k, v);
+        }
+        counters.add("steps", rows.len() as u64);
+        Ok(ControllerRun {
+            rows,
+            counters,
+            sync: Some(est),
+        })
+    }
+}

@@ -1,0 +1,42 @@
+//! How a node or relay announces that it is up: one JSON line on stdout
+//! (`{"ready":"<role>","addr":"127.0.0.1:PORT","pid":N}`) and, when asked, the same
+//! object written atomically to a ready file (write to `<file>.tmp`, then rename), which
+//! `netmpc run` polls to build `nodes.json`.
+use std::io::Write;
+use std::net::SocketAddr;
+use std::path::Path;
+
+/// Announce `role` listening on `addr`, with extra fields.
+pub fn announce(
+    role: &str,
+    addr: SocketAddr,
+    extra: serde_json::Value,
+    ready_file: Option<&Path>,
+) -> std::io::Result<()> {
+    let mut v = serde_json::json!({
+        "ready": role,
+        "addr": addr.to_string(),
+        "pid": std::process::id(),
+    });
+    if let (Some(o), serde_json::Value::Object(e)) = (v.as_object_mut(), extra) {
+        o.extend(e);
+    }
+    let line = v.to_string();
+    {
+        let mut out = std::io::stdout().lock();
+        writeln!(out, "{line}")?;
+        out.flush()?;
+    }
+    if let Some(p) = ready_file {
+        write_atomic(p, line.as_bytes())?;
+    }
+    Ok(())
+}
+
+/// Write a file atomically (temporary file + rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(&tmp, path)
+}

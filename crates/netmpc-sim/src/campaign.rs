@@ -1,0 +1,372 @@
+//! Monte-Carlo campaigns: `K` seeded runs of one scenario, in parallel (rayon).
+//!
+//! - The seed of run `r` is [`run_seed`]`(S, r)`, a hash of the base seed `S` and `r`;
+//!   any run can be replayed alone with `netmpc simulate DESIGN --scenario S.toml --seed
+//!   <seed>`.
+//! - Sharding: shard `i/n` runs the runs `r` with `r % n == i`. Only shard 0 writes the
+//!   header of `runs.csv`, so the shards' `runs.csv` files merge by plain concatenation in
+//!   shard order (`cat s0/runs.csv s1/runs.csv ... > runs.csv`); the aggregates of the
+//!   merged file are recomputed by `netmpc campaign --merge runs.csv --out DIR`
+//!   ([`parse_runs_csv`] + [`aggregate`]).
+use crate::ncs_roles::NcsOptions;
+use crate::output::Summary;
+use crate::run::{run_ncs, splitmix64, RunError};
+use crate::scenario::Scenario;
+use netmpc_design::artifact::DesignArtifact;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Seed of run `r` of a campaign with base seed `base`.
+pub fn run_seed(base: u64, r: u64) -> u64 {
+    splitmix64(splitmix64(base) ^ r.wrapping_mul(0xD1B5_4A32_D192_ED03))
+}
+
+/// One row of `runs.csv`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunRow {
+    pub run: u64,
+    pub seed: u64,
+    pub steps: u64,
+    pub input_violations: u64,
+    pub max_input_ratio: f64,
+    pub escapes: u64,
+    pub uncertified_steps: u64,
+    pub data_loss_steps: u64,
+    pub feedback_loss_steps: u64,
+    pub infeasible_steps: u64,
+    pub iae: f64,
+    pub ise: f64,
+    pub final_index: i64,
+    pub final_family: String,
+    /// -1 when the run did not settle.
+    pub settling_time: f64,
+    pub max_state_norm: f64,
+    pub controller_step_ns_p50: u64,
+    pub controller_step_ns_p99: u64,
+    pub controller_step_ns_max: u64,
+    pub bits_per_step: f64,
+    /// -1 when not applicable (polytopic plant).
+    pub pldi_validity_violations: i64,
+    /// `input_violations > 0 || escapes > 0`.
+    pub failed: bool,
+}
+
+/// Column names of `runs.csv`, in order.
+pub const RUNS_COLUMNS: [&str; 22] = [
+    "run",
+    "seed",
+    "steps",
+    "input_violations",
+    "max_input_ratio",
+    "escapes",
+    "uncertified_steps",
+    "data_loss_steps",
+    "feedback_loss_steps",
+    "infeasible_steps",
+    "iae",
+    "ise",
+    "final_index",
+    "final_family",
+    "settling_time",
+    "max_state_norm",
+    "controller_step_ns_p50",
+    "controller_step_ns_p99",
+    "controller_step_ns_max",
+    "bits_per_step",
+    "pldi_validity_violations",
+    "failed",
+];
+
+impl RunRow {
+    pub fn new(run: u64, s: &Summary) -> Self {
+        Self {
+            run,
+            seed: s.seed,
+            steps: s.steps,
+            input_violations: s.input_violations,
+            max_input_ratio: s.max_input_ratio,
+            escapes: s.escapes,
+            uncertified_steps: s.uncertified_steps,
+            data_loss_steps: s.data_loss_steps,
+            feedback_loss_steps: s.feedback_loss_steps,
+            infeasible_steps: s.infeasible_steps,
+            iae: s.iae,
+            ise: s.ise,
+            final_index: s.final_index,
+            final_family: s.final_family.clone(),
+            settling_time: s.settling_time.unwrap_or(-1.0),
+            max_state_norm: s.max_state_norm,
+            controller_step_ns_p50: s.controller_step_ns.p50,
+            controller_step_ns_p99: s.controller_step_ns.p99,
+            controller_step_ns_max: s.controller_step_ns.max,
+            bits_per_step: s.bits_per_step,
+            pldi_validity_violations: s.pldi_validity_violations.map_or(-1, |v| v as i64),
+            failed: s.failed(),
+        }
+    }
+
+    /// The CSV line (no newline).
+    pub fn csv(&self) -> String {
+        format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            self.run,
+            self.seed,
+            self.steps,
+            self.input_violations,
+            self.max_input_ratio,
+            self.escapes,
+            self.uncertified_steps,
+            self.data_loss_steps,
+            self.feedback_loss_steps,
+            self.infeasible_steps,
+            self.iae,
+            self.ise,
+            self.final_index,
+            self.final_family,
+            self.settling_time,
+            self.max_state_norm,
+            self.controller_step_ns_p50,
+            self.controller_step_ns_p99,
+            self.controller_step_ns_max,
+            self.bits_per_step,
+            self.pldi_validity_violations,
+            self.failed as u8
+        )
+    }
+}
+
+/// The `runs.csv` header line.
+pub fn runs_header() -> String {
+    RUNS_COLUMNS.join(",")
+}
+
+/// Parse a (possibly concatenated) `runs.csv`: header lines may repeat and are skipped.
+pub fn parse_runs_csv(text: &str, file: &str) -> Result<Vec<RunRow>, String> {
+    let mut rows = Vec::new();
+    let header = runs_header();
+    for (no, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line == header {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != RUNS_COLUMNS.len() {
+            return Err(format!(
+                "{file}:{}: {} fields, expected {}",
+                no + 1,
+                f.len(),
+                RUNS_COLUMNS.len()
+            ));
+        }
+        let bad = |k: usize| format!("{file}:{}: column `{}`: `{}` is not valid", no + 1, RUNS_COLUMNS[k], f[k]);
+        macro_rules! p {
+            ($k:expr) => {
+                f[$k].parse().map_err(|_| bad($k))?
+            };
+        }
+        rows.push(RunRow {
+            run: p!(0),
+            seed: p!(1),
+            steps: p!(2),
+            input_violations: p!(3),
+            max_input_ratio: p!(4),
+            escapes: p!(5),
+            uncertified_steps: p!(6),
+            data_loss_steps: p!(7),
+            feedback_loss_steps: p!(8),
+            infeasible_steps: p!(9),
+            iae: p!(10),
+            ise: p!(11),
+            final_index: p!(12),
+            final_family: f[13].to_string(),
+            settling_time: p!(14),
+            max_state_norm: p!(15),
+            controller_step_ns_p50: p!(16),
+            controller_step_ns_p99: p!(17),
+            controller_step_ns_max: p!(18),
+            bits_per_step: p!(19),
+            pldi_validity_violations: p!(20),
+            failed: match f[21] {
+                "1" => true,
+                "0" => false,
+                _ => return Err(bad(21)),
+            },
+        });
+    }
+    Ok(rows)
+}
+
+/// A worst case: the value and the seed of the run that reached it.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Worst<T> {
+    pub value: T,
+    pub seed: u64,
+}
+
+/// `campaign.json`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Aggregate {
+    pub runs: u64,
+    pub steps: u64,
+    /// Sums over all runs.
+    pub input_violations: u64,
+    pub escapes: u64,
+    pub uncertified_steps: u64,
+    pub data_loss_steps: u64,
+    pub feedback_loss_steps: u64,
+    pub infeasible_steps: u64,
+    /// Sum over robot runs (absent for polytopic plants).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub pldi_validity_violations: Option<u64>,
+    /// Runs with at least one input violation or escape.
+    pub failed_runs: u64,
+    pub runs_with_uncertified_steps: u64,
+    pub runs_with_data_loss: u64,
+    pub runs_settled: u64,
+    pub mean_iae: f64,
+    pub mean_ise: f64,
+    pub worst_max_input_ratio: Worst<f64>,
+    pub worst_escapes: Worst<u64>,
+    pub worst_uncertified_steps: Worst<u64>,
+    pub worst_iae: Worst<f64>,
+    pub worst_max_state_norm: Worst<f64>,
+    pub worst_controller_step_ns: Worst<u64>,
+    /// Largest per-run p99 of the controller step.
+    pub max_controller_step_ns_p99: u64,
+    pub mean_bits_per_step: f64,
+    /// Seed of every failing run (replay with `netmpc simulate --seed`).
+    pub failing_seeds: Vec<u64>,
+}
+
+/// Aggregate rows (order-independent except for the order of `failing_seeds`, which
+/// follows the rows).
+pub fn aggregate(rows: &[RunRow]) -> Aggregate {
+    let mut a = Aggregate {
+        runs: rows.len() as u64,
+        ..Default::default()
+    };
+    let mut first = true;
+    for r in rows {
+        a.steps += r.steps;
+        a.input_violations += r.input_violations;
+        a.escapes += r.escapes;
+        a.uncertified_steps += r.uncertified_steps;
+        a.data_loss_steps += r.data_loss_steps;
+        a.feedback_loss_steps += r.feedback_loss_steps;
+        a.infeasible_steps += r.infeasible_steps;
+        if r.pldi_validity_violations >= 0 {
+            *a.pldi_validity_violations.get_or_insert(0) += r.pldi_validity_violations as u64;
+        }
+        a.failed_runs += r.failed as u64;
+        a.runs_with_uncertified_steps += (r.uncertified_steps > 0) as u64;
+        a.runs_with_data_loss += (r.data_loss_steps > 0) as u64;
+        a.runs_settled += (r.settling_time >= 0.0) as u64;
+        a.mean_iae += r.iae;
+        a.mean_ise += r.ise;
+        a.mean_bits_per_step += r.bits_per_step;
+        a.max_controller_step_ns_p99 = a.max_controller_step_ns_p99.max(r.controller_step_ns_p99);
+        macro_rules! worst {
+            ($f:ident, $v:expr) => {
+                if first || $v > a.$f.value {
+                    a.$f = Worst { value: $v, seed: r.seed };
+                }
+            };
+        }
+        worst!(worst_max_input_ratio, r.max_input_ratio);
+        worst!(worst_escapes, r.escapes);
+        worst!(worst_uncertified_steps, r.uncertified_steps);
+        worst!(worst_iae, r.iae);
+        worst!(worst_max_state_norm, r.max_state_norm);
+        worst!(worst_controller_step_ns, r.controller_step_ns_max);
+        first = false;
+        if r.failed {
+            a.failing_seeds.push(r.seed);
+        }
+    }
+    if !rows.is_empty() {
+        let k = rows.len() as f64;
+        a.mean_iae /= k;
+        a.mean_ise /= k;
+        a.mean_bits_per_step /= k;
+    }
+    a
+}
+
+/// The runs of shard `index/count` among `runs`.
+pub fn shard_runs(runs: u64, index: u64, count: u64) -> Vec<u64> {
+    (0..runs).filter(|r| r % count.max(1) == index).collect()
+}
+
+/// Run the given run indices in parallel; `progress` is called after each run. The
+/// first run is executed alone first so that a bad setup fails fast with one error.
+/// Results are returned in run order.
+pub fn run_campaign(
+    a: &DesignArtifact,
+    sc: &Scenario,
+    base_seed: u64,
+    runs: &[u64],
+    opts: NcsOptions,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<RunRow>, RunError> {
+    let Some((&r0, rest)) = runs.split_first() else {
+        return Ok(Vec::new());
+    };
+    let one = |r: u64| -> Result<RunRow, RunError> {
+        let out = run_ncs(a, sc, run_seed(base_seed, r), opts, None)?;
+        progress();
+        Ok(RunRow::new(r, &out.summary))
+    };
+    let first = one(r0)?;
+    let mut rows: Vec<RunRow> = rest.par_iter().map(|&r| one(r)).collect::<Result<_, _>>()?;
+    rows.insert(0, first);
+    Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeds_are_distinct_and_deterministic() {
+        let s: std::collections::BTreeSet<u64> = (0..10_000).map(|r| run_seed(7, r)).collect();
+        assert_eq!(s.len(), 10_000);
+        assert_eq!(run_seed(7, 3), run_seed(7, 3));
+        assert_ne!(run_seed(7, 3), run_seed(8, 3));
+    }
+
+    #[test]
+    fn shards_partition_the_runs() {
+        let mut all: Vec<u64> = (0..3).flat_map(|i| shard_runs(10, i, 3)).collect();
+        all.sort();
+        assert_eq!(all, (0..10).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn csv_round_trip_and_concatenation() {
+        let mut s = Summary {
+            seed: 99,
+            steps: 10,
+            escapes: 2,
+            max_input_ratio: 0.5,
+            final_family: "dd".into(),
+            settling_time: Some(0.3),
+            pldi_validity_violations: Some(1),
+            ..Default::default()
+        };
+        let r0 = RunRow::new(0, &s);
+        s.seed = 100;
+        s.escapes = 0;
+        let r1 = RunRow::new(1, &s);
+        // shard 0 writes the header, shard 1 does not: concatenation is valid.
+        let text = format!("{}\n{}\n{}\n", runs_header(), r0.csv(), r1.csv());
+        let rows = parse_runs_csv(&text, "runs.csv").unwrap();
+        assert_eq!(rows, vec![r0.clone(), r1.clone()]);
+        let a = aggregate(&rows);
+        assert_eq!(a.runs, 2);
+        assert_eq!(a.escapes, 2);
+        assert_eq!(a.failing_seeds, vec![99]);
+        assert_eq!(a.worst_escapes, Worst { value: 2, seed: 99 });
+        assert_eq!(a.pldi_validity_violations, Some(2));
+        assert!(parse_runs_csv("1,2\n", "x").is_err());
+    }
+}

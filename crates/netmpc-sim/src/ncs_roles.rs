@@ -1,0 +1,263 @@
+//! The NCS-MPC scheme as roles: thin wrappers around the `netmpc-core` state machines
+//! ([`Sensor`], [`Controller`], [`Actuator`]) and their packet codec, used unchanged by the
+//! simulator and by the UDP nodes.
+//!
+//! - `precision` selects the core arithmetic (`f64` or `f32`), `wire` the codec scalar
+//!   width (default f32: the paper's 96-bit command payload, `32 + 2*32` for `m = 2`);
+//! - the design is loaded with [`netmpc_design::to_core::load_core`] into the robot
+//!   capacity ([`RobotDesign`]: n = 5, m = 2, l = 16, N + 1 = 51) when it fits, else the
+//!   default capacity ([`DefaultDesign`]: 8, 4, 16, 64);
+//! - the controller's step is timed with [`std::time::Instant`] at every sample
+//!   (`solve_ns` of the report: decode, steps 1.1-1.2 and encode);
+//! - the report carries the paper's branch label ([`Branch::step_label`]), the selected
+//!   family and index, `certified`, and in `rejected` every packet the core did not use
+//!   (`undecodable`, `future`, `bad_dimension`, `superseded`, `duplicates`,
+//!   `older_than_buffer`) plus one `uncertified:<reason>` entry per reason the command is
+//!   not certified (see [`netmpc_core::outcome::Reason`]).
+use crate::engine::Scheme;
+use crate::roles::{
+    ActuatorReport, ActuatorRole, ControllerReport, ControllerRole, SensorRole, Tick,
+};
+use crate::scenario::Precision;
+use netmpc_core::actuator::{Actuator, ActuatorSettings};
+use netmpc_core::auth::NoAuth;
+use netmpc_core::codec::{EncodeOptions, ScalarWidth};
+use netmpc_core::controller::{Controller, ControllerSettings};
+use netmpc_core::design::{CoreDesign, DefaultDesign, Family, Float, RobotDesign};
+use netmpc_core::outcome::Branch;
+use netmpc_core::sensor::Sensor;
+use netmpc_design::artifact::DesignArtifact;
+use netmpc_design::to_core::{load_core, CoreLoadError};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Largest datagram any role writes (header + stamp + 8 f64 + max tag).
+const MAX_DATAGRAM: usize = 160;
+
+/// Options of the NCS-MPC roles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NcsOptions {
+    pub precision: Precision,
+    pub wire: ScalarWidth,
+}
+
+impl Default for NcsOptions {
+    fn default() -> Self {
+        Self {
+            precision: Precision::F64,
+            wire: ScalarWidth::F32,
+        }
+    }
+}
+
+/// Why the NCS-MPC roles could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum NcsError {
+    #[error(transparent)]
+    Load(#[from] CoreLoadError),
+    #[error("the core rejects the design: {0}")]
+    Controller(String),
+    #[error("the core rejects the dimensions: {0}")]
+    Dimension(String),
+}
+
+/// NCS-MPC sensor role (SENSOR SIDE 1.1).
+pub struct NcsSensor<T: Float, const NX: usize> {
+    sensor: Sensor<T, NX>,
+    x: [T; NX],
+    buf: [u8; MAX_DATAGRAM],
+    /// Samples whose state could not be encoded (non-finite, beyond the wire width).
+    pub encode_failures: u64,
+}
+
+impl<T: Float + Send, const NX: usize> SensorRole for NcsSensor<T, NX> {
+    fn measure(&mut self, t: Tick, x: &[f64], out: &mut Vec<u8>) {
+        out.clear();
+        let n = self.sensor.n();
+        for (d, s) in self.x.iter_mut().zip(x).take(n) {
+            *d = T::from(*s).unwrap_or_else(T::nan);
+        }
+        match self
+            .sensor
+            .measure_into(t as u32, &self.x[..n], &NoAuth, &mut self.buf)
+        {
+            Ok(len) => out.extend_from_slice(&self.buf[..len]),
+            Err(_) => self.encode_failures += 1,
+        }
+    }
+}
+
+/// NCS-MPC controller role (CONTROLLER SIDE 1.1-1.3).
+pub struct NcsController<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usize>
+{
+    design: Arc<CoreDesign<T, NX, NU, NV, NS>>,
+    ctl: Controller<T, NX, NU, NV>,
+    buf: [u8; MAX_DATAGRAM],
+}
+
+fn family_str(f: Family) -> &'static str {
+    match f {
+        Family::Dd => "dd",
+        Family::Iod => "iod",
+    }
+}
+
+impl<T: Float + Send + Sync, const NX: usize, const NU: usize, const NV: usize, const NS: usize>
+    ControllerRole for NcsController<T, NX, NU, NV, NS>
+{
+    fn step(&mut self, t: Tick, arrived: &[Vec<u8>], out: &mut Vec<u8>) -> ControllerReport {
+        out.clear();
+        let start = Instant::now();
+        let (o, len) =
+            self.ctl
+                .step_datagrams(&self.design, t as u32, arrived, &NoAuth, &mut self.buf);
+        let solve_ns = start.elapsed().as_nanos() as u64;
+        out.extend_from_slice(&self.buf[..len]);
+        let a = &o.arrivals;
+        let mut rejected: Vec<(&'static str, u32)> = [
+            ("undecodable", a.undecodable),
+            ("future", a.future),
+            ("bad_dimension", a.bad_dimension),
+            ("superseded", a.superseded),
+            ("duplicates", a.duplicates),
+            ("older_than_buffer", a.older_than_buffer),
+        ]
+        .into_iter()
+        .filter(|(_, k)| *k > 0)
+        .collect();
+        for r in o.reasons.iter() {
+            rejected.push((uncertified_key(r.as_str()), 1));
+        }
+        ControllerReport {
+            branch: o.branch.step_label(),
+            family: o.selection.family().map(family_str),
+            index: o.selection.index(),
+            certified: o.certified,
+            solve_ns,
+            infeasible: o.socp.is_some_and(|s| s.status.used_fallback()),
+            rejected,
+        }
+    }
+    fn state_bytes(&self) -> usize {
+        Controller::<T, NX, NU, NV>::state_bytes()
+    }
+}
+
+/// `uncertified:<reason>` as a static string.
+fn uncertified_key(r: &str) -> &'static str {
+    match r {
+        "age_beyond_margin" => "uncertified:age_beyond_margin",
+        "dd_age_beyond_tau_max" => "uncertified:dd_age_beyond_tau_max",
+        "iod_age_at_mati" => "uncertified:iod_age_at_mati",
+        "outside_sets" => "uncertified:outside_sets",
+        "solver_fallback" => "uncertified:solver_fallback",
+        "held_uncertified" => "uncertified:held_uncertified",
+        "no_command" => "uncertified:no_command",
+        "no_tightening_scale" => "uncertified:no_tightening_scale",
+        _ => "uncertified:other",
+    }
+}
+
+/// NCS-MPC actuator role (ACTUATOR SIDE 1.1-1.2, paper (28)).
+pub struct NcsActuator<T: Float, const NU: usize> {
+    act: Actuator<T, NU>,
+    u: [T; NU],
+}
+
+impl<T: Float + Send, const NU: usize> ActuatorRole for NcsActuator<T, NU> {
+    fn step(&mut self, t: Tick, arrived: &[Vec<u8>], u: &mut [f64]) -> ActuatorReport {
+        let m = self.act.m();
+        let o = self
+            .act
+            .step_datagrams(t as u32, arrived, &NoAuth, &mut self.u[..m]);
+        for (d, s) in u.iter_mut().zip(&self.u[..m]) {
+            *d = s.to_f64().unwrap_or(f64::NAN);
+        }
+        let rejected = [
+            ("undecodable", o.undecodable),
+            ("future", o.future),
+            ("bad_dimension", o.bad_dimension),
+            ("superseded", o.superseded),
+            ("duplicates", o.duplicates),
+            ("older_than_stored", o.older_than_stored),
+        ]
+        .into_iter()
+        .filter(|(_, k)| *k > 0)
+        .collect();
+        ActuatorReport {
+            branch: o.branch.step_label(),
+            stamp: o.applied_stamp.map(|s| s as Tick),
+            rejected,
+        }
+    }
+    fn state_bytes(&self) -> usize {
+        Actuator::<T, NU>::state_bytes()
+    }
+}
+
+fn build<T, const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
+    a: &DesignArtifact,
+    wire: ScalarWidth,
+) -> Result<Scheme, NcsError>
+where
+    T: Float + Send + Sync + 'static,
+{
+    let design: Arc<CoreDesign<T, NX, NU, NV, NS>> = Arc::from(load_core::<T, NX, NU, NV, NS>(a)?);
+    let (n, m) = (design.n(), design.m());
+    let settings = ControllerSettings::<T>::default().wire(wire);
+    let ctl = Controller::new(&*design, settings).map_err(|e| NcsError::Controller(e.to_string()))?;
+    let sensor = Sensor::<T, NX>::new(n, EncodeOptions::default().width(wire))
+        .map_err(|e| NcsError::Dimension(format!("sensor: {e:?}")))?;
+    let act = Actuator::<T, NU>::new(m, ActuatorSettings::default())
+        .map_err(|e| NcsError::Dimension(format!("actuator: {e:?}")))?;
+    Ok(Scheme {
+        name: "ncs-mpc".into(),
+        sensor: Box::new(NcsSensor {
+            sensor,
+            x: [T::zero(); NX],
+            buf: [0; MAX_DATAGRAM],
+            encode_failures: 0,
+        }),
+        controller: Box::new(NcsController {
+            design,
+            ctl,
+            buf: [0; MAX_DATAGRAM],
+        }),
+        actuator: Box::new(NcsActuator {
+            act,
+            u: [T::zero(); NU],
+        }),
+    })
+}
+
+/// Whether the artifact fits the robot capacity (5, 2, 16, 51).
+fn fits_robot(a: &DesignArtifact) -> bool {
+    let v = &a.model.vertices;
+    !v.is_empty()
+        && v[0].phi.nrows() <= 5
+        && v[0].g.ncols() <= 2
+        && v.len() <= 16
+        && a.dd.len() <= 51
+        && a.iod.len() <= 51
+}
+
+/// Build the NCS-MPC scheme (sensor, controller, actuator) for a design.
+pub fn ncs_scheme(a: &DesignArtifact, opts: NcsOptions) -> Result<Scheme, NcsError> {
+    match (opts.precision, fits_robot(a)) {
+        (Precision::F64, true) => build::<f64, 5, 2, 16, 51>(a, opts.wire),
+        (Precision::F32, true) => build::<f32, 5, 2, 16, 51>(a, opts.wire),
+        (Precision::F64, false) => build::<f64, 8, 4, 16, 64>(a, opts.wire),
+        (Precision::F32, false) => build::<f32, 8, 4, 16, 64>(a, opts.wire),
+    }
+}
+
+// The capacities above are exactly these aliases.
+const _: fn() = || {
+    let _: Option<RobotDesign<f64>> = None::<CoreDesign<f64, 5, 2, 16, 51>>;
+    let _: Option<DefaultDesign<f64>> = None::<CoreDesign<f64, 8, 4, 16, 64>>;
+};
+
+/// Every branch label the core can report (for documentation and plots).
+pub fn branch_labels() -> Vec<&'static str> {
+    Branch::ALL.iter().map(|b| b.step_label()).collect()
+}

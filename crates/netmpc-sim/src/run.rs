@@ -1,0 +1,303 @@
+//! One simulation run from a design artifact and a scenario: builds the plant, the two
+//! channels and the scheme, runs the [`Engine`], and optionally writes `trace.csv` and
+//! the robot's `robot_path.csv`.
+//!
+//! Seeds: the run seed `s` (the scenario's `seed`, or an override) gives independent
+//! sub-seeds for the plant (`alpha` draws, random initial state) and for each channel
+//! through [`sub_seed`], so changing one channel's model does not change the other's draws.
+use crate::channel::SimChannel;
+use crate::engine::{Engine, EngineConfig, EngineError, Scheme, StepRecord};
+use crate::ncs_roles::{ncs_scheme, NcsError, NcsOptions};
+use crate::output::{Summary, TraceWriter};
+use crate::plant::polytopic::{AdversarySets, PolytopicError};
+use crate::plant::robot::{PathPoint, RobotError};
+use crate::plant::{Plant, PolytopicPlant, RobotPlant};
+use crate::scenario::{BoundaryFamily, InitialState, PlantSpec, Scenario};
+use netmpc_design::artifact::DesignArtifact;
+use netmpc_design::matrix::Mat;
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use rand_distr::StandardNormal;
+use std::io::Write;
+use std::path::Path;
+
+/// Why a run could not be set up (bad input; network conditions never fail a run).
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error("scenario {file}: sampling_time = {scenario} s but the design has T_c = {design} s")]
+    SamplingTime {
+        file: String,
+        scenario: f64,
+        design: f64,
+    },
+    #[error("scenario {file}: plant.kind = \"robot\" but the design has no robot parameters (model.robot)")]
+    NotARobot { file: String },
+    #[error("scenario {file}: field `plant.initial_state` has {got} entries but the design has n = {n} states")]
+    InitialDim { file: String, got: usize, n: usize },
+    #[error("scenario {file}: plant: {source}")]
+    Polytopic {
+        file: String,
+        #[source]
+        source: PolytopicError,
+    },
+    #[error("scenario {file}: robot plant: {source}")]
+    Robot {
+        file: String,
+        #[source]
+        source: RobotError,
+    },
+    #[error("scenario {file}: channel.{dir}: {source}")]
+    Replay {
+        file: String,
+        dir: &'static str,
+        #[source]
+        source: crate::channel::ReplayError,
+    },
+    #[error("scenario {file}: duration {duration} s is shorter than one sample ({tc} s)")]
+    TooShort { file: String, duration: f64, tc: f64 },
+    #[error("NCS-MPC roles: {0}")]
+    Ncs(#[from] NcsError),
+    #[error("engine: {0}")]
+    Engine(#[from] EngineError),
+    #[error("{path}: cannot write: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// SplitMix64 finaliser: a well-mixed 64-bit hash.
+pub fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Independent sub-seed `k` of a run seed (0: plant, 1: sc channel, 2: ca channel,
+/// 3: initial state).
+pub fn sub_seed(seed: u64, k: u64) -> u64 {
+    splitmix64(seed ^ splitmix64(k.wrapping_add(0x5EED)))
+}
+
+/// A random point on the boundary of `scale * E(P)`: `x = scale L^-T d / ||d||` with
+/// `P = L L'` and `d` standard Gaussian (uniform direction in the whitened coordinates).
+pub fn boundary_point(p: &Mat, scale: f64, rng: &mut StdRng) -> Vec<f64> {
+    let n = p.nrows();
+    let chol = nalgebra::Cholesky::new(p.clone()).expect("stored sets are positive definite");
+    let mut d: Vec<f64> = (0..n).map(|_| rng.sample(StandardNormal)).collect();
+    let nd = d.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-300);
+    d.iter_mut().for_each(|v| *v *= scale / nd);
+    // Solve L' x = d  (so that x'Px = |L'x|^2 = scale^2).
+    let lt = chol.l().transpose();
+    let x = lt
+        .solve_upper_triangular(&nalgebra::DVector::from_vec(d))
+        .expect("triangular factor is invertible");
+    x.iter().copied().collect()
+}
+
+/// The outcome of one run.
+pub struct RunOutput {
+    pub summary: Summary,
+    /// The robot's absolute path, when recorded.
+    pub path: Option<Vec<PathPoint>>,
+    /// The initial state actually used.
+    pub initial_state: Vec<f64>,
+}
+
+/// Build the plant of a scenario for a design.
+pub fn build_plant(
+    a: &DesignArtifact,
+    sc: &Scenario,
+    seed: u64,
+    record_path: bool,
+) -> Result<(Box<dyn Plant>, Vec<f64>), RunError> {
+    let file = sc.file.clone();
+    let n = a.model.vertices[0].phi.nrows();
+    match &sc.plant {
+        PlantSpec::Polytopic { alpha, initial } => {
+            let x0 = match initial {
+                InitialState::Fixed(v) => v.clone(),
+                InitialState::Boundary { family, scale } => {
+                    let mut rng = StdRng::seed_from_u64(sub_seed(seed, 3));
+                    let use_iod = match family {
+                        BoundaryFamily::Dd => false,
+                        BoundaryFamily::Iod => true,
+                        BoundaryFamily::Either => rng.random::<bool>(),
+                    };
+                    let fam = if use_iod { &a.iod } else { &a.dd };
+                    boundary_point(fam.sets.last().expect("checked structure"), *scale, &mut rng)
+                }
+            };
+            if x0.len() != n {
+                return Err(RunError::InitialDim {
+                    file,
+                    got: x0.len(),
+                    n,
+                });
+            }
+            let sets = AdversarySets {
+                dd: a.dd.sets.clone(),
+                iod: a.iod.sets.clone(),
+            };
+            let p = PolytopicPlant::new(
+                a.model.vertices.clone(),
+                &x0,
+                alpha.clone(),
+                sets,
+                sub_seed(seed, 0),
+            )
+            .map_err(|source| RunError::Polytopic { file, source })?;
+            Ok((Box::new(p), x0))
+        }
+        PlantSpec::Robot {
+            initial,
+            reference,
+            substeps,
+        } => {
+            let params = a
+                .model
+                .robot
+                .clone()
+                .ok_or_else(|| RunError::NotARobot { file: file.clone() })?;
+            let p = RobotPlant::new(
+                params,
+                a.model.x_max.clone(),
+                reference.clone(),
+                a.model.sampling_time,
+                *substeps,
+                initial,
+                record_path,
+            )
+            .map_err(|source| RunError::Robot { file, source })?;
+            Ok((Box::new(p), initial.clone()))
+        }
+    }
+}
+
+/// Build an engine for any scheme (helper E's MPC-NDC roles plug in here).
+pub fn build_engine(
+    a: &DesignArtifact,
+    sc: &Scenario,
+    seed: u64,
+    scheme: Scheme,
+    record_path: bool,
+) -> Result<(Engine, Vec<f64>), RunError> {
+    let tc = a.model.sampling_time;
+    if let Some(s) = sc.sampling_time {
+        if (s - tc).abs() > 1e-12 * tc.max(1.0) {
+            return Err(RunError::SamplingTime {
+                file: sc.file.clone(),
+                scenario: s,
+                design: tc,
+            });
+        }
+    }
+    let steps = sc.steps(tc);
+    if steps == 0 {
+        return Err(RunError::TooShort {
+            file: sc.file.clone(),
+            duration: sc.duration,
+            tc,
+        });
+    }
+    let (plant, x0) = build_plant(a, sc, seed, record_path)?;
+    let spec = |src: &crate::scenario::ChannelSource, dir: &'static str| {
+        src.to_spec(tc).map_err(|source| RunError::Replay {
+            file: sc.file.clone(),
+            dir,
+            source,
+        })
+    };
+    let sc_ch = SimChannel::new(spec(&sc.sc, "sc")?, sub_seed(seed, 1));
+    let ca_ch = SimChannel::new(spec(&sc.ca, "ca")?, sub_seed(seed, 2));
+    let net = &a.model.network;
+    let cfg = EngineConfig {
+        steps,
+        sampling_time: tc,
+        input_set: a.model.input.clone(),
+        escape_sets: vec![
+            a.dd.sets.last().expect("checked").clone(),
+            a.iod.sets.last().expect("checked").clone(),
+        ],
+        data_loss_age: net.mati.saturating_sub(net.tau_c_max),
+        seed,
+    };
+    let e = Engine::new(cfg, scheme, plant, Box::new(sc_ch), Box::new(ca_ch))?;
+    Ok((e, x0))
+}
+
+/// Run NCS-MPC once. With `out_dir`, writes `trace.csv` (and `robot_path.csv` for the
+/// robot) there.
+pub fn run_ncs(
+    a: &DesignArtifact,
+    sc: &Scenario,
+    seed: u64,
+    opts: NcsOptions,
+    out_dir: Option<&Path>,
+) -> Result<RunOutput, RunError> {
+    let scheme = ncs_scheme(a, opts)?;
+    run_scheme(a, sc, seed, scheme, out_dir)
+}
+
+/// Run any scheme once (see [`run_ncs`]).
+pub fn run_scheme(
+    a: &DesignArtifact,
+    sc: &Scenario,
+    seed: u64,
+    scheme: Scheme,
+    out_dir: Option<&Path>,
+) -> Result<RunOutput, RunError> {
+    let (mut engine, x0) = build_engine(a, sc, seed, scheme, out_dir.is_some())?;
+    let n = a.model.vertices[0].phi.nrows();
+    let m = a.model.vertices[0].g.ncols();
+    let io = |path: &Path, source| RunError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let summary = match out_dir {
+        None => engine.run(&mut |_: &StepRecord| {}),
+        Some(dir) => {
+            let tp = dir.join("trace.csv");
+            let mut w = TraceWriter::create(&tp, n, m).map_err(|e| io(&tp, e))?;
+            let mut err = None;
+            let s = engine.run(&mut |r: &StepRecord| {
+                if err.is_none() {
+                    if let Err(e) = w.write(r) {
+                        err = Some(e);
+                    }
+                }
+            });
+            if let Some(e) = err {
+                return Err(io(&tp, e));
+            }
+            w.flush().map_err(|e| io(&tp, e))?;
+            s
+        }
+    };
+    let path = engine.plant().path().map(<[PathPoint]>::to_vec);
+    if let (Some(dir), Some(p)) = (out_dir, &path) {
+        let pp = dir.join("robot_path.csv");
+        write_path(&pp, p).map_err(|e| io(&pp, e))?;
+    }
+    Ok(RunOutput {
+        summary,
+        path,
+        initial_state: x0,
+    })
+}
+
+/// Write `robot_path.csv`: `t,x,y,theta,x_ref,y_ref,theta_ref`.
+pub fn write_path(path: &Path, p: &[PathPoint]) -> std::io::Result<()> {
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(w, "t,x,y,theta,x_ref,y_ref,theta_ref")?;
+    for q in p {
+        writeln!(
+            w,
+            "{},{},{},{},{},{},{}",
+            q.t, q.x, q.y, q.theta, q.x_ref, q.y_ref, q.theta_ref
+        )?;
+    }
+    w.flush()
+}
