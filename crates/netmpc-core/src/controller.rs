@@ -365,6 +365,13 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
             issued_at: t,
             arrivals: arr,
         };
+        if !self.usable(d) {
+            // Not the design of `new` (or a broken one): never index into it.
+            o.reasons.insert(Reason::DesignMismatch);
+            o.reasons.insert(Reason::NoCommand);
+            self.count_outcome(&o);
+            return o;
+        }
         let mut fresh = newest;
         if let (Some(meas), Some(b)) = (fresh, self.buffer.as_ref()) {
             if !stamp_newer(meas.stamp, b.stamp)
@@ -401,6 +408,17 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
         }
         self.count_outcome(&o);
         o
+    }
+
+    /// Whether `d` can drive this controller (same `n`, `m`; both families non-empty;
+    /// `T_sup` stored; `mati > 0`).
+    fn usable<const NS: usize>(&self, d: &CoreDesign<T, NX, NU, NV, NS>) -> bool {
+        d.n() == self.n
+            && d.m() == self.m
+            && !d.family(Family::Dd).is_empty()
+            && !d.family(Family::Iod).is_empty()
+            && d.has_set(d.t_sup)
+            && d.mati > 0
     }
 
     /// Step 1.1.3 on a measurement with age `tau < mati`.

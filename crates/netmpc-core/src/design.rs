@@ -101,7 +101,11 @@ impl Dim {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DesignError {
     /// A dimension exceeds the storage capacity.
-    Capacity { dim: Dim, value: usize, limit: usize },
+    Capacity {
+        dim: Dim,
+        value: usize,
+        limit: usize,
+    },
     /// A dimension is zero.
     EmptyDimension { dim: Dim },
     /// `P_i` of this family is not positive definite (its Cholesky factorisation fails at
@@ -148,7 +152,10 @@ impl core::fmt::Display for DesignError {
                 order
             ),
             DesignError::NonFinite { what } => {
-                write!(f, "{what} holds a non-finite number (or overflows the scalar type)")
+                write!(
+                    f,
+                    "{what} holds a non-finite number (or overflows the scalar type)"
+                )
             }
             DesignError::Shape {
                 what,
@@ -256,7 +263,12 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usiz
     /// An empty design with dimensions `n, m, l` and input set `input`; vertices default to
     /// zero, both families are empty. Network constants default to 0 and `T_sup` to
     /// `T_0^DD` until set.
-    pub fn new(n: usize, m: usize, l: usize, input: InputBound<T, NU>) -> Result<Self, DesignError> {
+    pub fn new(
+        n: usize,
+        m: usize,
+        l: usize,
+        input: InputBound<T, NU>,
+    ) -> Result<Self, DesignError> {
         for (dim, value, limit) in [
             (Dim::States, n, NX),
             (Dim::Inputs, m, NU),
@@ -272,12 +284,16 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usiz
         match input {
             InputBound::Box { u_max } => {
                 if u_max[..m].iter().any(|v| !v.is_finite() || *v <= T::zero()) {
-                    return Err(DesignError::NonFinite { what: "input box u_max" });
+                    return Err(DesignError::NonFinite {
+                        what: "input box u_max",
+                    });
                 }
             }
             InputBound::Ball { radius } => {
                 if !radius.is_finite() || radius <= T::zero() {
-                    return Err(DesignError::NonFinite { what: "input ball radius" });
+                    return Err(DesignError::NonFinite {
+                        what: "input ball radius",
+                    });
                 }
             }
         }

@@ -209,7 +209,12 @@ mod tests {
             }
         }
         // solve A x = b by the two triangular solves and compare with spd_solve_in_place
-        let b = [T::one(), T::from(2.0).unwrap(), T::from(-1.0).unwrap(), T::zero()];
+        let b = [
+            T::one(),
+            T::from(2.0).unwrap(),
+            T::from(-1.0).unwrap(),
+            T::zero(),
+        ];
         let mut y = [T::zero(); 4];
         let mut x = [T::zero(); 4];
         solve_lower(&l, 3, &b, &mut y);

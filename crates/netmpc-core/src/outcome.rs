@@ -117,11 +117,15 @@ pub enum Reason {
     /// Age-aware tightening impossible: the family's certified margin `h_d` is 0 while
     /// the age is positive (radii cannot be rescaled).
     NoTighteningScale = 7,
+    /// The design passed to the step is not usable with this controller (dimensions
+    /// differ from the design given to `Controller::new`, a family is empty, or `T_sup`
+    /// is not stored): nothing is computed or sent.
+    DesignMismatch = 8,
 }
 
 impl Reason {
     /// Number of reasons.
-    pub const COUNT: usize = 8;
+    pub const COUNT: usize = 9;
     /// Every reason, in declaration order.
     pub const ALL: [Reason; Reason::COUNT] = [
         Reason::AgeBeyondMargin,
@@ -132,6 +136,7 @@ impl Reason {
         Reason::HeldUncertified,
         Reason::NoCommand,
         Reason::NoTighteningScale,
+        Reason::DesignMismatch,
     ];
     /// Position in [`Reason::ALL`].
     pub const fn index(self) -> usize {
@@ -148,6 +153,7 @@ impl Reason {
             Reason::HeldUncertified => "held_uncertified",
             Reason::NoCommand => "no_command",
             Reason::NoTighteningScale => "no_tightening_scale",
+            Reason::DesignMismatch => "design_mismatch",
         }
     }
 }

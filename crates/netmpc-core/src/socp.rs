@@ -40,22 +40,24 @@ use crate::linalg;
 use num_traits::Float;
 
 /// Solver settings (builder). Defaults, for scalar precision `eps = T::epsilon()`:
-/// * `tol_rel = max(1e-10, 1000 eps)` (f64: 1e-10, f32: 1.2e-4): relative gap on `J = s^2`;
-/// * `tol_abs = max(1e-14, 1e4 eps^2)`... i.e. f64 1e-14, f32 1.4e-10: absolute gap on `J`;
-/// * `max_iter = 200`: fixed cap on Newton steps over the whole solve;
-/// * `mu = 12`: barrier parameter growth per outer iteration;
-/// * `center_tol = 0.05`: Newton decrement squared below which a point counts as centred;
-/// * `start_margin = 1e-3`: relative slack of the initial `sigma` above `max_j q_j`;
-/// * `stall_tol_rel = max(1e-8, 1e4 eps)` (f64: 1e-8, f32: 1.2e-3): if centring stalls
-///   (round-off at large `t`) or the cap is hit after a centred point whose gap bound is
-///   below `max(tol_abs, stall_tol_rel sigma)`, that point is returned as `Solved`.
+/// * `tol_rel = max(1e-10, 1000 eps)` (f64: 1e-10, f32: 1.2e-4): relative bound on the
+///   surrogate duality gap `eta = -f'lambda` against `J = s^2`;
+/// * `tol_abs = max(1e-14, 1e4 eps^2)` (f64: 1e-14, f32: 1.4e-10): absolute gap bound;
+/// * `tol_feas = max(1e-9, 1000 eps)` (f64: 1e-9, f32: 1.2e-4): dual residual norm;
+/// * `max_iter = 100`: fixed cap on primal-dual iterations over the whole solve (the
+///   Mehrotra iteration gets half, the merit-function safeguard the rest);
+/// * `mu = 10`: centring parameter (`t = mu * #constraints / eta`);
+/// * `start_margin = 0.1`: relative slack of the initial `sigma` above `max_j q_j`;
+/// * `stall_tol_rel = max(1e-8, 1e4 eps)` (f64: 1e-8, f32: 1.2e-3): if the line search
+///   stalls (round-off, typically f32) at a point whose gap and dual residual are below
+///   this (relative) tolerance, that point is returned as `Solved`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SocpSettings<T> {
     pub tol_rel: T,
     pub tol_abs: T,
+    pub tol_feas: T,
     pub max_iter: u32,
     pub mu: T,
-    pub center_tol: T,
     pub start_margin: T,
     pub stall_tol_rel: T,
 }
@@ -74,10 +76,10 @@ impl<T: Float> SocpSettings<T> {
         SocpSettings {
             tol_rel: c(1e-10).max(c(1000.0) * eps),
             tol_abs: c(1e-14).max(c(1e4) * eps * eps),
-            max_iter: 200,
-            mu: c(12.0),
-            center_tol: c(0.05),
-            start_margin: c(1e-3),
+            tol_feas: c(1e-9).max(c(1000.0) * eps),
+            max_iter: 100,
+            mu: c(10.0),
+            start_margin: c(0.1),
             stall_tol_rel: c(1e-8).max(c(1e4) * eps),
         }
     }
@@ -97,8 +99,8 @@ impl<T: Float> SocpSettings<T> {
         self.mu = v;
         self
     }
-    pub fn center_tol(mut self, v: T) -> Self {
-        self.center_tol = v;
+    pub fn tol_feas(mut self, v: T) -> Self {
+        self.tol_feas = v;
         self
     }
     pub fn start_margin(mut self, v: T) -> Self {
@@ -230,6 +232,21 @@ pub struct SocpWorkspace<T, const NX: usize, const NU: usize, const NV: usize> {
     c2: [T; NV],
     // per Newton step
     w: [[T; NU]; NV],
+    // primal-dual state
+    fs: [T; NV],
+    fc: [T; NV],
+    lam_s: [T; NV],
+    lam_c: [T; NV],
+    dlam_s: [T; NV],
+    dlam_c: [T; NV],
+    lin: [T; NV],
+    quad: [T; NV],
+    rho_s: [T; NV],
+    rho_c: [T; NV],
+    ifs: [T; NV],
+    ifc: [T; NV],
+    v: [[T; NU]; NV],
+    dsig: T,
 }
 
 impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Default
@@ -251,6 +268,20 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> SocpWorkspace<
             q: [[[z; NU]; NU]; NV],
             c2: [z; NV],
             w: [[z; NU]; NV],
+            fs: [z; NV],
+            fc: [z; NV],
+            lam_s: [z; NV],
+            lam_c: [z; NV],
+            dlam_s: [z; NV],
+            dlam_c: [z; NV],
+            lin: [z; NV],
+            quad: [z; NV],
+            rho_s: [z; NV],
+            rho_c: [z; NV],
+            ifs: [z; NV],
+            ifc: [z; NV],
+            v: [[z; NU]; NV],
+            dsig: z,
         }
     }
 }
@@ -393,7 +424,12 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> OnlineSolver<T
         // --- strictly feasible start: the fallback, slightly shrunk towards 0 if needed ---
         let mut u = [T::zero(); NU];
         let mut found = false;
-        let shrink = [T::one(), T::from(0.999).unwrap(), T::from(0.9).unwrap(), T::zero()];
+        let shrink = [
+            T::one(),
+            T::from(0.999).unwrap(),
+            T::from(0.9).unwrap(),
+            T::zero(),
+        ];
         for th in shrink {
             for c in 0..m {
                 u[c] = u_fb[c] * th;
@@ -407,79 +443,26 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> OnlineSolver<T
             return fallback(ws, SocpStatus::NotStrictlyFeasible, 0);
         }
         let st = self.settings;
-        let mut qmax = T::zero();
-        for j in 0..l {
-            let qj = qval(ws, j, m, &u);
-            if qj > qmax {
-                qmax = qj;
-            }
-        }
-        let tiny = T::min_positive_value().sqrt();
-        let mut sigma = qmax + st.start_margin * qmax + tiny.max(st.tol_abs);
-        let nu_bar = T::from(l + if dims.capped { l } else { 0 } + 2 * m).unwrap();
-        let mut t = nu_bar / sigma;
-        let mut iters = 0u32;
-        let mut last_centred: Option<([T; NU], T, T)> = None;
-        let quarter = T::from(0.25).unwrap();
-        let half = T::from(0.5).unwrap();
-        loop {
-            // centring at t
-            let mut centred = false;
-            while iters < st.max_iter {
-                iters += 1;
-                let Some((du, ds, lam2)) = newton_direction(ws, d.input(), dims, &u, sigma, t)
-                else {
-                    break;
+        // Mehrotra predictor-corrector with half the iteration budget; if it fails (rare),
+        // the monotone merit-function variant with the rest of the budget.
+        let st1 = SocpSettings {
+            max_iter: st.max_iter / 2,
+            ..st
+        };
+        let u = match pd_solve(ws, d.input(), dims, &st1, u) {
+            Ok((u, iters)) => (u, iters),
+            Err((_, it1)) => {
+                let st2 = SocpSettings {
+                    max_iter: st.max_iter.saturating_sub(it1),
+                    ..st
                 };
-                let lam = lam2.max(T::zero()).sqrt();
-                let mut alpha = if lam > quarter {
-                    T::one() / (T::one() + lam)
-                } else {
-                    T::one()
-                };
-                // feasibility safeguard (round-off): halve until strictly feasible
-                let mut ok = false;
-                for _ in 0..30 {
-                    let mut un = [T::zero(); NU];
-                    for c in 0..m {
-                        un[c] = u[c] + alpha * du[c];
-                    }
-                    let sn = sigma + alpha * ds;
-                    if strictly_in_u(d.input(), m, &un) && strictly_feasible(ws, dims, &un, sn) {
-                        u = un;
-                        sigma = sn;
-                        ok = true;
-                        break;
-                    }
-                    alpha = alpha * half;
-                }
-                if !ok {
-                    break;
-                }
-                if lam2 * half <= st.center_tol {
-                    centred = true;
-                    break;
+                match pd_solve_merit(ws, d.input(), dims, &st2, u) {
+                    Ok((u, it2)) => (u, it1 + it2),
+                    Err((status, it2)) => return fallback(ws, status, it1 + it2),
                 }
             }
-            if !centred {
-                // Centring stalled (round-off at large t, typically f32) or the cap was hit:
-                // keep the last centred iterate if its gap bound already meets the stall
-                // tolerance, else fall back.
-                match last_centred {
-                    Some((uc, sc, gap_c)) if gap_c <= st.tol_abs.max(st.stall_tol_rel * sc) => {
-                        u = uc;
-                        break;
-                    }
-                    _ => return fallback(ws, SocpStatus::MaxIter, iters),
-                }
-            }
-            let gap = nu_bar / t;
-            if gap <= st.tol_abs.max(st.tol_rel * sigma) {
-                break;
-            }
-            last_centred = Some((u, sigma, gap));
-            t = t * st.mu;
-        }
+        };
+        let (mut u, iters) = u;
         // --- final check in the original form, project into U ---
         d.project_input(&mut u);
         let (s, slack) = evaluate_ws(ws, n, dims, &u);
@@ -531,120 +514,752 @@ fn strictly_capped<T: Float, const NX: usize, const NU: usize, const NV: usize>(
     !dims.capped || (0..dims.l).all(|j| qval(ws, j, dims.m, u) < ws.c2[j])
 }
 
-fn strictly_feasible<T: Float, const NX: usize, const NU: usize, const NV: usize>(
-    ws: &SocpWorkspace<T, NX, NU, NV>,
-    dims: Dims,
-    u: &[T; NU],
-    sigma: T,
-) -> bool {
-    (0..dims.l).all(|j| {
-        let q = qval(ws, j, dims.m, u);
-        q < sigma && (!dims.capped || q < ws.c2[j])
-    })
-}
-
-/// Newton direction of the barrier function at `(u, sigma)`; returns `(du, dsigma,
-/// lambda^2)` or `None` if the reduced system is not SPD (numerical breakdown).
-fn newton_direction<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+/// Primal-dual interior-point iteration (Boyd & Vandenberghe, Algorithm 11.2) on the QCQP
+/// `min sigma` s.t. `f_i(z) <= 0`, `z = (u, sigma)`, from the strictly feasible `u`.
+/// Returns the final `u` and the iteration count, or the failure status.
+fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usize>(
     ws: &mut SocpWorkspace<T, NX, NU, NV>,
     input: &InputBound<T, NU>,
     dims: Dims,
+    st: &SocpSettings<T>,
+    u0: [T; NU],
+) -> Result<([T; NU], u32), (SocpStatus, u32)> {
+    let (m, l) = (dims.m, dims.l);
+    let zero = T::zero();
+    let one = T::one();
+    let two = one + one;
+    let is_box = matches!(input, InputBound::Box { .. });
+    let (ub, r2) = match input {
+        InputBound::Box { u_max } => (*u_max, zero),
+        InputBound::Ball { radius } => ([zero; NU], *radius * *radius),
+    };
+    let ncon = T::from(l + if dims.capped { l } else { 0 } + if is_box { 2 * m } else { 1 })
+        .unwrap_or(one);
+    let mut u = u0;
+    let mut qmax = zero;
+    for j in 0..l {
+        qmax = qmax.max(qval(ws, j, m, &u));
+    }
+    let tiny = T::min_positive_value().sqrt().max(st.tol_abs);
+    let mut sigma = qmax + st.start_margin * qmax + tiny;
+    // central-path start: lambda_i = 1 / (t0 (-f_i))
+    let t0 = ncon / sigma;
+    // constraint values and multipliers
+    let (mut lhi, mut llo) = ([zero; NU], [zero; NU]);
+    let mut lb = zero;
+    eval_f(ws, dims, &u, sigma);
+    for j in 0..l {
+        ws.lam_s[j] = one / (t0 * -ws.fs[j]);
+        ws.lam_c[j] = if dims.capped {
+            one / (t0 * -ws.fc[j])
+        } else {
+            zero
+        };
+    }
+    if is_box {
+        for c in 0..m {
+            lhi[c] = one / (t0 * (ub[c] - u[c]));
+            llo[c] = one / (t0 * (ub[c] + u[c]));
+        }
+    } else {
+        lb = one / (t0 * (r2 - linalg::dot(&u, &u, m)));
+    }
+    let half = T::from(0.5).unwrap_or(one);
+    let mut iters = 0u32;
+    loop {
+        // --- residuals at the current point ---
+        let mut eta = zero;
+        let mut rd = [zero; NU];
+        let mut rds = one;
+        for j in 0..l {
+            eta = eta - ws.lam_s[j] * ws.fs[j];
+            rds = rds - ws.lam_s[j];
+            let lsum = ws.lam_s[j] + ws.lam_c[j];
+            if dims.capped {
+                eta = eta - ws.lam_c[j] * ws.fc[j];
+            }
+            for c in 0..m {
+                rd[c] = rd[c] + lsum * ws.w[j][c];
+            }
+        }
+        let uu = linalg::dot(&u, &u, m);
+        if is_box {
+            for c in 0..m {
+                rd[c] = rd[c] + lhi[c] - llo[c];
+                eta = eta + lhi[c] * (ub[c] - u[c]) + llo[c] * (ub[c] + u[c]);
+            }
+        } else {
+            for c in 0..m {
+                rd[c] = rd[c] + two * lb * u[c];
+            }
+            eta = eta + lb * (r2 - uu);
+        }
+        let rdual2 = linalg::dot(&rd, &rd, m) + rds * rds;
+        let gap_tol = st.tol_abs.max(st.tol_rel * sigma);
+        if eta <= gap_tol && rdual2 <= st.tol_feas * st.tol_feas {
+            return Ok((u, iters));
+        }
+        if iters >= st.max_iter {
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        iters += 1;
+        // --- Newton matrix H = sum lambda_i hess f_i + sum (lambda_i / -f_i) a_i a_i' ---
+        let mut huu = [[zero; NU]; NU];
+        let mut hus = [zero; NU];
+        let mut hss = zero;
+        for j in 0..l {
+            let ds = ws.lam_s[j] * ws.ifs[j];
+            let mut dww = ds;
+            let mut lq = ws.lam_s[j];
+            hss = hss + ds;
+            if dims.capped {
+                dww = dww + ws.lam_c[j] * ws.ifc[j];
+                lq = lq + ws.lam_c[j];
+            }
+            for c in 0..m {
+                let wc = ws.w[j][c];
+                hus[c] = hus[c] - ds * wc;
+                for c2 in c..m {
+                    huu[c][c2] = huu[c][c2] + dww * wc * ws.w[j][c2] + two * lq * ws.q[j][c][c2];
+                }
+            }
+        }
+        let (mut nh, mut nl) = ([one; NU], [one; NU]);
+        let nb = r2 - uu;
+        if is_box {
+            for c in 0..m {
+                nh[c] = ub[c] - u[c];
+                nl[c] = ub[c] + u[c];
+                huu[c][c] = huu[c][c] + lhi[c] / nh[c] + llo[c] / nl[c];
+            }
+        } else {
+            let db = lb / nb;
+            for c in 0..m {
+                for c2 in c..m {
+                    huu[c][c2] = huu[c][c2] + (two * two) * db * u[c] * u[c2];
+                }
+                huu[c][c] = huu[c][c] + two * lb;
+            }
+        }
+        // Schur complement on sigma, factored once for both solves
+        let ihss = one / hss;
+        let mut sch = [[zero; NU]; NU];
+        for c in 0..m {
+            for c2 in c..m {
+                let v = huu[c][c2] - hus[c] * hus[c2] * ihss;
+                sch[c][c2] = v;
+                sch[c2][c] = v;
+            }
+        }
+        let mut lsch = [[zero; NU]; NU];
+        if linalg::cholesky(&sch, m, &mut lsch).is_err() {
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        // reduced solve for RHS weights rho_i (constraint i contributes a_i rho_i / ... ):
+        // H dz = -(grad f0 + sum a_i rho_i), rho_i = (1/t + kappa_i) / (-f_i)
+        let solve = |gu: &[T; NU], gs: T| -> ([T; NU], T) {
+            let mut rhs = [zero; NU];
+            for c in 0..m {
+                rhs[c] = -gu[c] + hus[c] * gs * ihss;
+            }
+            let mut y = [zero; NU];
+            let mut du = [zero; NU];
+            linalg::solve_lower(&lsch, m, &rhs, &mut y);
+            linalg::solve_lower_transpose(&lsch, m, &y, &mut du);
+            let dsg = (-gs - linalg::dot(&hus, &du, m)) * ihss;
+            (du, dsg)
+        };
+        // --- predictor (affine) step: rho = 0 ---
+        let (du_a, ds_a) = solve(&[zero; NU], one);
+        let mut s_a = one;
+        for j in 0..l {
+            let lin = linalg::dot(&ws.w[j], &du_a, m);
+            ws.lin[j] = lin;
+            let ad = lin - ds_a;
+            let dl = -ws.lam_s[j] + ws.lam_s[j] * ws.ifs[j] * ad;
+            ws.dlam_s[j] = dl;
+            if dl < zero {
+                s_a = s_a.min(-ws.lam_s[j] / dl);
+            }
+            if ad > zero {
+                s_a = s_a.min(-ws.fs[j] / ad);
+            }
+            if dims.capped {
+                let dl = -ws.lam_c[j] + ws.lam_c[j] * ws.ifc[j] * lin;
+                ws.dlam_c[j] = dl;
+                if dl < zero {
+                    s_a = s_a.min(-ws.lam_c[j] / dl);
+                }
+                if lin > zero {
+                    s_a = s_a.min(-ws.fc[j] / lin);
+                }
+            }
+        }
+        let (mut dhi_a, mut dlo_a) = ([zero; NU], [zero; NU]);
+        let mut dlb_a = zero;
+        let udu_a = linalg::dot(&u, &du_a, m);
+        if is_box {
+            for c in 0..m {
+                dhi_a[c] = -lhi[c] + lhi[c] / nh[c] * du_a[c];
+                dlo_a[c] = -llo[c] - llo[c] / nl[c] * du_a[c];
+                for (lam, dl) in [(lhi[c], dhi_a[c]), (llo[c], dlo_a[c])] {
+                    if dl < zero {
+                        s_a = s_a.min(-lam / dl);
+                    }
+                }
+                if du_a[c] > zero {
+                    s_a = s_a.min(nh[c] / du_a[c]);
+                } else if du_a[c] < zero {
+                    s_a = s_a.min(-nl[c] / du_a[c]);
+                }
+            }
+        } else {
+            dlb_a = -lb + lb / nb * two * udu_a;
+            if dlb_a < zero {
+                s_a = s_a.min(-lb / dlb_a);
+            }
+        }
+        // affine gap (linearised constraints)
+        let mut eta_a = zero;
+        for j in 0..l {
+            let ad = ws.lin[j] - ds_a;
+            eta_a = eta_a + (ws.lam_s[j] + s_a * ws.dlam_s[j]) * (-ws.fs[j] - s_a * ad);
+            if dims.capped {
+                eta_a = eta_a + (ws.lam_c[j] + s_a * ws.dlam_c[j]) * (-ws.fc[j] - s_a * ws.lin[j]);
+            }
+        }
+        if is_box {
+            for c in 0..m {
+                eta_a = eta_a + (lhi[c] + s_a * dhi_a[c]) * (nh[c] - s_a * du_a[c]);
+                eta_a = eta_a + (llo[c] + s_a * dlo_a[c]) * (nl[c] + s_a * du_a[c]);
+            }
+        } else {
+            eta_a = eta_a + (lb + s_a * dlb_a) * (nb - s_a * two * udu_a);
+        }
+        let ratio = (eta_a / eta).max(zero).min(one);
+        let centring = ratio * ratio * ratio;
+        let it = centring * eta / ncon;
+        // --- corrector: rho_i = (1/t + kappa_i) / (-f_i), kappa_i = dlam_aff a_i'dz_aff ---
+        let mut gu = [zero; NU];
+        let mut gs = one;
+        for j in 0..l {
+            let ks = ws.dlam_s[j] * (ws.lin[j] - ds_a);
+            let rs = (it + ks) * ws.ifs[j];
+            ws.rho_s[j] = rs;
+            gs = gs - rs;
+            let mut rw = rs;
+            if dims.capped {
+                let kc = ws.dlam_c[j] * ws.lin[j];
+                let rc = (it + kc) * ws.ifc[j];
+                ws.rho_c[j] = rc;
+                rw = rw + rc;
+            }
+            for c in 0..m {
+                gu[c] = gu[c] + rw * ws.w[j][c];
+            }
+        }
+        let (mut rhi, mut rlo) = ([zero; NU], [zero; NU]);
+        let mut rb = zero;
+        if is_box {
+            for c in 0..m {
+                rhi[c] = (it + dhi_a[c] * du_a[c]) / nh[c];
+                rlo[c] = (it - dlo_a[c] * du_a[c]) / nl[c];
+                gu[c] = gu[c] + rhi[c] - rlo[c];
+            }
+        } else {
+            rb = (it + dlb_a * two * udu_a) / nb;
+            for c in 0..m {
+                gu[c] = gu[c] + two * u[c] * rb;
+            }
+        }
+        let (du, ds_) = solve(&gu, gs);
+        if !ds_.is_finite() || du[..m].iter().any(|v| !v.is_finite()) {
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        // --- dual direction and the largest step keeping lambda >= 0 ---
+        let mut smax = one;
+        for j in 0..l {
+            let mut lin = zero;
+            let mut quad = zero;
+            for c in 0..m {
+                let mut v = zero;
+                for c2 in 0..m {
+                    v = v + ws.q[j][c][c2] * du[c2];
+                }
+                lin = lin + ws.w[j][c] * du[c];
+                quad = quad + du[c] * v;
+            }
+            ws.lin[j] = lin;
+            ws.quad[j] = quad;
+            let dl = -ws.lam_s[j] + ws.rho_s[j] + ws.lam_s[j] * ws.ifs[j] * (lin - ds_);
+            ws.dlam_s[j] = dl;
+            if dl < zero {
+                smax = smax.min(-ws.lam_s[j] / dl);
+            }
+            if dims.capped {
+                let dl = -ws.lam_c[j] + ws.rho_c[j] + ws.lam_c[j] * ws.ifc[j] * lin;
+                ws.dlam_c[j] = dl;
+                if dl < zero {
+                    smax = smax.min(-ws.lam_c[j] / dl);
+                }
+            }
+        }
+        let (mut dhi, mut dlo) = ([zero; NU], [zero; NU]);
+        let mut dlb = zero;
+        if is_box {
+            for c in 0..m {
+                dhi[c] = -lhi[c] + rhi[c] + lhi[c] / nh[c] * du[c];
+                dlo[c] = -llo[c] + rlo[c] - llo[c] / nl[c] * du[c];
+                if dhi[c] < zero {
+                    smax = smax.min(-lhi[c] / dhi[c]);
+                }
+                if dlo[c] < zero {
+                    smax = smax.min(-llo[c] / dlo[c]);
+                }
+            }
+        } else {
+            dlb = -lb + rb + lb / nb * two * linalg::dot(&u, &du, m);
+            if dlb < zero {
+                smax = smax.min(-lb / dlb);
+            }
+        }
+        // --- backtracking on strict primal feasibility ---
+        let mut s = T::from(0.99).unwrap_or(one) * smax;
+        let mut accepted = false;
+        for _ in 0..40 {
+            if trial_ok(ws, dims, &ub, r2, is_box, &u, &du, ds_, s) {
+                accepted = true;
+                break;
+            }
+            s = s * half;
+        }
+        if !accepted || !(s > T::epsilon()) {
+            // stalled (round-off): accept the current point if already accurate enough
+            if eta <= st.tol_abs.max(st.stall_tol_rel * sigma)
+                && rdual2 <= st.stall_tol_rel * st.stall_tol_rel
+            {
+                return Ok((u, iters));
+            }
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        for c in 0..m {
+            u[c] = u[c] + s * du[c];
+        }
+        sigma = sigma + s * ds_;
+        for j in 0..l {
+            ws.lam_s[j] = ws.lam_s[j] + s * ws.dlam_s[j];
+            if dims.capped {
+                ws.lam_c[j] = ws.lam_c[j] + s * ws.dlam_c[j];
+            }
+        }
+        if is_box {
+            for c in 0..m {
+                lhi[c] = lhi[c] + s * dhi[c];
+                llo[c] = llo[c] + s * dlo[c];
+            }
+        } else {
+            lb = lb + s * dlb;
+        }
+        eval_f(ws, dims, &u, sigma);
+    }
+}
+
+/// Safeguard: the plain primal-dual interior-point iteration (Boyd & Vandenberghe,
+/// Algorithm 11.2, residual-norm line search), run when the Mehrotra iteration fails.
+/// Same problem on the QCQP
+/// `min sigma` s.t. `f_i(z) <= 0`, `z = (u, sigma)`, from the strictly feasible `u`.
+/// Returns the final `u` and the iteration count, or the failure status.
+fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    input: &InputBound<T, NU>,
+    dims: Dims,
+    st: &SocpSettings<T>,
+    u0: [T; NU],
+) -> Result<([T; NU], u32), (SocpStatus, u32)> {
+    let (m, l) = (dims.m, dims.l);
+    let zero = T::zero();
+    let one = T::one();
+    let two = one + one;
+    let is_box = matches!(input, InputBound::Box { .. });
+    let (ub, r2) = match input {
+        InputBound::Box { u_max } => (*u_max, zero),
+        InputBound::Ball { radius } => ([zero; NU], *radius * *radius),
+    };
+    let ncon = T::from(l + if dims.capped { l } else { 0 } + if is_box { 2 * m } else { 1 })
+        .unwrap_or(one);
+    let mut u = u0;
+    let mut qmax = zero;
+    for j in 0..l {
+        qmax = qmax.max(qval(ws, j, m, &u));
+    }
+    let tiny = T::min_positive_value().sqrt().max(st.tol_abs);
+    let mut sigma = qmax + st.start_margin * qmax + tiny;
+    // central-path start: lambda_i = 1 / (t0 (-f_i))
+    let t0 = ncon / sigma;
+    // constraint values and multipliers
+    let (mut lhi, mut llo) = ([zero; NU], [zero; NU]);
+    let mut lb = zero;
+    eval_f(ws, dims, &u, sigma);
+    for j in 0..l {
+        ws.lam_s[j] = one / (t0 * -ws.fs[j]);
+        ws.lam_c[j] = if dims.capped { one / (t0 * -ws.fc[j]) } else { zero };
+    }
+    if is_box {
+        for c in 0..m {
+            lhi[c] = one / (t0 * (ub[c] - u[c]));
+            llo[c] = one / (t0 * (ub[c] + u[c]));
+        }
+    } else {
+        lb = one / (t0 * (r2 - linalg::dot(&u, &u, m)));
+    }
+    let half = T::from(0.5).unwrap_or(one);
+    let ls_alpha = T::from(0.01).unwrap_or(zero);
+    let mut iters = 0u32;
+    loop {
+        // --- residuals at the current point ---
+        let mut eta = zero;
+        let mut rd = [zero; NU];
+        let mut rds = one;
+        for j in 0..l {
+            eta = eta - ws.lam_s[j] * ws.fs[j];
+            rds = rds - ws.lam_s[j];
+            let lsum = ws.lam_s[j] + ws.lam_c[j];
+            if dims.capped {
+                eta = eta - ws.lam_c[j] * ws.fc[j];
+            }
+            for c in 0..m {
+                rd[c] = rd[c] + lsum * ws.w[j][c];
+            }
+        }
+        let uu = linalg::dot(&u, &u, m);
+        if is_box {
+            for c in 0..m {
+                rd[c] = rd[c] + lhi[c] - llo[c];
+                eta = eta + lhi[c] * (ub[c] - u[c]) + llo[c] * (ub[c] + u[c]);
+            }
+        } else {
+            for c in 0..m {
+                rd[c] = rd[c] + two * lb * u[c];
+            }
+            eta = eta + lb * (r2 - uu);
+        }
+        let rdual2 = linalg::dot(&rd, &rd, m) + rds * rds;
+        let gap_tol = st.tol_abs.max(st.tol_rel * sigma);
+        if eta <= gap_tol && rdual2 <= st.tol_feas * st.tol_feas {
+            return Ok((u, iters));
+        }
+        if iters >= st.max_iter {
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        iters += 1;
+        let t = st.mu * ncon / eta;
+        let it = one / t;
+        // --- Newton system (reduced): H dz = -g ---
+        let mut huu = [[zero; NU]; NU];
+        let mut hus = [zero; NU];
+        let mut hss = zero;
+        let mut g = [zero; NU];
+        let mut gs = one;
+        let mut rcent2 = zero;
+        for j in 0..l {
+            let ns = -ws.fs[j];
+            let ds = ws.lam_s[j] / ns;
+            let rc = ws.lam_s[j] * ns - it;
+            rcent2 = rcent2 + rc * rc;
+            let mut dww = ds;
+            let mut gw = it / ns;
+            let mut lq = ws.lam_s[j];
+            gs = gs - it / ns;
+            hss = hss + ds;
+            if dims.capped {
+                let nc = -ws.fc[j];
+                let dc = ws.lam_c[j] / nc;
+                let rc = ws.lam_c[j] * nc - it;
+                rcent2 = rcent2 + rc * rc;
+                dww = dww + dc;
+                gw = gw + it / nc;
+                lq = lq + ws.lam_c[j];
+            }
+            for c in 0..m {
+                let wc = ws.w[j][c];
+                hus[c] = hus[c] - ds * wc;
+                g[c] = g[c] + gw * wc;
+                for c2 in c..m {
+                    huu[c][c2] = huu[c][c2] + dww * wc * ws.w[j][c2] + two * lq * ws.q[j][c][c2];
+                }
+            }
+        }
+        if is_box {
+            for c in 0..m {
+                let (nh, nl) = (ub[c] - u[c], ub[c] + u[c]);
+                huu[c][c] = huu[c][c] + lhi[c] / nh + llo[c] / nl;
+                g[c] = g[c] + it / nh - it / nl;
+                let (r1, r2c) = (lhi[c] * nh - it, llo[c] * nl - it);
+                rcent2 = rcent2 + r1 * r1 + r2c * r2c;
+            }
+        } else {
+            let nb = r2 - uu;
+            let db = lb / nb;
+            for c in 0..m {
+                g[c] = g[c] + two * u[c] * it / nb;
+                for c2 in c..m {
+                    huu[c][c2] = huu[c][c2] + (two * two) * db * u[c] * u[c2];
+                }
+                huu[c][c] = huu[c][c] + two * lb;
+            }
+            let rc = lb * nb - it;
+            rcent2 = rcent2 + rc * rc;
+        }
+        let ihss = one / hss;
+        let mut sch = [[zero; NU]; NU];
+        let mut du = [zero; NU];
+        for c in 0..m {
+            for c2 in c..m {
+                let v = huu[c][c2] - hus[c] * hus[c2] * ihss;
+                sch[c][c2] = v;
+                sch[c2][c] = v;
+            }
+            du[c] = -g[c] + hus[c] * gs * ihss;
+        }
+        if linalg::spd_solve_in_place(&mut sch, m, &mut du).is_err() {
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        let ds_ = (-gs - linalg::dot(&hus, &du, m)) * ihss;
+        if !ds_.is_finite() {
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        // --- dual direction and the largest step keeping lambda >= 0 ---
+        let mut smax = one;
+        for j in 0..l {
+            let mut lin = zero;
+            let mut quad = zero;
+            for c in 0..m {
+                let mut v = zero;
+                for c2 in 0..m {
+                    v = v + ws.q[j][c][c2] * du[c2];
+                }
+                ws.v[j][c] = v;
+                lin = lin + ws.w[j][c] * du[c];
+                quad = quad + du[c] * v;
+            }
+            ws.lin[j] = lin;
+            ws.quad[j] = quad;
+            let ns = -ws.fs[j];
+            let dl = -ws.lam_s[j] + it / ns + ws.lam_s[j] / ns * (lin - ds_);
+            ws.dlam_s[j] = dl;
+            if dl < zero {
+                smax = smax.min(-ws.lam_s[j] / dl);
+            }
+            if dims.capped {
+                let nc = -ws.fc[j];
+                let dl = -ws.lam_c[j] + it / nc + ws.lam_c[j] / nc * lin;
+                ws.dlam_c[j] = dl;
+                if dl < zero {
+                    smax = smax.min(-ws.lam_c[j] / dl);
+                }
+            }
+        }
+        let (mut dhi, mut dlo) = ([zero; NU], [zero; NU]);
+        let mut dlb = zero;
+        if is_box {
+            for c in 0..m {
+                let (nh, nl) = (ub[c] - u[c], ub[c] + u[c]);
+                dhi[c] = -lhi[c] + it / nh + lhi[c] / nh * du[c];
+                dlo[c] = -llo[c] + it / nl - llo[c] / nl * du[c];
+                if dhi[c] < zero {
+                    smax = smax.min(-lhi[c] / dhi[c]);
+                }
+                if dlo[c] < zero {
+                    smax = smax.min(-llo[c] / dlo[c]);
+                }
+            }
+        } else {
+            let nb = r2 - uu;
+            dlb = -lb + it / nb + lb / nb * two * linalg::dot(&u, &du, m);
+            if dlb < zero {
+                smax = smax.min(-lb / dlb);
+            }
+        }
+        // --- backtracking: strict feasibility, then residual decrease ---
+        let r0 = (rdual2 + rcent2).sqrt();
+        let mut s = T::from(0.99).unwrap_or(one) * smax;
+        let mut accepted = false;
+        for _ in 0..40 {
+            if trial_ok(ws, dims, &ub, r2, is_box, &u, &du, ds_, s)
+                && trial_residual(
+                    ws, dims, &ub, r2, is_box, &u, &du, s, it, &lhi, &llo, lb, &dhi, &dlo, dlb,
+                ) <= (one - ls_alpha * s) * r0
+            {
+                accepted = true;
+                break;
+            }
+            s = s * half;
+        }
+        if !accepted {
+            // stalled (round-off): accept the current point if already accurate enough
+            if eta <= st.tol_abs.max(st.stall_tol_rel * sigma)
+                && rdual2 <= st.stall_tol_rel * st.stall_tol_rel
+            {
+                return Ok((u, iters));
+            }
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        for c in 0..m {
+            u[c] = u[c] + s * du[c];
+        }
+        sigma = sigma + s * ds_;
+        for j in 0..l {
+            ws.lam_s[j] = ws.lam_s[j] + s * ws.dlam_s[j];
+            if dims.capped {
+                ws.lam_c[j] = ws.lam_c[j] + s * ws.dlam_c[j];
+            }
+        }
+        if is_box {
+            for c in 0..m {
+                lhi[c] = lhi[c] + s * dhi[c];
+                llo[c] = llo[c] + s * dlo[c];
+            }
+        } else {
+            lb = lb + s * dlb;
+        }
+        eval_f(ws, dims, &u, sigma);
+    }
+}
+
+/// `f_soc,j = q_j(u) - sigma`, `f_cap,j = q_j(u) - c_j^2` and `w_j = grad q_j(u)`.
+fn eval_f<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims,
     u: &[T; NU],
     sigma: T,
-    t: T,
-) -> Option<([T; NU], T, T)> {
-    let m = dims.m;
+) {
     let two = T::one() + T::one();
-    let mut huu = [[T::zero(); NU]; NU];
-    let mut hus = [T::zero(); NU];
-    let mut hss = T::zero();
-    let mut gu = [T::zero(); NU];
-    let mut gsig = t;
     for j in 0..dims.l {
-        // w_j = grad q_j = 2 (beta_j + Q_j u)
         let mut q = ws.alpha[j];
-        for c in 0..m {
+        for c in 0..dims.m {
             let mut qu = T::zero();
-            for c2 in 0..m {
+            for c2 in 0..dims.m {
                 qu = qu + ws.q[j][c][c2] * u[c2];
             }
             ws.w[j][c] = two * (ws.beta[j][c] + qu);
             q = q + u[c] * (two * ws.beta[j][c] + qu);
         }
-        let g = sigma - q;
-        let ig = T::one() / g;
-        let ig2 = ig * ig;
-        // barrier -log(sigma - q): grad (w/g, -1/g); hess ww'/g^2 + 2Q/g, -w/g^2, 1/g^2
-        let mut coef1 = ig; // coefficient of w in gradient
-        let mut coef2 = ig2; // coefficient of ww' in hessian
-        let mut coefq = two * ig; // coefficient of Q
-        gsig = gsig - ig;
-        hss = hss + ig2;
+        ws.fs[j] = q - sigma;
+        ws.fc[j] = if dims.capped { q - ws.c2[j] } else { -T::one() };
+        ws.ifs[j] = T::one() / -ws.fs[j];
+        ws.ifc[j] = T::one() / -ws.fc[j];
+    }
+}
+
+/// Strict feasibility of `(u + s du, sigma + s dsigma)`, with `q_j` along the line as the
+/// quadratic `q_j + s lin_j + s^2 quad_j` (current `f` in the workspace).
+#[allow(clippy::too_many_arguments)]
+fn trial_ok<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims,
+    ub: &[T; NU],
+    r2: T,
+    is_box: bool,
+    u: &[T; NU],
+    du: &[T; NU],
+    dsigma: T,
+    s: T,
+) -> bool {
+    let m = dims.m;
+    if is_box {
         for c in 0..m {
-            hus[c] = hus[c] - ws.w[j][c] * ig2;
+            let v = u[c] + s * du[c];
+            if !(v < ub[c] && v > -ub[c]) {
+                return false;
+            }
         }
+    } else {
+        let mut nn = T::zero();
+        for c in 0..m {
+            let v = u[c] + s * du[c];
+            nn = nn + v * v;
+        }
+        if !(nn < r2) {
+            return false;
+        }
+    }
+    for j in 0..dims.l {
+        let dq = s * ws.lin[j] + s * s * ws.quad[j];
+        if !(ws.fs[j] + dq - s * dsigma < T::zero()) {
+            return false;
+        }
+        if dims.capped && !(ws.fc[j] + dq < T::zero()) {
+            return false;
+        }
+    }
+    true
+}
+
+/// `||r_t||` (dual and centrality residuals) at step `s` along the primal-dual direction.
+#[allow(clippy::too_many_arguments)]
+fn trial_residual<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims,
+    ub: &[T; NU],
+    r2: T,
+    is_box: bool,
+    u: &[T; NU],
+    du: &[T; NU],
+    s: T,
+    it: T,
+    lhi: &[T; NU],
+    llo: &[T; NU],
+    lb: T,
+    dhi: &[T; NU],
+    dlo: &[T; NU],
+    dlb: T,
+) -> T {
+    let m = dims.m;
+    let two = T::one() + T::one();
+    let mut rd = [T::zero(); NU];
+    let mut rds = T::one();
+    let mut rc2 = T::zero();
+    // sigma moves by s * dsigma; recover it from f_s along the line
+    for j in 0..dims.l {
+        let dq = s * ws.lin[j] + s * s * ws.quad[j];
+        let ls = ws.lam_s[j] + s * ws.dlam_s[j];
+        rds = rds - ls;
+        let mut lsum = ls;
+        // f_s(s) = f_s + dq - s dsigma: dsigma enters via lin/f bookkeeping in trial_ok;
+        // here the centrality uses the same expression
+        let fs = ws.fs[j] + dq - s * ws.dsig;
+        let rc = -ls * fs - it;
+        rc2 = rc2 + rc * rc;
         if dims.capped {
-            let ih = T::one() / (ws.c2[j] - q);
-            coef1 = coef1 + ih;
-            coef2 = coef2 + ih * ih;
-            coefq = coefq + two * ih;
+            let lc = ws.lam_c[j] + s * ws.dlam_c[j];
+            lsum = lsum + lc;
+            let rc = -lc * (ws.fc[j] + dq) - it;
+            rc2 = rc2 + rc * rc;
         }
         for c in 0..m {
-            let wc = ws.w[j][c];
-            gu[c] = gu[c] + coef1 * wc;
-            for c2 in c..m {
-                huu[c][c2] = huu[c][c2] + coef2 * wc * ws.w[j][c2] + coefq * ws.q[j][c][c2];
-            }
+            rd[c] = rd[c] + lsum * (ws.w[j][c] + two * s * ws.v[j][c]);
         }
     }
-    match input {
-        InputBound::Box { u_max } => {
-            for c in 0..m {
-                let a = T::one() / (u_max[c] - u[c]);
-                let b = T::one() / (u_max[c] + u[c]);
-                gu[c] = gu[c] + a - b;
-                huu[c][c] = huu[c][c] + a * a + b * b;
-            }
+    if is_box {
+        for c in 0..m {
+            let v = u[c] + s * du[c];
+            let (h, lo) = (lhi[c] + s * dhi[c], llo[c] + s * dlo[c]);
+            rd[c] = rd[c] + h - lo;
+            let (a, b) = (h * (ub[c] - v) - it, lo * (ub[c] + v) - it);
+            rc2 = rc2 + a * a + b * b;
         }
-        InputBound::Ball { radius } => {
-            let bb = *radius * *radius - linalg::dot(u, u, m);
-            let ib = T::one() / bb;
-            for c in 0..m {
-                gu[c] = gu[c] + two * u[c] * ib;
-                for c2 in c..m {
-                    huu[c][c2] = huu[c][c2] + (two * two) * u[c] * u[c2] * ib * ib;
-                }
-                huu[c][c] = huu[c][c] + two * ib;
-            }
+    } else {
+        let mut nn = T::zero();
+        let lbs = lb + s * dlb;
+        for c in 0..m {
+            let v = u[c] + s * du[c];
+            nn = nn + v * v;
+            rd[c] = rd[c] + two * lbs * v;
         }
+        let rc = lbs * (r2 - nn) - it;
+        rc2 = rc2 + rc * rc;
     }
-    // Schur complement on sigma: (Huu - h h'/hss) du = -gu + h gsig/hss
-    let ihss = T::one() / hss;
-    let mut sch = [[T::zero(); NU]; NU];
-    let mut rhs = [T::zero(); NU];
-    for c in 0..m {
-        for c2 in c..m {
-            let v = huu[c][c2] - hus[c] * hus[c2] * ihss;
-            sch[c][c2] = v;
-            sch[c2][c] = v;
-        }
-        rhs[c] = -gu[c] + hus[c] * gsig * ihss;
-    }
-    linalg::spd_solve_in_place(&mut sch, m, &mut rhs).ok()?;
-    let du = rhs;
-    let mut hd = T::zero();
-    for c in 0..m {
-        hd = hd + hus[c] * du[c];
-    }
-    let ds = (-gsig - hd) * ihss;
-    let mut lam2 = -gsig * ds;
-    for c in 0..m {
-        lam2 = lam2 - gu[c] * du[c];
-    }
-    if !lam2.is_finite() || !ds.is_finite() {
-        return None;
-    }
-    Some((du, ds, lam2))
+    (linalg::dot(&rd, &rd, m) + rds * rds + rc2).sqrt()
 }
 
 /// `(max_j ||a_j + M_j u||, min_j (c_j - ||a_j + M_j u||))` in the original form.
@@ -749,12 +1364,13 @@ mod tests {
     }
 
     fn check_scalar_cases<T: Float + core::fmt::Debug>(tol: f64) {
-        let mut solver = OnlineSolver::<T, 4, 2, 4>::default();
+        // s* = 0 is degenerate (the cone apex): linear convergence, more iterations
+        let mut solver = OnlineSolver::<T, 4, 2, 4>::new(SocpSettings::new().max_iter(200));
         // one vertex, G invertible, unconstrained minimiser in U: s = 0
         let d = scalar_design::<T>(&[(0.9, 0.5)], 1.0, 10.0);
         let x = [c::<T>(0.8)];
         let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
-        assert_eq!(sol.status, SocpStatus::Solved);
+        assert_eq!(sol.status, SocpStatus::Solved, "{sol:?}");
         assert!(sol.s.to_f64().unwrap() < tol, "{:?}", sol);
         assert!((sol.u[0].to_f64().unwrap() + 0.9 * 0.8 / 0.5).abs() < tol.sqrt());
         // box active: s = |phi x| - g ub
@@ -768,7 +1384,11 @@ mod tests {
         let x = [c::<T>(0.2)];
         let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
         assert_eq!(sol.status, SocpStatus::Solved);
-        assert!((sol.s.to_f64().unwrap() - 2.0 * 0.1).abs() < tol, "{:?}", sol);
+        assert!(
+            (sol.s.to_f64().unwrap() - 2.0 * 0.1).abs() < tol,
+            "{:?}",
+            sol
+        );
         assert!((sol.u[0].to_f64().unwrap() + 0.3).abs() < tol.sqrt());
         assert!(sol.min_slack.to_f64().unwrap() >= 0.0);
     }
@@ -787,8 +1407,12 @@ mod tests {
     /// `max(0, ||Phi x|| - r)`.
     fn check_ball<T: Float + core::fmt::Debug>(tol: f64) {
         let mut d = D::<T>::new(2, 2, 1, InputBound::Ball { radius: c(0.5) }).unwrap();
-        d.set_vertex(0, &[c(1.0), c(0.2), c(0.0), c(0.9)], &[c(1.0), c(0.0), c(0.0), c(1.0)])
-            .unwrap();
+        d.set_vertex(
+            0,
+            &[c(1.0), c(0.2), c(0.0), c(0.9)],
+            &[c(1.0), c(0.0), c(0.0), c(1.0)],
+        )
+        .unwrap();
         let eye = [c(1.0), c(0.0), c(0.0), c(1.0)];
         d.push_set(Family::Iod, &eye, &[T::zero(); 4], &[T::zero()])
             .unwrap();
@@ -798,7 +1422,11 @@ mod tests {
         let mut solver = OnlineSolver::<T, 4, 2, 4>::default();
         let sol = solver.solve(&d, &OnlineProblem::new(Family::Iod, 0, &x));
         assert_eq!(sol.status, SocpStatus::Solved);
-        assert!((sol.s.to_f64().unwrap() - s_star).abs() < tol, "{:?} vs {s_star}", sol);
+        assert!(
+            (sol.s.to_f64().unwrap() - s_star).abs() < tol,
+            "{:?} vs {s_star}",
+            sol
+        );
         assert!(d.input_ratio(&sol.u).to_f64().unwrap() <= 1.0);
     }
 
@@ -870,7 +1498,8 @@ mod tests {
         assert_eq!(sol.u[0], 0.0);
         let sol = solver.solve(&d, &OnlineProblem::new(Family::Iod, 0, &[0.1]));
         assert_eq!(sol.status, SocpStatus::InvalidInput);
-        let p = OnlineProblem::new(Family::Dd, 0, &[0.1]).with_tightening(Tightening::AgeScaled(f64::NAN));
+        let p = OnlineProblem::new(Family::Dd, 0, &[0.1])
+            .with_tightening(Tightening::AgeScaled(f64::NAN));
         assert_eq!(solver.solve(&d, &p).status, SocpStatus::InvalidInput);
     }
 }

@@ -146,7 +146,7 @@ fn double_integrator_is_discretised_by_zoh() {
     assert_eq!(m.options.cost.qc, vec![1.0, 0.1]);
     assert_eq!(m.options.cost.rc, vec![0.1]);
     assert_eq!(m.options.iod.increment_model, IncrementModel::Free);
-    assert_eq!(m.options.iod.delay_budget, Some(3));
+    assert_eq!(m.options.iod.delay_budget, None);
     assert_eq!(m.options.dd.delay_budget, None);
 }
 

@@ -7,9 +7,11 @@ use netmpc_design::synth::{design, DesignError, DesignSettings};
 use std::path::PathBuf;
 
 fn textbook(n: usize) -> Model {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/textbook/double_integrator.toml");
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/textbook/double_integrator.toml");
     let mut m = load_model(&p).expect("textbook model loads");
     m.options.horizon = n;
+    m.options.iod.delay_budget = None; // the file asks exactly 3, which is infeasible
     m
 }
 
@@ -36,7 +38,10 @@ fn textbook_designs_nested_and_admissible() {
             // K_i E_i inside the ball U: ||K_i W_i K_i'|| <= r^2.
             let kwk: Mat = &f.gains[i] * &w * f.gains[i].transpose();
             let r = 1.0; // u_radius of the example
-            assert!(kwk.symmetric_eigenvalues().max() <= r * r * (1.0 + 1e-5), "set {i}: {kwk}");
+            assert!(
+                kwk.symmetric_eigenvalues().max() <= r * r * (1.0 + 1e-5),
+                "set {i}: {kwk}"
+            );
         }
     }
     assert!(out.summary.families.iter().all(|f| f.n_reached == 4));
@@ -47,7 +52,11 @@ fn exact_budget_too_large_names_step_and_largest() {
     let mut m = textbook(2);
     m.options.dd.delay_budget = Some(500);
     match design(&m, &settings(), &|_| {}) {
-        Err(DesignError::Step { step, reason, largest }) => {
+        Err(DesignError::Step {
+            step,
+            reason,
+            largest,
+        }) => {
             assert!(step.starts_with("dd sequence step"), "{step}");
             assert!(reason.contains("h_d = 500"), "{reason}");
             assert!(largest.is_some_and(|h| h < 500));
@@ -61,7 +70,10 @@ fn impossible_network_is_a_model_error() {
     let mut m = textbook(2);
     m.network.tau_c_max = 5; // 2 * 5 > mati = 8: (23)-(24) cannot both hold
     m.network.tau_max = None;
-    assert!(matches!(design(&m, &settings(), &|_| {}), Err(DesignError::Model(_))));
+    assert!(matches!(
+        design(&m, &settings(), &|_| {}),
+        Err(DesignError::Model(_))
+    ));
 }
 
 /// The full robot design (slow: belongs to the benchmark; run with `--ignored`).

@@ -1,14 +1,14 @@
 //! Each LMI builder against an independent check: the LMI matrix is rebuilt with plain
 //! nalgebra from the returned variables and its eigenvalues checked; plus closed forms.
 use nalgebra::DMatrix;
+use netmpc_design::model::IncrementModel;
 use netmpc_design::model::{CostWeights, InputSet, SolverTolerances};
-use netmpc_design::synth::logdet::add_logdet;
 use netmpc_design::synth::lmi::xop_rows;
+use netmpc_design::synth::logdet::add_logdet;
 use netmpc_design::synth::scaling::Scaled;
 use netmpc_design::synth::sdp::{min_eig, Problem, SolveStatus};
 use netmpc_design::synth::sequence::{one_step, SequenceSpec};
 use netmpc_design::synth::terminal_dd::{solve_dd, DdSpec};
-use netmpc_design::model::IncrementModel;
 
 type Mat = DMatrix<f64>;
 
@@ -36,7 +36,11 @@ fn logdet_in_box_is_inscribed_ellipse() {
     for i in 0..3 {
         for j in 0..3 {
             let want = if i == j { xbar[i] * xbar[i] } else { 0.0 };
-            assert!((wv[(i, j)] - want).abs() < 1e-5, "W[{i},{j}] = {}", wv[(i, j)]);
+            assert!(
+                (wv[(i, j)] - want).abs() < 1e-5,
+                "W[{i},{j}] = {}",
+                wv[(i, j)]
+            );
         }
     }
     let ld: f64 = xbar.iter().map(|x| 2.0 * x.ln()).sum();
@@ -95,10 +99,24 @@ fn dd_lmi_rebuilt_is_negative_definite() {
     };
     let tol = SolverTolerances::default();
     let input = InputSet::Box { u_max: vec![1.0] };
-    let cost = CostWeights { qc: vec![0.0, 0.0], rc: vec![0.0] };
+    let cost = CostWeights {
+        qc: vec![0.0, 0.0],
+        rc: vec![0.0],
+    };
     let mut found = false;
     for eps in [1.0, 3.0, 10.0] {
-        let spec = DdSpec { sc: &sc, input: &input, cost: &cost, tc, h: 2, eps, delta: 1e-6, contain_in: &[], tol: &tol, label: "t" };
+        let spec = DdSpec {
+            sc: &sc,
+            input: &input,
+            cost: &cost,
+            tc,
+            h: 2,
+            eps,
+            delta: 1e-6,
+            contain_in: &[],
+            tol: &tol,
+            label: "t",
+        };
         let Ok(s) = solve_dd(&spec) else { continue };
         found = true;
         let n = 2;
@@ -114,11 +132,26 @@ fn dd_lmi_rebuilt_is_negative_definite() {
                 }
             };
             let q = &s.q;
-            put(&mut m, 0, 0, &(&aj * q + q.transpose() * aj.transpose() + &s.sb - &s.rb));
-            put(&mut m, 0, 1, &(&s.pb - q + q.transpose() * aj.transpose() * eps));
+            put(
+                &mut m,
+                0,
+                0,
+                &(&aj * q + q.transpose() * aj.transpose() + &s.sb - &s.rb),
+            );
+            put(
+                &mut m,
+                0,
+                1,
+                &(&s.pb - q + q.transpose() * aj.transpose() * eps),
+            );
             put(&mut m, 0, 2, &s.s12b);
             put(&mut m, 0, 3, &(&s.rb - &s.s12b + &by));
-            put(&mut m, 1, 1, &(-(q + q.transpose()) * eps + &s.pb + &s.rb * h2));
+            put(
+                &mut m,
+                1,
+                1,
+                &(-(q + q.transpose()) * eps + &s.pb + &s.rb * h2),
+            );
             put(&mut m, 1, 3, &(&by * eps));
             put(&mut m, 2, 2, &(-(&s.sb + &s.rb)));
             put(&mut m, 2, 3, &(&s.rb - s.s12b.transpose()));
@@ -131,5 +164,8 @@ fn dd_lmi_rebuilt_is_negative_definite() {
         assert!(kpk[(0, 0)] <= 1.0 + 1e-6, "{}", kpk[(0, 0)]);
         break;
     }
-    assert!(found, "the DD synthesis should be feasible for the damped double integrator at h = 2");
+    assert!(
+        found,
+        "the DD synthesis should be feasible for the damped double integrator at h = 2"
+    );
 }

@@ -15,6 +15,7 @@ pub mod setup;
 pub mod shutdown;
 pub mod signed;
 pub mod udp;
+pub mod wait;
 pub mod node;
 
 pub use counters::Counters;

@@ -41,6 +41,7 @@ impl UdpTransport {
         filter: PacketFilter,
     ) -> std::io::Result<Self> {
         let sock = UdpSocket::bind(listen)?;
+        sock.set_nonblocking(true)?;
         Ok(UdpTransport {
             sock,
             peer,
@@ -87,24 +88,13 @@ impl UdpTransport {
                 return;
             }
             // Wake at least every 20 ms to notice a stop request.
-            let wait = (left as u64).clamp(20_000, 20_000_000);
-            if self
-                .sock
-                .set_read_timeout(Some(Duration::from_nanos(wait)))
-                .is_err()
-            {
-                return;
+            let wait = (left as u64).min(20_000_000);
+            if !crate::wait::readable(&self.sock, Duration::from_nanos(wait)) {
+                continue;
             }
             let n = match self.sock.recv_from(&mut self.buf) {
                 Ok((n, _)) => n,
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                    ) =>
-                {
-                    continue
-                }
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => continue,
                 Err(_) => {
                     // ICMP port unreachable from an earlier send (peer not up yet).
                     self.counters.add("recv_errors", 1);

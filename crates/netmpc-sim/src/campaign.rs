@@ -158,7 +158,14 @@ pub fn parse_runs_csv(text: &str, file: &str) -> Result<Vec<RunRow>, String> {
                 RUNS_COLUMNS.len()
             ));
         }
-        let bad = |k: usize| format!("{file}:{}: column `{}`: `{}` is not valid", no + 1, RUNS_COLUMNS[k], f[k]);
+        let bad = |k: usize| {
+            format!(
+                "{file}:{}: column `{}`: `{}` is not valid",
+                no + 1,
+                RUNS_COLUMNS[k],
+                f[k]
+            )
+        };
         macro_rules! p {
             ($k:expr) => {
                 f[$k].parse().map_err(|_| bad($k))?
@@ -268,7 +275,10 @@ pub fn aggregate(rows: &[RunRow]) -> Aggregate {
         macro_rules! worst {
             ($f:ident, $v:expr) => {
                 if first || $v > a.$f.value {
-                    a.$f = Worst { value: $v, seed: r.seed };
+                    a.$f = Worst {
+                        value: $v,
+                        seed: r.seed,
+                    };
                 }
             };
         }

@@ -88,8 +88,13 @@ impl<T: Float + Send, const NX: usize> SensorRole for NcsSensor<T, NX> {
 }
 
 /// NCS-MPC controller role (CONTROLLER SIDE 1.1-1.3).
-pub struct NcsController<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usize>
-{
+pub struct NcsController<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const NS: usize,
+> {
     design: Arc<CoreDesign<T, NX, NU, NV, NS>>,
     ctl: Controller<T, NX, NU, NV>,
     buf: [u8; MAX_DATAGRAM],
@@ -102,8 +107,13 @@ fn family_str(f: Family) -> &'static str {
     }
 }
 
-impl<T: Float + Send + Sync, const NX: usize, const NU: usize, const NV: usize, const NS: usize>
-    ControllerRole for NcsController<T, NX, NU, NV, NS>
+impl<
+        T: Float + Send + Sync,
+        const NX: usize,
+        const NU: usize,
+        const NV: usize,
+        const NS: usize,
+    > ControllerRole for NcsController<T, NX, NU, NV, NS>
 {
     fn step(&mut self, t: Tick, arrived: &[Vec<u8>], out: &mut Vec<u8>) -> ControllerReport {
         out.clear();
@@ -205,7 +215,8 @@ where
     let design: Arc<CoreDesign<T, NX, NU, NV, NS>> = Arc::from(load_core::<T, NX, NU, NV, NS>(a)?);
     let (n, m) = (design.n(), design.m());
     let settings = ControllerSettings::<T>::default().wire(wire);
-    let ctl = Controller::new(&*design, settings).map_err(|e| NcsError::Controller(e.to_string()))?;
+    let ctl =
+        Controller::new(&*design, settings).map_err(|e| NcsError::Controller(e.to_string()))?;
     let sensor = Sensor::<T, NX>::new(n, EncodeOptions::default().width(wire))
         .map_err(|e| NcsError::Dimension(format!("sensor: {e:?}")))?;
     let act = Actuator::<T, NU>::new(m, ActuatorSettings::default())

@@ -23,7 +23,9 @@ pub fn trace_header(n: usize, m: usize) -> String {
     for i in 0..m {
         h.push_str(&format!(",u{i}"));
     }
-    h.push_str(",tau_sc,tau_ca,data_loss,feedback_loss,family,index,branch,certified,solve_ns,tx_bits");
+    h.push_str(
+        ",tau_sc,tau_ca,data_loss,feedback_loss,family,index,branch,certified,solve_ns,tx_bits",
+    );
     h
 }
 
@@ -232,9 +234,17 @@ impl SummaryBuilder {
         if let Some(ok) = r.pldi_valid {
             *self.pldi.get_or_insert(0) += (!ok) as u64;
         }
-        let b = if r.controller.branch.is_empty() { "-" } else { r.controller.branch };
+        let b = if r.controller.branch.is_empty() {
+            "-"
+        } else {
+            r.controller.branch
+        };
         *s.controller_branches.entry(b.to_string()).or_default() += 1;
-        let b = if r.actuator.branch.is_empty() { "-" } else { r.actuator.branch };
+        let b = if r.actuator.branch.is_empty() {
+            "-"
+        } else {
+            r.actuator.branch
+        };
         *s.actuator_branches.entry(b.to_string()).or_default() += 1;
         *s.family_steps
             .entry(r.controller.family.unwrap_or("none").to_string())

@@ -54,7 +54,11 @@ pub enum RunError {
         source: crate::channel::ReplayError,
     },
     #[error("scenario {file}: duration {duration} s is shorter than one sample ({tc} s)")]
-    TooShort { file: String, duration: f64, tc: f64 },
+    TooShort {
+        file: String,
+        duration: f64,
+        tc: f64,
+    },
     #[error("NCS-MPC roles: {0}")]
     Ncs(#[from] NcsError),
     #[error("engine: {0}")]
@@ -127,7 +131,11 @@ pub fn build_plant(
                         BoundaryFamily::Either => rng.random::<bool>(),
                     };
                     let fam = if use_iod { &a.iod } else { &a.dd };
-                    boundary_point(fam.sets.last().expect("checked structure"), *scale, &mut rng)
+                    boundary_point(
+                        fam.sets.last().expect("checked structure"),
+                        *scale,
+                        &mut rng,
+                    )
                 }
             };
             if x0.len() != n {

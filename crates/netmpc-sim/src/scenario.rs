@@ -6,8 +6,7 @@
 //! Every error names the file, the field (a TOML path such as
 //! `channel.sc.window[0].delay.max`) and the reason ([`ScenarioError`]).
 use crate::channel::{
-    ChannelSpec, DelayDist, DelaySpec, Link, LinkModel, LossSpec, ReplayError, ReplayTrace,
-    Window,
+    ChannelSpec, DelayDist, DelaySpec, Link, LinkModel, LossSpec, ReplayError, ReplayTrace, Window,
 };
 use crate::plant::{AlphaPolicy, ReferenceProfile};
 use std::path::{Path, PathBuf};
@@ -54,7 +53,7 @@ pub enum ScenarioError {
         file: String,
         field: String,
         #[source]
-        source: ReplayError,
+        source: Box<ReplayError>,
     },
 }
 
@@ -94,7 +93,10 @@ pub enum InitialState {
     Fixed(Vec<f64>),
     /// A point drawn uniformly in direction on the boundary of `scale * T_N^F`
     /// (`x = scale * L^-T d / ||d||`, `P = L L'`, `d` Gaussian), from the run's seed.
-    Boundary { family: BoundaryFamily, scale: f64 },
+    Boundary {
+        family: BoundaryFamily,
+        scale: f64,
+    },
 }
 
 /// The simulated plant.
@@ -235,10 +237,12 @@ pub fn load_scenario(path: &Path) -> Result<Scenario, ScenarioError> {
 
 /// Parse scenario text; `file` names it in errors, `dir` resolves replay files.
 pub fn parse_scenario(text: &str, file: &str, dir: &Path) -> Result<Scenario, ScenarioError> {
-    let root: toml::Table = text.parse().map_err(|e: toml::de::Error| ScenarioError::Syntax {
-        file: file.to_string(),
-        reason: e.to_string().trim().replace('\n', " "),
-    })?;
+    let root: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| ScenarioError::Syntax {
+            file: file.to_string(),
+            reason: e.to_string().trim().replace('\n', " "),
+        })?;
     let c = Cx { file, dir };
     c.known(
         &root,
@@ -260,7 +264,10 @@ pub fn parse_scenario(text: &str, file: &str, dir: &Path) -> Result<Scenario, Sc
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default(),
     };
-    let duration = c.pos_f64(c.req(&root, "", "duration", "simulated time in seconds")?, "duration")?;
+    let duration = c.pos_f64(
+        c.req(&root, "", "duration", "simulated time in seconds")?,
+        "duration",
+    )?;
     let seed = match root.get("seed") {
         Some(v) => c.uint(v, "seed")?,
         None => 0,
@@ -279,7 +286,12 @@ pub fn parse_scenario(text: &str, file: &str, dir: &Path) -> Result<Scenario, Sc
                 Some(p) => match c.string(p, "scheme.precision")? {
                     "f64" => Precision::F64,
                     "f32" => Precision::F32,
-                    o => return Err(c.invalid("scheme.precision", format!("`{o}`: expected \"f64\" or \"f32\""))),
+                    o => {
+                        return Err(c.invalid(
+                            "scheme.precision",
+                            format!("`{o}`: expected \"f64\" or \"f32\""),
+                        ))
+                    }
                 },
             }
         }
@@ -293,7 +305,10 @@ pub fn parse_scenario(text: &str, file: &str, dir: &Path) -> Result<Scenario, Sc
             let get = |k: &str| -> Result<ChannelSource, ScenarioError> {
                 match t.get(k) {
                     None => Ok(ChannelSource::ideal()),
-                    Some(v) => c.channel(c.table(v, &format!("channel.{k}"))?, &format!("channel.{k}")),
+                    Some(v) => c.channel(
+                        c.table(v, &format!("channel.{k}"))?,
+                        &format!("channel.{k}"),
+                    ),
                 }
             };
             (get("sc")?, get("ca")?)
@@ -365,7 +380,13 @@ impl Cx<'_> {
         }
         Ok(())
     }
-    fn req<'v>(&self, t: &'v toml::Table, path: &str, key: &str, what: &str) -> Result<&'v Value, ScenarioError> {
+    fn req<'v>(
+        &self,
+        t: &'v toml::Table,
+        path: &str,
+        key: &str,
+        what: &str,
+    ) -> Result<&'v Value, ScenarioError> {
         t.get(key).ok_or_else(|| ScenarioError::Missing {
             file: self.file.into(),
             field: join(path, key),
@@ -418,7 +439,9 @@ impl Cx<'_> {
         u32::try_from(x).map_err(|_| self.invalid(field, format!("{x} samples is too large")))
     }
     fn vec_f64(&self, v: &Value, field: &str) -> Result<Vec<f64>, ScenarioError> {
-        let a = v.as_array().ok_or_else(|| self.wrong(field, "an array of numbers", v))?;
+        let a = v
+            .as_array()
+            .ok_or_else(|| self.wrong(field, "an array of numbers", v))?;
         a.iter()
             .enumerate()
             .map(|(i, x)| self.f64(x, &format!("{field}[{i}]")))
@@ -426,7 +449,10 @@ impl Cx<'_> {
     }
 
     fn plant(&self, t: &toml::Table) -> Result<PlantSpec, ScenarioError> {
-        let kind = self.string(self.req(t, "plant", "kind", "\"polytopic\" or \"robot\"")?, "plant.kind")?;
+        let kind = self.string(
+            self.req(t, "plant", "kind", "\"polytopic\" or \"robot\"")?,
+            "plant.kind",
+        )?;
         match kind {
             "polytopic" => {
                 self.known(t, "plant", &["kind", "alpha", "vertex", "initial_state"])?;
@@ -452,19 +478,39 @@ impl Cx<'_> {
                     }
                 };
                 if t.contains_key("vertex") && !matches!(alpha, AlphaPolicy::Fixed(_)) {
-                    return Err(self.invalid("plant.vertex", "only used with alpha = \"fixed\"".into()));
+                    return Err(
+                        self.invalid("plant.vertex", "only used with alpha = \"fixed\"".into())
+                    );
                 }
-                let v = self.req(t, "plant", "initial_state", "an array, or a table { boundary = \"dd\"|\"iod\"|\"either\", scale = s }")?;
+                let v = self.req(
+                    t,
+                    "plant",
+                    "initial_state",
+                    "an array, or a table { boundary = \"dd\"|\"iod\"|\"either\", scale = s }",
+                )?;
                 let initial = match v {
                     Value::Array(_) => InitialState::Fixed(self.vec_f64(v, "plant.initial_state")?),
                     Value::Table(b) => {
                         self.known(b, "plant.initial_state", &["boundary", "scale"])?;
                         let f = "plant.initial_state.boundary";
-                        let family = match self.string(self.req(b, "plant.initial_state", "boundary", "\"dd\", \"iod\" or \"either\"")?, f)? {
+                        let family = match self.string(
+                            self.req(
+                                b,
+                                "plant.initial_state",
+                                "boundary",
+                                "\"dd\", \"iod\" or \"either\"",
+                            )?,
+                            f,
+                        )? {
                             "dd" => BoundaryFamily::Dd,
                             "iod" => BoundaryFamily::Iod,
                             "either" => BoundaryFamily::Either,
-                            o => return Err(self.invalid(f, format!("`{o}`: expected \"dd\", \"iod\" or \"either\""))),
+                            o => {
+                                return Err(self.invalid(
+                                    f,
+                                    format!("`{o}`: expected \"dd\", \"iod\" or \"either\""),
+                                ))
+                            }
                         };
                         let scale = match b.get("scale") {
                             None => 1.0,
@@ -477,9 +523,18 @@ impl Cx<'_> {
                 Ok(PlantSpec::Polytopic { alpha, initial })
             }
             "robot" => {
-                self.known(t, "plant", &["kind", "initial_state", "reference", "substeps"])?;
+                self.known(
+                    t,
+                    "plant",
+                    &["kind", "initial_state", "reference", "substeps"],
+                )?;
                 let initial = self.vec_f64(
-                    self.req(t, "plant", "initial_state", "the initial path-frame error [e_x, e_y, e_v, e_theta, e_omega]")?,
+                    self.req(
+                        t,
+                        "plant",
+                        "initial_state",
+                        "the initial path-frame error [e_x, e_y, e_v, e_theta, e_omega]",
+                    )?,
                     "plant.initial_state",
                 )?;
                 if initial.len() != 5 {
@@ -498,21 +553,41 @@ impl Cx<'_> {
                         s
                     }
                 };
-                let r = self.table(self.req(t, "plant", "reference", "the reference turn-rate profile")?, "plant.reference")?;
-                let kind = self.string(self.req(r, "plant.reference", "kind", "\"sine\" or \"constant\"")?, "plant.reference.kind")?;
+                let r = self.table(
+                    self.req(t, "plant", "reference", "the reference turn-rate profile")?,
+                    "plant.reference",
+                )?;
+                let kind = self.string(
+                    self.req(r, "plant.reference", "kind", "\"sine\" or \"constant\"")?,
+                    "plant.reference.kind",
+                )?;
                 let reference = match kind {
                     "sine" => {
                         self.known(r, "plant.reference", &["kind", "amplitude", "period"])?;
-                        let amplitude = self.f64(self.req(r, "plant.reference", "amplitude", "rad/s")?, "plant.reference.amplitude")?;
-                        let period = self.pos_f64(self.req(r, "plant.reference", "period", "s")?, "plant.reference.period")?;
+                        let amplitude = self.f64(
+                            self.req(r, "plant.reference", "amplitude", "rad/s")?,
+                            "plant.reference.amplitude",
+                        )?;
+                        let period = self.pos_f64(
+                            self.req(r, "plant.reference", "period", "s")?,
+                            "plant.reference.period",
+                        )?;
                         ReferenceProfile::Sine { amplitude, period }
                     }
                     "constant" => {
                         self.known(r, "plant.reference", &["kind", "omega"])?;
-                        let omega = self.f64(self.req(r, "plant.reference", "omega", "rad/s")?, "plant.reference.omega")?;
+                        let omega = self.f64(
+                            self.req(r, "plant.reference", "omega", "rad/s")?,
+                            "plant.reference.omega",
+                        )?;
                         ReferenceProfile::Constant { omega }
                     }
-                    o => return Err(self.invalid("plant.reference.kind", format!("`{o}`: expected \"sine\" or \"constant\""))),
+                    o => {
+                        return Err(self.invalid(
+                            "plant.reference.kind",
+                            format!("`{o}`: expected \"sine\" or \"constant\""),
+                        ))
+                    }
                 };
                 Ok(PlantSpec::Robot {
                     initial,
@@ -520,7 +595,10 @@ impl Cx<'_> {
                     substeps,
                 })
             }
-            o => Err(self.invalid("plant.kind", format!("`{o}`: expected \"polytopic\" or \"robot\""))),
+            o => Err(self.invalid(
+                "plant.kind",
+                format!("`{o}`: expected \"polytopic\" or \"robot\""),
+            )),
         }
     }
 
@@ -529,18 +607,37 @@ impl Cx<'_> {
         let base = self.link(t, path)?;
         let mut windows = Vec::new();
         if let Some(v) = t.get("window") {
-            let arr = v.as_array().ok_or_else(|| self.wrong(&join(path, "window"), "an array of tables ([[...window]])", v))?;
+            let arr = v.as_array().ok_or_else(|| {
+                self.wrong(
+                    &join(path, "window"),
+                    "an array of tables ([[...window]])",
+                    v,
+                )
+            })?;
             for (i, w) in arr.iter().enumerate() {
                 let wp = format!("{path}.window[{i}]");
                 let wt = self.table(w, &wp)?;
-                self.known(wt, &wp, &["from", "until", "delay", "loss", "duplicate", "replay"])?;
-                let from = self.f64(self.req(wt, &wp, "from", "window start (s)")?, &join(&wp, "from"))?;
-                let until = self.f64(self.req(wt, &wp, "until", "window end (s, exclusive)")?, &join(&wp, "until"))?;
+                self.known(
+                    wt,
+                    &wp,
+                    &["from", "until", "delay", "loss", "duplicate", "replay"],
+                )?;
+                let from = self.f64(
+                    self.req(wt, &wp, "from", "window start (s)")?,
+                    &join(&wp, "from"),
+                )?;
+                let until = self.f64(
+                    self.req(wt, &wp, "until", "window end (s, exclusive)")?,
+                    &join(&wp, "until"),
+                )?;
                 if from < 0.0 {
                     return Err(self.invalid(&join(&wp, "from"), format!("{from} must be >= 0")));
                 }
                 if until <= from {
-                    return Err(self.invalid(&join(&wp, "until"), format!("{until} must be > from = {from}")));
+                    return Err(self.invalid(
+                        &join(&wp, "until"),
+                        format!("{until} must be > from = {from}"),
+                    ));
                 }
                 windows.push(WindowSource {
                     from,
@@ -556,16 +653,27 @@ impl Cx<'_> {
         if let Some(v) = t.get("replay") {
             for k in ["delay", "loss", "duplicate"] {
                 if t.contains_key(k) {
-                    return Err(self.invalid(&join(path, k), "cannot be combined with `replay`".into()));
+                    return Err(
+                        self.invalid(&join(path, k), "cannot be combined with `replay`".into())
+                    );
                 }
             }
             let rp = join(path, "replay");
             let r = self.table(v, &rp)?;
-            self.known(r, &rp, &["file", "time_column", "delay_column", "lost_column"])?;
-            let f = self.string(self.req(r, &rp, "file", "CSV file, relative to the scenario file")?, &join(&rp, "file"))?;
+            self.known(
+                r,
+                &rp,
+                &["file", "time_column", "delay_column", "lost_column"],
+            )?;
+            let f = self.string(
+                self.req(r, &rp, "file", "CSV file, relative to the scenario file")?,
+                &join(&rp, "file"),
+            )?;
             let file = self.dir.join(f);
             let col = |k: &str, d: &str| -> Result<String, ScenarioError> {
-                r.get(k).map_or(Ok(d.to_string()), |v| Ok(self.string(v, &join(&rp, k))?.to_string()))
+                r.get(k).map_or(Ok(d.to_string()), |v| {
+                    Ok(self.string(v, &join(&rp, k))?.to_string())
+                })
             };
             let time_column = col("time_column", "t")?;
             let delay_column = col("delay_column", "delay")?;
@@ -577,18 +685,25 @@ impl Cx<'_> {
             let text = std::fs::read_to_string(&file).map_err(|source| ScenarioError::Replay {
                 file: self.file.into(),
                 field: join(&rp, "file"),
-                source: ReplayError::Io {
+                source: Box::new(ReplayError::Io {
                     file: file.display().to_string(),
                     source,
-                },
+                }),
             })?;
             // Validate now (the tick conversion is redone with the design's T_c).
-            ReplayTrace::parse(&text, &file.display().to_string(), 1.0, &time_column, &delay_column, lost_column.as_deref())
-                .map_err(|source| ScenarioError::Replay {
-                    file: self.file.into(),
-                    field: rp.clone(),
-                    source,
-                })?;
+            ReplayTrace::parse(
+                &text,
+                &file.display().to_string(),
+                1.0,
+                &time_column,
+                &delay_column,
+                lost_column.as_deref(),
+            )
+            .map_err(|source| ScenarioError::Replay {
+                file: self.file.into(),
+                field: rp.clone(),
+                source: Box::new(source),
+            })?;
             return Ok(LinkSource::Replay(ReplaySource {
                 file,
                 text,
@@ -620,7 +735,10 @@ impl Cx<'_> {
     }
 
     fn delay(&self, t: &toml::Table, path: &str) -> Result<DelaySpec, ScenarioError> {
-        let dist = self.string(self.req(t, path, "dist", "\"fixed\", \"uniform\" or \"discrete\"")?, &join(path, "dist"))?;
+        let dist = self.string(
+            self.req(t, path, "dist", "\"fixed\", \"uniform\" or \"discrete\"")?,
+            &join(path, "dist"),
+        )?;
         let hold = match t.get("hold") {
             None => 1,
             Some(v) => {
@@ -634,14 +752,25 @@ impl Cx<'_> {
         let dist = match dist {
             "fixed" => {
                 self.known(t, path, &["dist", "value", "hold"])?;
-                DelayDist::Fixed(self.samples(self.req(t, path, "value", "delay in samples")?, &join(path, "value"))?)
+                DelayDist::Fixed(self.samples(
+                    self.req(t, path, "value", "delay in samples")?,
+                    &join(path, "value"),
+                )?)
             }
             "uniform" => {
                 self.known(t, path, &["dist", "min", "max", "hold"])?;
-                let min = self.samples(self.req(t, path, "min", "smallest delay (samples)")?, &join(path, "min"))?;
-                let max = self.samples(self.req(t, path, "max", "largest delay (samples)")?, &join(path, "max"))?;
+                let min = self.samples(
+                    self.req(t, path, "min", "smallest delay (samples)")?,
+                    &join(path, "min"),
+                )?;
+                let max = self.samples(
+                    self.req(t, path, "max", "largest delay (samples)")?,
+                    &join(path, "max"),
+                )?;
                 if max < min {
-                    return Err(self.invalid(&join(path, "max"), format!("{max} must be >= min = {min}")));
+                    return Err(
+                        self.invalid(&join(path, "max"), format!("{max} must be >= min = {min}"))
+                    );
                 }
                 DelayDist::Uniform { min, max }
             }
@@ -649,7 +778,9 @@ impl Cx<'_> {
                 self.known(t, path, &["dist", "values", "weights", "hold"])?;
                 let vp = join(path, "values");
                 let va = self.req(t, path, "values", "delays in samples")?;
-                let arr = va.as_array().ok_or_else(|| self.wrong(&vp, "an array of integers", va))?;
+                let arr = va
+                    .as_array()
+                    .ok_or_else(|| self.wrong(&vp, "an array of integers", va))?;
                 let values = arr
                     .iter()
                     .enumerate()
@@ -669,17 +800,33 @@ impl Cx<'_> {
                     ));
                 }
                 if weights.iter().any(|w| *w < 0.0) || weights.iter().sum::<f64>() <= 0.0 {
-                    return Err(self.invalid(&join(path, "weights"), "weights must be >= 0 with a positive sum".into()));
+                    return Err(self.invalid(
+                        &join(path, "weights"),
+                        "weights must be >= 0 with a positive sum".into(),
+                    ));
                 }
                 DelayDist::Discrete { values, weights }
             }
-            o => return Err(self.invalid(&join(path, "dist"), format!("`{o}`: expected \"fixed\", \"uniform\" or \"discrete\""))),
+            o => {
+                return Err(self.invalid(
+                    &join(path, "dist"),
+                    format!("`{o}`: expected \"fixed\", \"uniform\" or \"discrete\""),
+                ))
+            }
         };
         Ok(DelaySpec { dist, hold })
     }
 
     fn loss(&self, t: &toml::Table, path: &str) -> Result<LossSpec, ScenarioError> {
-        let kind = self.string(self.req(t, path, "kind", "\"none\", \"bernoulli\" or \"gilbert_elliott\"")?, &join(path, "kind"))?;
+        let kind = self.string(
+            self.req(
+                t,
+                path,
+                "kind",
+                "\"none\", \"bernoulli\" or \"gilbert_elliott\"",
+            )?,
+            &join(path, "kind"),
+        )?;
         match kind {
             "none" => {
                 self.known(t, path, &["kind"])?;
@@ -688,7 +835,10 @@ impl Cx<'_> {
             "bernoulli" => {
                 self.known(t, path, &["kind", "p"])?;
                 Ok(LossSpec::Bernoulli {
-                    p: self.prob(self.req(t, path, "p", "loss probability")?, &join(path, "p"))?,
+                    p: self.prob(
+                        self.req(t, path, "p", "loss probability")?,
+                        &join(path, "p"),
+                    )?,
                 })
             }
             "gilbert_elliott" => {
@@ -707,7 +857,10 @@ impl Cx<'_> {
                 let p_gb = g("p_gb", "probability Good -> Bad per packet", None)?;
                 let p_bg = g("p_bg", "probability Bad -> Good per packet", None)?;
                 if p_bg == 0.0 {
-                    return Err(self.invalid(&join(path, "p_bg"), "0 would make the Bad state absorbing".into()));
+                    return Err(self.invalid(
+                        &join(path, "p_bg"),
+                        "0 would make the Bad state absorbing".into(),
+                    ));
                 }
                 Ok(LossSpec::GilbertElliott {
                     p_gb,
@@ -716,7 +869,10 @@ impl Cx<'_> {
                     loss_bad: g("loss_bad", "", Some(1.0))?,
                 })
             }
-            o => Err(self.invalid(&join(path, "kind"), format!("`{o}`: expected \"none\", \"bernoulli\" or \"gilbert_elliott\""))),
+            o => Err(self.invalid(
+                &join(path, "kind"),
+                format!("`{o}`: expected \"none\", \"bernoulli\" or \"gilbert_elliott\""),
+            )),
         }
     }
 }

@@ -2,7 +2,9 @@
 //! applies `u = K x` to the newest measurement it has and sends `(t_x, u)`, the actuator
 //! applies the newest command by stamp and holds it otherwise. It is the reference for
 //! implementing roles and is used to test the engine independently of `netmpc-core`.
-use crate::roles::{ActuatorReport, ActuatorRole, ControllerReport, ControllerRole, SensorRole, Tick};
+use crate::roles::{
+    ActuatorReport, ActuatorRole, ControllerReport, ControllerRole, SensorRole, Tick,
+};
 
 fn put(out: &mut Vec<u8>, stamp: Tick, v: &[f64]) {
     out.clear();
@@ -43,7 +45,12 @@ pub struct SimpleController {
 
 impl SimpleController {
     pub fn new(k: Vec<f64>, n: usize, m: usize) -> Self {
-        Self { k, n, m, newest: None }
+        Self {
+            k,
+            n,
+            m,
+            newest: None,
+        }
     }
 }
 

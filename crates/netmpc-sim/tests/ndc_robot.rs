@@ -26,14 +26,30 @@ const E0: [f64; 5] = [0.5, 0.3, 0.0, std::f64::consts::FRAC_PI_3, 0.0];
 #[test]
 fn unconstrained_optimum_is_the_lq_law() {
     let m = robot();
-    let input = InputSet::Box { u_max: vec![1e6, 1e6] };
+    let input = InputSet::Box {
+        u_max: vec![1e6, 1e6],
+    };
     let d = NdcDesign::from_vertices(&m.vertices, &input, NdcSettings::default()).unwrap();
     let x0 = [0.05, -0.03, 0.01, 0.02, -0.05];
     let mut g = vec![0.0; d.qp.dim()];
     d.qp.linear_term(&x0, &mut g);
     // Solve H u = -g directly (no solver) and with Clarabel.
-    let hu = d.qp.h.clone().cholesky().unwrap().solve(&(-DVector::from_vec(g.clone())));
-    let mut qp = BoxQp::new(&d.qp.h, &d.qp.ubar, QpSettings { method: QpMethod::Clarabel, tol: 1e-10, max_iter: 100 }).unwrap();
+    let hu =
+        d.qp.h
+            .clone()
+            .cholesky()
+            .unwrap()
+            .solve(&(-DVector::from_vec(g.clone())));
+    let mut qp = BoxQp::new(
+        &d.qp.h,
+        &d.qp.ubar,
+        QpSettings {
+            method: QpMethod::Clarabel,
+            tol: 1e-10,
+            max_iter: 100,
+        },
+    )
+    .unwrap();
     let mut u = vec![0.0; d.qp.dim()];
     assert_eq!(qp.solve(&g, &mut u).status, QpStatus::Solved);
     let k = &d.dare.k;
@@ -44,8 +60,18 @@ fn unconstrained_optimum_is_the_lq_law() {
         for i in 0..2 {
             let j = step * 2 + i;
             let scale = lq[i].abs().max(1e-3);
-            assert!((hu[j] - lq[i]).abs() < 1e-6 * scale.max(1.0), "step {step}: {} vs {}", hu[j], lq[i]);
-            assert!((u[j] - lq[i]).abs() < 1e-5 * scale.max(1.0), "clarabel step {step}: {} vs {}", u[j], lq[i]);
+            assert!(
+                (hu[j] - lq[i]).abs() < 1e-6 * scale.max(1.0),
+                "step {step}: {} vs {}",
+                hu[j],
+                lq[i]
+            );
+            assert!(
+                (u[j] - lq[i]).abs() < 1e-5 * scale.max(1.0),
+                "clarabel step {step}: {} vs {}",
+                u[j],
+                lq[i]
+            );
         }
         x = &acl * x;
     }
@@ -59,7 +85,16 @@ fn fista_and_clarabel_agree_on_the_robot_qp() {
     let d = NdcDesign::from_vertices(&m.vertices, &m.input, NdcSettings::default()).unwrap();
     let mut g = vec![0.0; d.qp.dim()];
     let mut f = BoxQp::new(&d.qp.h, &d.qp.ubar, QpSettings::default()).unwrap();
-    let mut c = BoxQp::new(&d.qp.h, &d.qp.ubar, QpSettings { method: QpMethod::Clarabel, tol: 1e-9, max_iter: 100 }).unwrap();
+    let mut c = BoxQp::new(
+        &d.qp.h,
+        &d.qp.ubar,
+        QpSettings {
+            method: QpMethod::Clarabel,
+            tol: 1e-9,
+            max_iter: 100,
+        },
+    )
+    .unwrap();
     for scale in [1.0, 0.3, 0.05] {
         let x0: Vec<f64> = E0.iter().map(|v| v * scale).collect();
         d.qp.linear_term(&x0, &mut g);
@@ -67,9 +102,15 @@ fn fista_and_clarabel_agree_on_the_robot_qp() {
         assert_eq!(f.solve(&g, &mut uf).status, QpStatus::Solved);
         assert_eq!(c.solve(&g, &mut uc).status, QpStatus::Solved);
         let (jf, jc) = (d.qp.cost(&x0, &uf), d.qp.cost(&x0, &uc));
-        assert!((jf - jc).abs() <= 1e-6 * jc.abs().max(1.0), "scale {scale}: {jf} vs {jc}");
+        assert!(
+            (jf - jc).abs() <= 1e-6 * jc.abs().max(1.0),
+            "scale {scale}: {jf} vs {jc}"
+        );
         if scale == 1.0 {
-            assert!(uf.iter().any(|v| (v.abs() - 0.5).abs() < 1e-9), "bounds inactive: vacuous");
+            assert!(
+                uf.iter().any(|v| (v.abs() - 0.5).abs() < 1e-9),
+                "bounds inactive: vacuous"
+            );
         }
         assert!(uf.iter().all(|v| v.abs() <= 0.5 + 1e-12));
     }
@@ -77,9 +118,15 @@ fn fista_and_clarabel_agree_on_the_robot_qp() {
 
 fn link(delay: u32) -> ChannelSpec {
     let mut lm = LinkModel::ideal();
-    lm.delay = DelaySpec { dist: DelayDist::Fixed(delay), hold: 1 };
+    lm.delay = DelaySpec {
+        dist: DelayDist::Fixed(delay),
+        hold: 1,
+    };
     lm.loss = LossSpec::None;
-    ChannelSpec { base: Link::Model(lm), windows: vec![] }
+    ChannelSpec {
+        base: Link::Model(lm),
+        windows: vec![],
+    }
 }
 
 fn run_robot(sc_delay: u32, ca_delay: u32, seconds: f64) -> netmpc_sim::output::Summary {
@@ -125,7 +172,11 @@ fn robot_closed_loop_regulates_with_and_without_delay() {
         let s = run_robot(dsc, dca, 20.0);
         assert_eq!(s.input_violations, 0, "delays {dsc}/{dca}");
         let n0 = E0.iter().map(|v| v * v).sum::<f64>().sqrt();
-        assert!(s.final_state_norm < 0.05 * n0, "delays {dsc}/{dca}: final |e| = {}", s.final_state_norm);
+        assert!(
+            s.final_state_norm < 0.05 * n0,
+            "delays {dsc}/{dca}: final |e| = {}",
+            s.final_state_norm
+        );
         assert_eq!(s.infeasible_steps, 0);
     }
 }

@@ -110,3 +110,34 @@ impl Scaled {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::certify::analytic::analytic_design;
+    use crate::matrix::Mat;
+
+    #[test]
+    fn scaling_maps_are_consistent() {
+        let mut a = analytic_design(3);
+        a.model.state_scaling = vec![2.0, 5.0];
+        let (sc, ok) = super::Scaled::new(&a);
+        assert!(ok.is_ok());
+        let p = Mat::from_row_slice(2, 2, &[3.0, 1.0, 1.0, 2.0]);
+        let k = Mat::from_row_slice(1, 2, &[0.5, -1.5]);
+        let x = Mat::from_row_slice(2, 1, &[0.7, -0.2]);
+        let xh = Mat::from_row_slice(2, 1, &[0.35, -0.04]); // S^-1 x
+                                                            // x'Px = x_hat' P_hat x_hat, K x = K_hat x_hat, A x = S A_hat x_hat.
+        let q = (x.transpose() * &p * &x)[(0, 0)];
+        let qh = (xh.transpose() * sc.shape(&p) * &xh)[(0, 0)];
+        assert!((q - qh).abs() < 1e-14);
+        assert!(((&k * &x) - sc.gain(&k) * &xh).norm() < 1e-14);
+        let ax = &a.model.vertices[0].phi * &x;
+        let axh = &sc.a[0] * &xh;
+        assert!((ax[(1, 0)] / 5.0 - axh[(1, 0)]).abs() < 1e-14);
+        assert!((sc.shape_back(&sc.shape(&p)) - &p).norm() < 1e-14);
+        assert!((sc.gain_back(&sc.gain(&k)) - &k).norm() < 1e-14);
+        assert_eq!(sc.xbar, vec![5.0, 2.0]);
+        a.model.state_scaling = vec![1.0, -1.0];
+        assert!(super::Scaled::new(&a).1.is_err());
+    }
+}

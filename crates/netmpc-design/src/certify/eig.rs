@@ -155,4 +155,40 @@ mod tests {
         assert!((&p * &w - Mat::identity(2, 2)).norm() < 1e-14);
         assert!((cond(&p) - (7.0 + 5f64.sqrt()) / (7.0 - 5f64.sqrt())).abs() < 1e-12);
     }
+
+    use proptest::prelude::*;
+
+    fn spd(v: &[f64]) -> Mat {
+        let g = Mat::from_row_slice(2, 2, v);
+        &g * g.transpose() + Mat::identity(2, 2) * 0.1
+    }
+
+    proptest! {
+        /// The image gauge is the maximum of `(Mx)'P_to(Mx)` over the boundary of
+        /// `E(P_from)`: no boundary point exceeds it, and a dense sampling of the (2-D)
+        /// boundary comes within 0.1 % of it.
+        #[test]
+        fn image_gauge_is_the_boundary_maximum(
+            a in prop::collection::vec(-2.0f64..2.0, 4),
+            b in prop::collection::vec(-2.0f64..2.0, 4),
+            m in prop::collection::vec(-2.0f64..2.0, 4),
+        ) {
+            let (pf, pt) = (spd(&a), spd(&b));
+            let mm = Mat::from_row_slice(2, 2, &m);
+            let lf = chol(&pf).unwrap();
+            let g = image_gauge_sq(&chol(&pt).unwrap(), &mm, &lf).unwrap();
+            let lft = solve_lower_t(&lf, &Mat::identity(2, 2)).unwrap();
+            let mut best = 0.0f64;
+            for k in 0..2000 {
+                let t = k as f64 * std::f64::consts::TAU / 2000.0;
+                let x = &lft * Mat::from_row_slice(2, 1, &[t.cos(), t.sin()]);
+                prop_assert!(((x.transpose() * &pf * &x)[(0, 0)] - 1.0).abs() < 1e-9);
+                let y = &mm * &x;
+                let v = (y.transpose() * &pt * &y)[(0, 0)];
+                prop_assert!(v <= g * (1.0 + 1e-9) + 1e-12);
+                best = best.max(v);
+            }
+            prop_assert!(best >= g * (1.0 - 1e-3) - 1e-12);
+        }
+    }
 }

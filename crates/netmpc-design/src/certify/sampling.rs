@@ -119,13 +119,33 @@ pub fn check_terminal_sim(
         return Check::empirical(name, false, -1.0, "T_0 is singular".into());
     };
     let verts = &art.model.vertices;
+    let quad = |m: &Mat, x: &Mat| (x.transpose() * m * x)[(0, 0)];
+    // The LK functional over the stored window: with x(t - m), y(t - m) = x(t-m+1) - x(t-m),
+    // V = x'Px + sum_{m=1..h} x(t-m)'S x(t-m) + h sum_{m=1..h} (h - m + 1) y(t-m)'R y(t-m).
+    let lk_v = |hist: &[Mat]| -> f64 {
+        let len = hist.len();
+        let xt = &hist[len - 1];
+        let mut v = quad(&lyap.p, xt);
+        if let Some((s, r)) = &lyap.lk_sr {
+            let hh = h as usize;
+            for mm in 1..=hh.min(len - 1) {
+                let xm = &hist[len - 1 - mm];
+                let ym = &hist[len - mm] - xm;
+                v += quad(s, xm) + (h as f64) * ((hh - mm + 1) as f64) * quad(r, &ym);
+            }
+        }
+        v
+    };
+    let mut v_increases = 0usize;
     let (mut exits_p, mut exits_t0, mut exits_u) = (0usize, 0usize, 0usize);
     let mut worst = f64::INFINITY;
     for _ in 0..runs {
         let x0 = &l0t * unit_sphere(&mut rng, n);
         let mut hist: Vec<Mat> = vec![x0.clone(); h as usize + 1];
         let (mut left_p, mut left_t0, mut left_u) = (false, false, false);
+        let mut v_prev = lk_v(&hist);
         for t in 0..st.sim_steps {
+            let t: usize = t;
             let tau = rng.random_range(0..=h as usize);
             let j = rng.random_range(0..verts.len());
             let xt = &hist[hist.len() - 1];
@@ -145,18 +165,29 @@ pub fn check_terminal_sim(
             if hist.len() > h as usize + 1 {
                 hist.remove(0);
             }
-            let _ = t;
+            if lyap.lk_sr.is_some() {
+                let v = lk_v(&hist);
+                if v > v_prev * (1.0 + 1e-9) + 1e-300 && t + 1 < st.sim_steps {
+                    v_increases += 1;
+                }
+                v_prev = v;
+            }
         }
         exits_p += left_p as usize;
         exits_t0 += left_t0 as usize;
         exits_u += left_u as usize;
     }
+    let lk = if lyap.lk_sr.is_some() {
+        format!(", {v_increases} steps where the LK functional V increased")
+    } else {
+        String::new()
+    };
     Check::empirical(
         name,
-        exits_p == 0 && exits_u == 0,
+        exits_p == 0 && exits_u == 0 && v_increases == 0,
         worst,
         format!(
-            "{runs} runs x {} steps from constant histories on the boundary of T_0, random vertex and delay in [0, {h}] each step: {exits_p} left the certified ellipsoid, {exits_u} violated U, {exits_t0} left T_0 (invariance of T_0 itself is not claimed); margin = 1 - max x'Px",
+            "{runs} runs x {} steps from constant histories on the boundary of T_0, random vertex and delay in [0, {h}] each step: {exits_p} left the certified ellipsoid, {exits_u} violated U{lk}, {exits_t0} left T_0 (invariance of T_0 itself is not claimed); margin = 1 - max x'Px",
             st.sim_steps
         ),
     )

@@ -19,6 +19,9 @@ pub struct TerminalLyap {
     pub p: Mat,
     /// Largest delay the certificate covers (`None`: any delay).
     pub h: Option<u32>,
+    /// Descriptor LK matrices `(S, R)` (original coordinates) of
+    /// `V = x'Px + sum x'Sx + h sum sum y'Ry`; `None` for Razumikhin (`V = x'Px`).
+    pub lk_sr: Option<(Mat, Mat)>,
 }
 
 fn put(m: &mut Mat, r: usize, c: usize, b: &Mat) {
@@ -292,6 +295,7 @@ pub fn check_terminal(
                 Some(TerminalLyap {
                     p: sc.shape_back(&p_hat),
                     h: Some(*h),
+                    lk_sr: Some((sc.shape_back(&s_hat), sc.shape_back(&r_hat))),
                 }),
             )
         }
@@ -394,6 +398,7 @@ pub fn check_terminal(
                 Some(TerminalLyap {
                     p: sc.shape_back(&qinv),
                     h: None,
+                    lk_sr: None,
                 }),
             )
         }

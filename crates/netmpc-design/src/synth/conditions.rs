@@ -19,8 +19,7 @@ pub fn cond21_margin(w0_dd: &Mat, wn_iod: &Mat) -> f64 {
 /// Whether `E(W_big)` contains `A_j E(W_small)` for every `j`: margin
 /// `lambda_min(W_big - A_j W_small A_j')` relative to `||W_big||`.
 pub fn image_margin(sc: &Scaled, w_small: &Mat, w_big: &Mat) -> f64 {
-    sc.a
-        .iter()
+    sc.a.iter()
         .map(|a| {
             let img = a * w_small * a.transpose();
             min_eig(&(w_big - img)) / w_big.norm().max(1e-300)

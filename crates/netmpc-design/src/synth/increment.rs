@@ -42,7 +42,13 @@ fn candidate_points(sc: &Scaled, u_box: &[f64]) -> Vec<Vec<f64>> {
         let aj = &sc.a[j] - &eye;
         for xm in 0..(1u64 << n) {
             let x: Vec<f64> = (0..n)
-                .map(|k| if xm & (1 << k) != 0 { sc.xbar[k] } else { -sc.xbar[k] })
+                .map(|k| {
+                    if xm & (1 << k) != 0 {
+                        sc.xbar[k]
+                    } else {
+                        -sc.xbar[k]
+                    }
+                })
                 .collect();
             // Only half of the box vertices of u are needed jointly with x: the set is
             // symmetric, so (x, u) and (-x, -u) give opposite points; keep u's last
@@ -52,7 +58,13 @@ fn candidate_points(sc: &Scaled, u_box: &[f64]) -> Vec<Vec<f64>> {
             }
             for um in 0..(1u64 << m) {
                 let u: Vec<f64> = (0..m)
-                    .map(|k| if um & (1 << k) != 0 { u_box[k] } else { -u_box[k] })
+                    .map(|k| {
+                        if um & (1 << k) != 0 {
+                            u_box[k]
+                        } else {
+                            -u_box[k]
+                        }
+                    })
                     .collect();
                 let mut p = vec![0.0; n];
                 for (r, pr) in p.iter_mut().enumerate() {
@@ -60,6 +72,7 @@ fn candidate_points(sc: &Scaled, u_box: &[f64]) -> Vec<Vec<f64>> {
                     for c in 0..n {
                         acc += aj[(r, c)] * x[c];
                     }
+                    #[allow(clippy::needless_range_loop)]
                     for c in 0..m {
                         acc += sc.b[j][(r, c)] * u[c];
                     }
@@ -197,8 +210,7 @@ pub fn radii(sc: &Scaled, p_hat: &Mat, d_j: &[Mat], h_d: u32) -> Vec<f64> {
 pub fn free_shapes(sc: &Scaled, w_hat: &Mat) -> Vec<Mat> {
     let n = sc.n();
     let eye = Mat::identity(n, n);
-    sc.a
-        .iter()
+    sc.a.iter()
         .map(|a| {
             let aj = a - &eye;
             &aj * w_hat * aj.transpose()

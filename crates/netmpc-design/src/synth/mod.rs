@@ -5,21 +5,21 @@
 //! - [`sdp`]: the modelling layer over Clarabel;
 //! - [`logdet`]: `max log det` via exponential cones;
 //! - [`scaling`]: the state scaling all SDPs are solved in.
-pub mod logdet;
-pub mod scaling;
-pub mod sdp;
-pub mod svec;
+pub mod conditions;
 pub mod increment;
 pub mod linalg;
 pub mod lmi;
-pub mod sequence;
-pub mod terminal_dd;
-pub mod conditions;
+pub mod logdet;
 pub mod pipeline;
+pub mod scaling;
+pub mod sdp;
+pub mod sequence;
 pub mod settings;
 pub mod summary;
+pub mod svec;
 pub mod tau_max;
 pub mod terminal;
+pub mod terminal_dd;
 pub mod terminal_iod;
 
 pub use pipeline::{design, DesignOutcome};

@@ -119,7 +119,9 @@ fn check_model(model: &Model) -> Result<(), DesignError> {
         return Err(DesignError::Model("the model has no vertices".into()));
     }
     if model.options.horizon == 0 {
-        return Err(DesignError::Model("design.horizon must be at least 1".into()));
+        return Err(DesignError::Model(
+            "design.horizon must be at least 1".into(),
+        ));
     }
     let net = &model.network;
     if net.mati < 2 {
@@ -248,7 +250,8 @@ fn design_inner(
             name: "(21)".into(),
             holds: c21 >= 0.0,
             margin: c21,
-            detail: "T_0^DD inside T_N^IOD: lambda_min(P_0^DD - P_N^IOD) / ||P_0^DD|| (scaled)".into(),
+            detail: "T_0^DD inside T_N^IOD: lambda_min(P_0^DD - P_N^IOD) / ||P_0^DD|| (scaled)"
+                .into(),
         },
         ConditionSummary {
             name: "(22)".into(),
@@ -270,7 +273,10 @@ fn design_inner(
         },
     ];
     let t_sup_rec = match tsup {
-        Some((f, i, _)) => TSup { family: f, index: i },
+        Some((f, i, _)) => TSup {
+            family: f,
+            index: i,
+        },
         None => {
             ctx.note("(22) fails: no stored set contains every zero-input image A_j T_0; t_sup points at the largest IOD set and the claim is violated".into());
             TSup {
@@ -350,7 +356,10 @@ pub fn fill_claims(a: &mut DesignArtifact) {
 
 /// The IOD budget does not depend on `tau_max`; the value passed is only used by the DD.
 fn tau_guess(ctx: &Ctx) -> u32 {
-    ctx.model.network.tau_max.unwrap_or(ctx.model.network.mati / 2)
+    ctx.model
+        .network
+        .tau_max
+        .unwrap_or(ctx.model.network.mati / 2)
 }
 
 /// DD terminal law at `tau_max` (given, or searched).
@@ -504,7 +513,11 @@ fn family_sequence(
         let spec = seq_spec(ctx, fid, t, h);
         // Cheap filter: the radii are largest at k = 0.
         let r0 = target_radii(&spec, &spec.w0);
-        if let Some((j, r)) = r0.iter().enumerate().find(|(_, v)| **v >= 1.0 || !v.is_finite()) {
+        if let Some((j, r)) = r0
+            .iter()
+            .enumerate()
+            .find(|(_, v)| **v >= 1.0 || !v.is_finite())
+        {
             return Err(SequenceFailure::Radius {
                 step: 1,
                 vertex: j,
@@ -662,6 +675,10 @@ fn family_summary(
         cond_p0: cond_spd(&pv[0]),
         cond_pn: cond_spd(pv.last().unwrap()),
         terminal_margin: t.margin,
-        min_sequence_margin: seq.step_margins.iter().cloned().fold(f64::INFINITY, f64::min),
+        min_sequence_margin: seq
+            .step_margins
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min),
     }
 }

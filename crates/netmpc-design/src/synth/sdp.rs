@@ -61,8 +61,8 @@ impl Affine {
         while p < self.terms.len() || q < other.terms.len() {
             let take_self = q >= other.terms.len()
                 || (p < self.terms.len() && self.terms[p].0 < other.terms[q].0);
-            let take_other =
-                p >= self.terms.len() || (q < other.terms.len() && other.terms[q].0 < self.terms[p].0);
+            let take_other = p >= self.terms.len()
+                || (q < other.terms.len() && other.terms[q].0 < self.terms[p].0);
             if take_self {
                 terms.push(self.terms[p]);
                 p += 1;
@@ -142,11 +142,19 @@ impl MatExpr {
         Self::from_fn(self.cols, self.rows, |i, j| self.get(j, i).clone())
     }
     pub fn add(&self, o: &MatExpr) -> Self {
-        assert_eq!((self.rows, self.cols), (o.rows, o.cols), "MatExpr::add shape");
+        assert_eq!(
+            (self.rows, self.cols),
+            (o.rows, o.cols),
+            "MatExpr::add shape"
+        );
         Self::from_fn(self.rows, self.cols, |i, j| self.get(i, j).add(o.get(i, j)))
     }
     pub fn sub(&self, o: &MatExpr) -> Self {
-        assert_eq!((self.rows, self.cols), (o.rows, o.cols), "MatExpr::sub shape");
+        assert_eq!(
+            (self.rows, self.cols),
+            (o.rows, o.cols),
+            "MatExpr::sub shape"
+        );
         Self::from_fn(self.rows, self.cols, |i, j| self.get(i, j).sub(o.get(i, j)))
     }
     pub fn scale(&self, a: f64) -> Self {
@@ -525,7 +533,10 @@ impl Problem {
 /// Smallest eigenvalue of the symmetric part of `m`.
 pub fn min_eig(m: &Mat) -> f64 {
     let s = (m + m.transpose()) * 0.5;
-    s.symmetric_eigenvalues().iter().cloned().fold(f64::INFINITY, f64::min)
+    s.symmetric_eigenvalues()
+        .iter()
+        .cloned()
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Largest eigenvalue of the symmetric part of `m`.
@@ -557,7 +568,9 @@ mod tests {
 
     #[test]
     fn affine_merge() {
-        let a = Affine::var(1).axpy(2.0, &Affine::var(0)).axpy(-1.0, &Affine::var(1));
+        let a = Affine::var(1)
+            .axpy(2.0, &Affine::var(0))
+            .axpy(-1.0, &Affine::var(1));
         assert_eq!(a.terms, vec![(0, 2.0)]);
     }
 }

@@ -10,7 +10,8 @@
 //! Then `K_{k+1} = Y W^-1`, `P_{k+1} = W^-1`.
 use super::increment::{free_shapes, radii};
 use super::linalg::inv_spd;
-use super::lmi::{input_rows, xop_rows};
+use super::lmi::{input_rows, xop_rows_sq};
+use super::linalg::{max_eig, min_eig};
 use super::logdet::add_logdet;
 use super::scaling::Scaled;
 use super::sdp::{MatExpr, Problem, SolveStatus};
@@ -116,8 +117,8 @@ pub fn one_step(
     let mut p = Problem::new();
     let w = p.sym_var(n);
     let y = p.full_var(m, n);
-    for j in 0..sc.l() {
-        let c = (1.0 - r[j]) * (1.0 - spec.tighten);
+    for (j, rj) in r.iter().enumerate().take(sc.l()) {
+        let c = (1.0 - rj) * (1.0 - spec.tighten);
         let top = MatExpr::constant(&(wk * (c * c)));
         let off = w.lmul(&sc.a[j]).add(&y.lmul(&sc.b[j]));
         let offt = off.transpose();
@@ -126,12 +127,24 @@ pub fn one_step(
             format!("{}.step{step}.vertex{j}", spec.label),
         );
     }
-    input_rows(&mut p, spec.input, &y, &w, &format!("{}.step{step}", spec.label));
+    input_rows(
+        &mut p,
+        spec.input,
+        &y,
+        &w,
+        &format!("{}.step{step}", spec.label),
+        1.0 - XOP_SHRINK,
+    );
     p.psd(
         &w.sub(&MatExpr::constant(wk)),
         format!("{}.step{step}.nesting", spec.label),
     );
-    xop_rows(&mut p, &w, &sc.xbar, &format!("{}.step{step}", spec.label));
+    // X_op with a little room, but never below what W_k already uses (W = W_k must stay
+    // feasible once a set touches X_op).
+    let bound: Vec<f64> = (0..n)
+        .map(|i| (sc.xbar[i] * sc.xbar[i] * (1.0 - XOP_SHRINK)).max(wk[(i, i)]))
+        .collect();
+    xop_rows_sq(&mut p, &w, &bound, &format!("{}.step{step}", spec.label));
     let obj = add_logdet(&mut p, &w, &format!("{}.step{step}", spec.label));
     p.maximize(&obj);
     let s = p.solve(spec.tol);
@@ -145,18 +158,74 @@ pub fn one_step(
         return Err((s.status, rec));
     }
     let wv = s.mat(&w);
-    let wv = (&wv + wv.transpose()) * 0.5;
+    let mut wv = (&wv + wv.transpose()) * 0.5;
+    // Exact nesting: lift W by the (solver-tolerance sized) deficit, if any.
+    let d = min_eig(&(&wv - wk));
+    if d < 0.0 {
+        let lift = -d + 1e-13 * wv.norm();
+        for i in 0..n {
+            wv[(i, i)] += lift;
+        }
+    }
     let yv = s.mat(&y);
     let Some(wi) = inv_spd(&wv) else {
         return Err((SolveStatus::NumericalError, rec));
     };
-    let margin = p
-        .psd_margins(&s.x)
-        .iter()
-        .filter(|(l, _)| !l.ends_with("logdet"))
-        .map(|x| x.1)
-        .fold(f64::INFINITY, f64::min);
-    Ok((wv, yv * wi, margin, rec))
+    let kv = yv * wi;
+    // Certify, don't trust: re-check the step with the nominal radii; a step whose
+    // re-check fails is a failed step.
+    let margin = check_step(spec, wk, &wv, &kv, r);
+    if !(margin >= 1e-10) {
+        let mut rec = rec;
+        rec.status = format!("{} (re-check margin {margin:.2e})", rec.status);
+        return Err((SolveStatus::NumericalError, rec));
+    }
+    Ok((wv, kv, margin, rec))
+}
+
+/// Room left in X_op and in U by every step SDP, relative (so that the re-check, which
+/// uses the exact bounds, has a positive margin).
+const XOP_SHRINK: f64 = 1e-6;
+
+/// Solver-independent re-check of one step (relative margins, `> 0` means it holds):
+/// `(A_j + B_j K) E(W) ⊆ (1 - r_j) E(W_k)` for every `j`, `K E(W) ⊆ U`, `E(W) ⊆ X_op`
+/// and `W >= W_k` (checked as `>= 0`; exact after the lift above).
+pub fn check_step(spec: &SequenceSpec, wk: &Mat, w: &Mat, k: &Mat, r: &[f64]) -> f64 {
+    let sc = spec.sc;
+    let n = sc.n();
+    let Some(lk) = ((wk + wk.transpose()) * 0.5).cholesky() else {
+        return f64::NEG_INFINITY;
+    };
+    let li = match lk.l().try_inverse() {
+        Some(x) => x,
+        None => return f64::NEG_INFINITY,
+    };
+    let mut margin = f64::INFINITY;
+    for (j, rj) in r.iter().enumerate().take(sc.l()) {
+        let g = &sc.a[j] + &sc.b[j] * k;
+        let mm = &li * &g * w * g.transpose() * li.transpose();
+        let c = 1.0 - rj;
+        margin = margin.min(1.0 - max_eig(&mm) / (c * c));
+    }
+    let kwk = k * w * k.transpose();
+    match spec.input {
+        crate::model::InputSet::Box { u_max } => {
+            for (l, ub) in u_max.iter().enumerate() {
+                margin = margin.min(1.0 - kwk[(l, l)] / (ub * ub));
+            }
+        }
+        crate::model::InputSet::Ball { u_radius } => {
+            margin = margin.min(1.0 - max_eig(&kwk) / (u_radius * u_radius));
+        }
+    }
+    for i in 0..n {
+        margin = margin.min(1.0 - w[(i, i)] / (sc.xbar[i] * sc.xbar[i]));
+    }
+    let nest = min_eig(&(w - wk)) / w.norm();
+    if nest < 0.0 {
+        margin = margin.min(nest);
+    }
+    margin
 }
 
 /// Run the whole sequence; `on_step(k)` is called after set `k` is built.

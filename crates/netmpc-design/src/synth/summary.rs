@@ -110,7 +110,11 @@ impl DesignSummary {
     pub fn to_text(&self) -> String {
         use std::fmt::Write;
         let mut s = String::new();
-        let _ = writeln!(s, "design of {:?}: tau_max = {} ({})", self.model, self.tau_max, self.tau_max_source);
+        let _ = writeln!(
+            s,
+            "design of {:?}: tau_max = {} ({})",
+            self.model, self.tau_max, self.tau_max_source
+        );
         for f in &self.families {
             let _ = writeln!(s, "\n[{}] terminal: {}", f.family.as_str(), f.construction);
             let _ = writeln!(s, "  delay bound              {}", f.delay_bound);
@@ -122,7 +126,11 @@ impl DesignSummary {
             if let Some(m) = &f.shortfall {
                 let _ = writeln!(s, "  !! {m}");
             }
-            let _ = writeln!(s, "  sets                     N = {} of {}", f.n_reached, f.horizon);
+            let _ = writeln!(
+                s,
+                "  sets                     N = {} of {}",
+                f.n_reached, f.horizon
+            );
             let _ = writeln!(
                 s,
                 "  log-volume T_0 / T_N     {:.4} / {:.4}  (gain {:.4})",
@@ -131,9 +139,16 @@ impl DesignSummary {
                 f.log_volume_tn - f.log_volume_t0
             );
             if let Some(k) = f.stalled_from {
-                let _ = writeln!(s, "  !! the sets stop growing from T_{k} on (log-volume gain < 1e-6 per step)");
+                let _ = writeln!(
+                    s,
+                    "  !! the sets stop growing from T_{k} on (log-volume gain < 1e-6 per step)"
+                );
             }
-            let _ = writeln!(s, "  cond(P_0) / cond(P_N)    {:.3e} / {:.3e}", f.cond_p0, f.cond_pn);
+            let _ = writeln!(
+                s,
+                "  cond(P_0) / cond(P_N)    {:.3e} / {:.3e}",
+                f.cond_p0, f.cond_pn
+            );
             let _ = writeln!(
                 s,
                 "  min LMI margin           terminal {:.3e}, sequence {:.3e}",
@@ -152,8 +167,16 @@ impl DesignSummary {
             );
         }
         let _ = writeln!(s, "  T_sup    {}", self.t_sup);
-        let _ = writeln!(s, "\nSDPs ({} solves, {:.2} s wall total):", self.total_solves, self.total_seconds);
-        let _ = writeln!(s, "  {:<44} {:>6} {:>7} {:>9} {:>8}", "stage", "solves", "iters", "seconds", "max");
+        let _ = writeln!(
+            s,
+            "\nSDPs ({} solves, {:.2} s wall total):",
+            self.total_solves, self.total_seconds
+        );
+        let _ = writeln!(
+            s,
+            "  {:<44} {:>6} {:>7} {:>9} {:>8}",
+            "stage", "solves", "iters", "seconds", "max"
+        );
         for st in &self.stages {
             let _ = writeln!(
                 s,

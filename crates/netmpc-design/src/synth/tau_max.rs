@@ -40,7 +40,7 @@ fn collect(res: Vec<DdResult>, recs: &mut Vec<SolveRecord>, best: &mut Option<Dd
         match r {
             Ok(sol) => {
                 recs.push(sol.record.clone());
-                if best.as_ref().map_or(true, |b| sol.sigma > b.sigma) {
+                if !matches!(best.as_ref(), Some(b) if b.sigma >= sol.sigma) {
                     *best = Some(sol);
                 }
             }

@@ -110,12 +110,54 @@ pub fn lk_block(
     let zmn = MatExpr::zeros(m, n);
     let znn = MatExpr::zeros(n, n);
     MatExpr::blocks(&[
-        vec![Some(&m11), Some(&m12), Some(&m13), Some(&m14), Some(&c1t), Some(&zcn)],
-        vec![Some(&m12t), Some(&m22), Some(&z), Some(&m24), Some(&znn), Some(&zcn)],
-        vec![Some(&m13t), Some(&z), Some(&m33), Some(&m34), Some(&znn), Some(&zcn)],
-        vec![Some(&m14t), Some(&m24t), Some(&m34t), Some(&m44), Some(&znn), Some(&c4t)],
-        vec![Some(&c1), Some(&znn), Some(&znn), Some(&znn), Some(&neg_n), Some(&zcn)],
-        vec![Some(&zmn), Some(&zmn), Some(&zmn), Some(&c4), Some(&zmn), Some(&neg_m)],
+        vec![
+            Some(&m11),
+            Some(&m12),
+            Some(&m13),
+            Some(&m14),
+            Some(&c1t),
+            Some(&zcn),
+        ],
+        vec![
+            Some(&m12t),
+            Some(&m22),
+            Some(&z),
+            Some(&m24),
+            Some(&znn),
+            Some(&zcn),
+        ],
+        vec![
+            Some(&m13t),
+            Some(&z),
+            Some(&m33),
+            Some(&m34),
+            Some(&znn),
+            Some(&zcn),
+        ],
+        vec![
+            Some(&m14t),
+            Some(&m24t),
+            Some(&m34t),
+            Some(&m44),
+            Some(&znn),
+            Some(&c4t),
+        ],
+        vec![
+            Some(&c1),
+            Some(&znn),
+            Some(&znn),
+            Some(&znn),
+            Some(&neg_n),
+            Some(&zcn),
+        ],
+        vec![
+            Some(&zmn),
+            Some(&zmn),
+            Some(&zmn),
+            Some(&c4),
+            Some(&zmn),
+            Some(&neg_m),
+        ],
     ])
 }
 
@@ -181,7 +223,7 @@ pub fn solve_dd(spec: &DdSpec) -> Result<DdSolution, (SolveStatus, SolveRecord)>
     for (name, v) in [("pb", &pb), ("sb", &sb), ("rb", &rb)] {
         p.psd(&v.sub(&MatExpr::identity(n, d)), format!("{lbl}.{name}.pd"));
     }
-    input_rows(&mut p, spec.input, &y, &pb, lbl);
+    input_rows(&mut p, spec.input, &y, &pb, lbl, 1.0 - 1e-6);
     // Volume proxy Q + Q' - Pb - sigma I >= 0.
     let mut vol = q.add(&q.transpose()).sub(&pb);
     for i in 0..n {
@@ -238,7 +280,13 @@ pub fn solve_dd(spec: &DdSpec) -> Result<DdSolution, (SolveStatus, SolveRecord)>
     let margin = p
         .psd_margins(&s.x)
         .iter()
-        .map(|(l, v)| if l.contains(".lk.") || l.ends_with(".pd") { v + d } else { *v })
+        .map(|(l, v)| {
+            if l.contains(".lk.") || l.ends_with(".pd") {
+                v + d
+            } else {
+                *v
+            }
+        })
         .fold(f64::INFINITY, f64::min);
     Ok(DdSolution {
         h: spec.h,

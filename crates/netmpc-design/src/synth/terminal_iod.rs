@@ -24,8 +24,7 @@ pub struct RazSolution {
 
 /// Largest spectral radius over the vertices and the vertex attaining it.
 pub fn max_spectral_radius(sc: &Scaled) -> (f64, usize) {
-    sc.a
-        .iter()
+    sc.a.iter()
         .enumerate()
         .map(|(j, a)| {
             let r = a
@@ -77,7 +76,7 @@ pub fn razumikhin(
                     format!("iod.razumikhin.vertex{jj}"),
                 );
             }
-            input_rows(&mut p, input, &y, &q, "iod.razumikhin");
+            input_rows(&mut p, input, &y, &q, "iod.razumikhin", 1.0 - 1e-6);
             xop_rows(&mut p, &q, &sc.xbar, "iod.razumikhin");
             let obj = add_logdet(&mut p, &q, "iod.razumikhin");
             p.maximize(&obj);
@@ -104,7 +103,7 @@ pub fn razumikhin(
                     y: s.mat(&y),
                     margin,
                 };
-                if best.as_ref().map_or(true, |b| val > b.0) {
+                if !matches!(best.as_ref(), Some(b) if b.0 >= val) {
                     best = Some((val, sol));
                 }
             }

@@ -96,6 +96,7 @@ impl Relay {
             .validate()
             .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e.to_string()))?;
         let sock = UdpSocket::bind(opts.from)?;
+        sock.set_nonblocking(true)?;
         Ok(Relay {
             sock,
             opts,
@@ -156,18 +157,13 @@ impl Relay {
                 .next_due()
                 .map(|t| t - now)
                 .unwrap_or(20_000_000)
-                .clamp(50_000, 20_000_000);
-            sock.set_read_timeout(Some(Duration::from_nanos(wait_ns as u64)))?;
+                .clamp(0, 20_000_000);
+            if !crate::wait::readable(&sock, Duration::from_nanos(wait_ns as u64)) {
+                continue;
+            }
             let n = match sock.recv_from(&mut buf) {
                 Ok((n, _)) => n,
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                    ) =>
-                {
-                    continue
-                }
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => continue,
                 // e.g. ECONNREFUSED reported by a previous send on Linux: keep going.
                 Err(_) => {
                     c.add("recv_errors", 1);

@@ -98,7 +98,9 @@ pub struct DelaySpec {
 pub enum LossSpec {
     None,
     /// Each packet lost independently with probability `p`.
-    Bernoulli { p: f64 },
+    Bernoulli {
+        p: f64,
+    },
     /// Two-state Markov chain (Gilbert-Elliott), advanced once per packet: in state Good
     /// a packet is lost with `loss_good`, in Bad with `loss_bad`; transitions
     /// Good->Bad with `p_gb`, Bad->Good with `p_bg`. Mean bad-burst length `1/p_bg`
@@ -303,7 +305,14 @@ mod tests {
 
     #[test]
     fn same_seed_same_decisions() {
-        let mk = || model(DelayDist::Uniform { min: 0, max: 9 }, 1, LossSpec::Bernoulli { p: 0.2 }, 0.1);
+        let mk = || {
+            model(
+                DelayDist::Uniform { min: 0, max: 9 },
+                1,
+                LossSpec::Bernoulli { p: 0.2 },
+                0.1,
+            )
+        };
         let (mut a, mut b) = (mk(), mk());
         for t in 0..1000 {
             assert_eq!(a.decide(t), b.decide(t));
@@ -336,7 +345,12 @@ mod tests {
 
     #[test]
     fn held_delay_changes_only_every_hold_samples() {
-        let mut c = model(DelayDist::Uniform { min: 0, max: 1000 }, 5, LossSpec::None, 0.0);
+        let mut c = model(
+            DelayDist::Uniform { min: 0, max: 1000 },
+            5,
+            LossSpec::None,
+            0.0,
+        );
         let ds: Vec<u32> = (0..50).map(|t| c.decide(t).delay.unwrap()).collect();
         for chunk in ds.chunks(5) {
             assert!(chunk.iter().all(|d| *d == chunk[0]));

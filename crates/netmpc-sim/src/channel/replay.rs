@@ -67,7 +67,10 @@ impl ReplayTrace {
         delay_column: &str,
         lost_column: Option<&str>,
     ) -> Result<Self, ReplayError> {
-        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty());
         let (_, header) = lines.next().ok_or_else(|| ReplayError::Empty {
             file: file.to_string(),
         })?;
@@ -106,14 +109,20 @@ impl ReplayTrace {
                 .parse()
                 .map_err(|_| bad(time_column, format!("`{ts}` is not a number")))?;
             if !t.is_finite() || t < 0.0 {
-                return Err(bad(time_column, format!("time {t} must be finite and >= 0")));
+                return Err(bad(
+                    time_column,
+                    format!("time {t} must be finite and >= 0"),
+                ));
             }
             let ds = get(id, delay_column)?;
             let d: f64 = ds
                 .parse()
                 .map_err(|_| bad(delay_column, format!("`{ds}` is not a number")))?;
             if !d.is_finite() || d.fract() != 0.0 {
-                return Err(bad(delay_column, format!("delay {d} is not an integer number of samples")));
+                return Err(bad(
+                    delay_column,
+                    format!("delay {d} is not an integer number of samples"),
+                ));
             }
             let lost = match il {
                 Some(i) => match get(i, lost_column.unwrap_or_default())? {
@@ -129,7 +138,10 @@ impl ReplayTrace {
                 None => d < 0.0,
             };
             if d < 0.0 && !lost {
-                return Err(bad(delay_column, format!("negative delay {d} on a packet not lost")));
+                return Err(bad(
+                    delay_column,
+                    format!("negative delay {d} on a packet not lost"),
+                ));
             }
             rows.push(ReplayRow {
                 tick: (t / sampling_time).round() as Tick,
@@ -160,7 +172,12 @@ impl ReplayTrace {
     }
 
     pub fn max_delay(&self) -> u32 {
-        self.rows.iter().filter(|r| !r.lost).map(|r| r.delay).max().unwrap_or(0)
+        self.rows
+            .iter()
+            .filter(|r| !r.lost)
+            .map(|r| r.delay)
+            .max()
+            .unwrap_or(0)
     }
 }
 
@@ -190,11 +207,16 @@ mod tests {
 
     #[test]
     fn errors_name_line_and_column() {
-        let e = ReplayTrace::parse("t,delay\n0,abc\n", "f.csv", 0.01, "t", "delay", None).unwrap_err();
-        assert_eq!(e.to_string(), "f.csv:2: column `delay`: `abc` is not a number");
+        let e =
+            ReplayTrace::parse("t,delay\n0,abc\n", "f.csv", 0.01, "t", "delay", None).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "f.csv:2: column `delay`: `abc` is not a number"
+        );
         let e = ReplayTrace::parse("t,d\n", "f.csv", 0.01, "t", "delay", None).unwrap_err();
         assert!(e.to_string().contains("no column `delay`"), "{e}");
-        let e = ReplayTrace::parse("t,delay\n0,1.5\n", "f.csv", 0.01, "t", "delay", None).unwrap_err();
+        let e =
+            ReplayTrace::parse("t,delay\n0,1.5\n", "f.csv", 0.01, "t", "delay", None).unwrap_err();
         assert!(e.to_string().contains("not an integer"), "{e}");
     }
 }

@@ -153,7 +153,11 @@ pub fn decode(
     }
     let stamp = u32::from_le_bytes([bytes[6], bytes[7], bytes[8], bytes[9]]);
     let body = &bytes[HEADER_BYTES + STAMP_BYTES..];
-    for (i, (chunk, v)) in body.chunks_exact(SCALAR_BYTES).zip(values.iter_mut()).enumerate() {
+    for (i, (chunk, v)) in body
+        .chunks_exact(SCALAR_BYTES)
+        .zip(values.iter_mut())
+        .enumerate()
+    {
         let f = f32::from_le_bytes([chunk[0], chunk[1], chunk[2], chunk[3]]);
         if !f.is_finite() {
             return Err(DecodeError::NonFinite(i));
@@ -224,12 +228,30 @@ mod tests {
         let mut buf = Vec::new();
         encode_measurement(3, &[1.0, f64::INFINITY], &mut buf);
         let mut out = [0.0; 2];
-        assert_eq!(decode(&buf, Kind::Measurement, 2, 1, &mut out), Err(DecodeError::NonFinite(1)));
+        assert_eq!(
+            decode(&buf, Kind::Measurement, 2, 1, &mut out),
+            Err(DecodeError::NonFinite(1))
+        );
         encode_measurement(3, &[1.0, 2.0], &mut buf);
-        assert_eq!(decode(&buf[..5], Kind::Measurement, 2, 1, &mut out).unwrap_err().reason(), "truncated");
-        assert_eq!(decode(&buf, Kind::Sequence, 2, 1, &mut out).unwrap_err().reason(), "bad_kind");
+        assert_eq!(
+            decode(&buf[..5], Kind::Measurement, 2, 1, &mut out)
+                .unwrap_err()
+                .reason(),
+            "truncated"
+        );
+        assert_eq!(
+            decode(&buf, Kind::Sequence, 2, 1, &mut out)
+                .unwrap_err()
+                .reason(),
+            "bad_kind"
+        );
         buf.push(0);
-        assert_eq!(decode(&buf, Kind::Measurement, 2, 1, &mut out).unwrap_err().reason(), "bad_length");
+        assert_eq!(
+            decode(&buf, Kind::Measurement, 2, 1, &mut out)
+                .unwrap_err()
+                .reason(),
+            "bad_length"
+        );
         assert_eq!(payload_bits(2, 33), 2144);
     }
 }

@@ -18,12 +18,15 @@ use crate::engine::{Engine, EngineConfig, Scheme, StepRecord};
 use crate::ncs_roles::{ncs_scheme, NcsOptions};
 use crate::ndc::codec;
 use crate::ndc::tape::{FateTape, TapeChannel};
-use crate::ndc::{NdcActuatorRole, NdcControllerRole, NdcDesign, NdcError, NdcSensorRole, NdcSettings};
+use crate::ndc::{
+    NdcActuatorRole, NdcControllerRole, NdcDesign, NdcError, NdcSensorRole, NdcSettings,
+};
 use crate::output::{Percentiles, Summary};
 use crate::run::{build_plant, sub_seed, RunError};
 use crate::scenario::Scenario;
 use netmpc_design::artifact::DesignArtifact;
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::Ordering;
 use std::sync::Arc;
 
 /// Why a comparison could not be set up.
@@ -44,7 +47,10 @@ pub struct P50P99 {
 
 impl From<&Percentiles> for P50P99 {
     fn from(p: &Percentiles) -> Self {
-        Self { p50: p.p50, p99: p.p99 }
+        Self {
+            p50: p.p50,
+            p99: p.p99,
+        }
     }
 }
 
@@ -106,14 +112,18 @@ pub struct PairRun {
     pub initial_state: Vec<f64>,
 }
 
-/// Header bits of a command datagram (NCS-MPC: the core codec's 4-byte base header, no
-/// key id, sequence or tag in simulation; MPC-NDC: [`codec::HEADER_BYTES`]).
-fn overhead_bits(ndc: bool) -> u64 {
-    if ndc {
-        8 * codec::HEADER_BYTES as u64
-    } else {
-        8 * netmpc_core::codec::BASE_HEADER_LEN as u64
-    }
+/// Payload bits (stamp + values) of an NCS-MPC command datagram, by the core codec's own
+/// header ([`netmpc_core::codec::Header::payload_bits`]).
+fn ncs_payload(d: &[u8]) -> Option<u64> {
+    netmpc_core::codec::Header::parse(d)
+        .ok()
+        .map(|h| h.payload_bits() as u64)
+}
+
+/// Payload bits (stamp + values) of an MPC-NDC sequence datagram ([`codec`]).
+fn ndc_payload(d: &[u8]) -> Option<u64> {
+    (d.len() >= codec::HEADER_BYTES + codec::STAMP_BYTES)
+        .then(|| 8 * (d.len() - codec::HEADER_BYTES) as u64)
 }
 
 fn run_one(
@@ -140,12 +150,11 @@ fn run_one(
         seed,
     };
     let sc_ch = TapeChannel::new(tapes.0.clone());
-    let ca_ch = TapeChannel::new(tapes.1.clone());
+    let (ca_ch, meter) =
+        TapeChannel::with_meter(tapes.1.clone(), if ndc { ndc_payload } else { ncs_payload });
     let mut e = Engine::new(cfg, scheme, plant, Box::new(sc_ch), Box::new(ca_ch))
         .map_err(RunError::from)?;
     let mut trace = Trace::default();
-    let over = overhead_bits(ndc);
-    let (mut payload_sum, mut packet_bits) = (0u64, 0u64);
     let summary = e.run(&mut |r: &StepRecord| {
         trace.time.push(r.time);
         trace.x.push(r.x.to_vec());
@@ -153,12 +162,9 @@ fn run_one(
         trace.tau_sc.push(r.tau_sc);
         trace.tau_ca.push(r.tau_ca);
         trace.sent.push(r.tx_bits > 0);
-        if r.tx_bits > 0 {
-            let p = r.tx_bits.saturating_sub(over);
-            payload_sum += p;
-            packet_bits = packet_bits.max(p);
-        }
     });
+    let payload_sum = meter.payload_bits.load(Ordering::Relaxed);
+    let packet_bits = meter.max_payload_bits.load(Ordering::Relaxed);
     let steps_f = summary.steps.max(1) as f64;
     let metrics = SchemeMetrics {
         cpu_step_ns: (&summary.controller_step_ns).into(),
@@ -224,8 +230,16 @@ pub fn run_pair(
             source,
         })
     };
-    let sc_tape = Arc::new(FateTape::draw(spec(&sc.sc, "sc")?, sub_seed(seed, 1), steps));
-    let ca_tape = Arc::new(FateTape::draw(spec(&sc.ca, "ca")?, sub_seed(seed, 2), steps));
+    let sc_tape = Arc::new(FateTape::draw(
+        spec(&sc.sc, "sc")?,
+        sub_seed(seed, 1),
+        steps,
+    ));
+    let ca_tape = Arc::new(FateTape::draw(
+        spec(&sc.ca, "ca")?,
+        sub_seed(seed, 2),
+        steps,
+    ));
     let ncs_scheme = ncs_scheme(a, ncs_opts).map_err(RunError::from)?;
     let (ncs, x0) = run_one(a, sc, seed, ncs_scheme, (&sc_tape, &ca_tape), false)?;
     let design = NdcDesign::from_vertices(&a.model.vertices, &a.model.input, ndc_settings.clone())?;

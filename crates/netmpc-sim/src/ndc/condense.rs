@@ -244,7 +244,10 @@ mod tests {
         let xv = DMatrix::from_column_slice(2, 1, &x);
         direct += (xv.transpose() * &pf * &xv)[(0, 0)];
         let cond = qp.cost(&x0, &u);
-        assert!((direct - cond).abs() < 1e-10 * direct.abs().max(1.0), "{direct} vs {cond}");
+        assert!(
+            (direct - cond).abs() < 1e-10 * direct.abs().max(1.0),
+            "{direct} vs {cond}"
+        );
     }
 
     #[test]

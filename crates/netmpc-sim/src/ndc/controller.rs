@@ -183,7 +183,9 @@ impl NdcController {
         self.xp.copy_from_slice(&self.newest_x);
         for r in ts..t_start {
             Self::applied(&self.hist_t, &self.hist_u, r, &mut self.ubuf);
-            self.design.model.step(&mut self.xp, &self.ubuf, &mut self.tmp);
+            self.design
+                .model
+                .step(&mut self.xp, &self.ubuf, &mut self.tmp);
         }
         // Warm start / fallback: the previous sequence shifted to t_start, zero-padded.
         let shift = self.seq_start.map(|s| t_start.saturating_sub(s) as usize);
@@ -237,7 +239,12 @@ mod tests {
             DMatrix::from_row_slice(2, 1, &[0.005, 0.1]),
         )
         .unwrap();
-        NdcDesign::new(model, &InputSet::Box { u_max: vec![1.0] }, NdcSettings::default().horizon(nc)).unwrap()
+        NdcDesign::new(
+            model,
+            &InputSet::Box { u_max: vec![1.0] },
+            NdcSettings::default().horizon(nc),
+        )
+        .unwrap()
     }
 
     #[test]
@@ -251,7 +258,17 @@ mod tests {
         assert_eq!(c.offer(5, 4, &[1.0]), Offer::Malformed);
         assert_eq!(c.offer(5, 4, &[f64::NAN, 0.0]), Offer::Malformed);
         let s = c.stats();
-        assert_eq!((s.measurements, s.duplicates, s.stale, s.future, s.malformed, s.idle), (1, 1, 1, 1, 2, 1));
+        assert_eq!(
+            (
+                s.measurements,
+                s.duplicates,
+                s.stale,
+                s.future,
+                s.malformed,
+                s.idle
+            ),
+            (1, 1, 1, 1, 2, 1)
+        );
     }
 
     /// The prediction uses the controller's own record: with a delayed measurement, the

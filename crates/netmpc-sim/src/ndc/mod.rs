@@ -163,10 +163,15 @@ impl NdcDesign {
             || !settings.q_weight.is_finite()
             || !settings.r_weight.is_finite()
         {
-            return Err(NdcError::Setting("q_weight and r_weight must be positive".into()));
+            return Err(NdcError::Setting(
+                "q_weight and r_weight must be positive".into(),
+            ));
         }
         if settings.horizon == 0 || settings.horizon > u16::MAX as usize {
-            return Err(NdcError::Setting(format!("horizon {} out of range", settings.horizon)));
+            return Err(NdcError::Setting(format!(
+                "horizon {} out of range",
+                settings.horizon
+            )));
         }
         if settings.history < settings.horizon + settings.delta_ca as usize + 2 {
             return Err(NdcError::Setting(format!(

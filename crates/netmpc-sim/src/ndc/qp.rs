@@ -15,8 +15,7 @@
 use crate::ndc::NdcError;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus,
-    SupportedConeT,
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use nalgebra::DMatrix;
 
@@ -128,7 +127,10 @@ impl BoxQp {
     pub fn new(h: &DMatrix<f64>, ubar: &[f64], settings: QpSettings) -> Result<Self, NdcError> {
         let d = ubar.len();
         if h.shape() != (d, d) || d == 0 {
-            return Err(NdcError::Dimension(format!("QP: H is {:?}, ubar has {d}", h.shape())));
+            return Err(NdcError::Dimension(format!(
+                "QP: H is {:?}, ubar has {d}",
+                h.shape()
+            )));
         }
         let eig = h.clone().symmetric_eigen();
         let lmin = eig.eigenvalues.min();
@@ -368,7 +370,9 @@ mod tests {
     fn random_spd(d: usize, seed: u64) -> DMatrix<f64> {
         let mut s = seed;
         let mut r = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
         };
         let m = DMatrix::from_fn(d, d, |_, _| r());
@@ -382,14 +386,26 @@ mod tests {
         let g = [3.0, -1.0, 0.4, -0.1];
         let ubar = [1.0, 1.0, 1.0, 1.0];
         let exact = [-1.0, 0.5, -0.1, 0.2];
-        for method in [QpMethod::Fista, QpMethod::Clarabel, QpMethod::ClarabelRebuild] {
-            let settings = QpSettings { method, ..Default::default() };
+        for method in [
+            QpMethod::Fista,
+            QpMethod::Clarabel,
+            QpMethod::ClarabelRebuild,
+        ] {
+            let settings = QpSettings {
+                method,
+                ..Default::default()
+            };
             let mut qp = BoxQp::new(&h, &ubar, settings).unwrap();
             let mut u = [0.0; 4];
             let o = qp.solve(&g, &mut u);
             assert_eq!(o.status, QpStatus::Solved, "{method:?}");
             for i in 0..4 {
-                assert!((u[i] - exact[i]).abs() < 1e-6, "{method:?} {i}: {} vs {}", u[i], exact[i]);
+                assert!(
+                    (u[i] - exact[i]).abs() < 1e-6,
+                    "{method:?} {i}: {} vs {}",
+                    u[i],
+                    exact[i]
+                );
             }
         }
     }
@@ -401,16 +417,33 @@ mod tests {
             let d = 12;
             let h = random_spd(d, seed + 1);
             let ubar = vec![0.3; d];
-            let g: Vec<f64> = (0..d).map(|i| ((i as f64 + seed as f64) * 1.7).sin() * 3.0).collect();
+            let g: Vec<f64> = (0..d)
+                .map(|i| ((i as f64 + seed as f64) * 1.7).sin() * 3.0)
+                .collect();
             let mut f = BoxQp::new(&h, &ubar, QpSettings::default()).unwrap();
-            let mut c = BoxQp::new(&h, &ubar, QpSettings { method: QpMethod::Clarabel, tol: 1e-9, max_iter: 100 }).unwrap();
+            let mut c = BoxQp::new(
+                &h,
+                &ubar,
+                QpSettings {
+                    method: QpMethod::Clarabel,
+                    tol: 1e-9,
+                    max_iter: 100,
+                },
+            )
+            .unwrap();
             let (mut uf, mut uc) = (vec![0.0; d], vec![0.0; d]);
             assert_eq!(f.solve(&g, &mut uf).status, QpStatus::Solved);
             assert_eq!(c.solve(&g, &mut uc).status, QpStatus::Solved);
             let (jf, jc) = (f.objective(&g, &uf), c.objective(&g, &uc));
-            assert!((jf - jc).abs() <= 1e-6 * (1.0 + jc.abs()), "seed {seed}: {jf} vs {jc}");
+            assert!(
+                (jf - jc).abs() <= 1e-6 * (1.0 + jc.abs()),
+                "seed {seed}: {jf} vs {jc}"
+            );
             assert!(f.kkt_residual(&g, &uf) < 1e-6);
-            assert!(uf.iter().any(|v| (v.abs() - 0.3).abs() < 1e-9), "no active bound: test is vacuous");
+            assert!(
+                uf.iter().any(|v| (v.abs() - 0.3).abs() < 1e-9),
+                "no active bound: test is vacuous"
+            );
         }
     }
 
@@ -422,8 +455,19 @@ mod tests {
         assert!(BoxQp::new(&h, &[1.0], QpSettings::default()).is_err());
         let mut qp = BoxQp::new(&h, &[1.0, 1.0], QpSettings::default()).unwrap();
         let mut u = [0.0; 2];
-        assert_eq!(qp.solve(&[f64::NAN, 0.0], &mut u).status, QpStatus::NumericalError);
-        let mut qp = BoxQp::new(&h, &[1.0, 1.0], QpSettings { max_iter: 1, ..Default::default() }).unwrap();
+        assert_eq!(
+            qp.solve(&[f64::NAN, 0.0], &mut u).status,
+            QpStatus::NumericalError
+        );
+        let mut qp = BoxQp::new(
+            &h,
+            &[1.0, 1.0],
+            QpSettings {
+                max_iter: 1,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let h2 = qp.solve(&[5.0, -5.0], &mut u);
         // One projected step from 0 with L = 1 lands exactly on the optimum (-1, 1) but
         // convergence is only detected on the next iteration.

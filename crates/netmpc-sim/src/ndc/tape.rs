@@ -10,7 +10,36 @@
 use crate::channel::{ChannelModel, ChannelSpec, Fate};
 use crate::engine::SimTransport;
 use crate::roles::{Tick, Transport};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
+
+/// Payload bits of a datagram, as a scheme's codec defines them (`None`: not parseable).
+pub type PayloadFn = fn(&[u8]) -> Option<u64>;
+
+/// Counts the payload bits of every datagram sent through a [`TapeChannel`] (outside the
+/// engine's timed controller step).
+#[derive(Debug, Default)]
+pub struct PayloadMeter {
+    pub datagrams: AtomicU64,
+    pub payload_bits: AtomicU64,
+    pub max_payload_bits: AtomicU64,
+    pub unparsed: AtomicU64,
+}
+
+impl PayloadMeter {
+    fn add(&self, bits: Option<u64>) {
+        self.datagrams.fetch_add(1, Ordering::Relaxed);
+        match bits {
+            Some(b) => {
+                self.payload_bits.fetch_add(b, Ordering::Relaxed);
+                self.max_payload_bits.fetch_max(b, Ordering::Relaxed);
+            }
+            None => {
+                self.unparsed.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    }
+}
 
 /// Per-tick fates of one direction, `fates[t]` for the packet sent at `t`.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -41,6 +70,7 @@ pub struct TapeChannel {
     delivered_sent: Vec<Tick>,
     /// Ticks at which a datagram was sent (for the identity check).
     pub sent_ticks: Vec<Tick>,
+    meter: Option<(PayloadFn, Arc<PayloadMeter>)>,
 }
 
 impl TapeChannel {
@@ -51,7 +81,16 @@ impl TapeChannel {
             order: 0,
             delivered_sent: Vec::new(),
             sent_ticks: Vec::new(),
+            meter: None,
         }
+    }
+
+    /// Also count payload bits with `parse`; returns the shared meter.
+    pub fn with_meter(tape: Arc<FateTape>, parse: PayloadFn) -> (Self, Arc<PayloadMeter>) {
+        let meter = Arc::new(PayloadMeter::default());
+        let mut c = Self::new(tape);
+        c.meter = Some((parse, meter.clone()));
+        (c, meter)
     }
 }
 
@@ -59,6 +98,9 @@ impl Transport for TapeChannel {
     fn send(&mut self, now: Tick, datagram: &[u8]) {
         let f = self.tape.fate(now);
         self.sent_ticks.push(now);
+        if let Some((parse, m)) = &self.meter {
+            m.add(parse(datagram));
+        }
         for d in [f.delay, f.duplicate].into_iter().flatten() {
             self.order += 1;
             self.queue
@@ -99,9 +141,18 @@ mod tests {
     fn same_fate_whoever_sends() {
         let tape = Arc::new(FateTape {
             fates: vec![
-                Fate { delay: Some(2), duplicate: None },
-                Fate { delay: None, duplicate: None },
-                Fate { delay: Some(0), duplicate: Some(1) },
+                Fate {
+                    delay: Some(2),
+                    duplicate: None,
+                },
+                Fate {
+                    delay: None,
+                    duplicate: None,
+                },
+                Fate {
+                    delay: Some(0),
+                    duplicate: Some(1),
+                },
             ],
         });
         let mut a = TapeChannel::new(tape.clone());
@@ -122,7 +173,7 @@ mod tests {
         let mut gb = Vec::new();
         b.recv(3, &mut gb);
         assert_eq!(gb, vec![vec![3]]); // the duplicate
-        // Beyond the tape: lost.
+                                       // Beyond the tape: lost.
         b.send(10, &[9]);
         let mut gb = Vec::new();
         b.recv(100, &mut gb);

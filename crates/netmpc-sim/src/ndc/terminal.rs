@@ -23,7 +23,13 @@ pub struct Dare {
     pub residual: f64,
 }
 
-fn ric(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, p: &DMatrix<f64>) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
+fn ric(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
     let bp = b.transpose() * p;
     let s = r + &bp * b;
     let k = s.cholesky()?.solve(&(&bp * a));
@@ -36,34 +42,59 @@ fn symm(m: DMatrix<f64>) -> DMatrix<f64> {
     (m + t) * 0.5
 }
 
-fn check(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<(), NdcError> {
+fn check(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<(), NdcError> {
     let n = a.nrows();
     let m = b.ncols();
     if a.shape() != (n, n) || b.nrows() != n || q.shape() != (n, n) || r.shape() != (m, m) {
         return Err(NdcError::Dimension("DARE: inconsistent A, B, Q, R".into()));
     }
     if r.clone().cholesky().is_none() {
-        return Err(NdcError::Dimension("DARE: R must be positive definite".into()));
+        return Err(NdcError::Dimension(
+            "DARE: R must be positive definite".into(),
+        ));
     }
     Ok(())
 }
 
-fn finish(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, p: DMatrix<f64>, iterations: usize) -> Result<Dare, NdcError> {
-    let (next, k) = ric(a, b, q, r, &p).ok_or(NdcError::Dare("R + B'PB not positive definite".into()))?;
+fn finish(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    p: DMatrix<f64>,
+    iterations: usize,
+) -> Result<Dare, NdcError> {
+    let (next, k) =
+        ric(a, b, q, r, &p).ok_or(NdcError::Dare("R + B'PB not positive definite".into()))?;
     let residual = (&next - &p).norm() / p.norm().max(1e-300);
     if !residual.is_finite() || residual > 1e-8 {
         return Err(NdcError::Dare(format!(
             "no converged stabilising solution (relative residual {residual:.3e} after {iterations} iterations); is (A, B) stabilisable?"
         )));
     }
-    Ok(Dare { p, k, iterations, residual })
+    Ok(Dare {
+        p,
+        k,
+        iterations,
+        residual,
+    })
 }
 
 /// DARE by the structured doubling algorithm (Chu, Fan, Lin 2005):
 /// `A_{k+1} = A_k W^{-1} A_k`, `G_{k+1} = G_k + A_k W^{-1} G_k A_k'`,
 /// `H_{k+1} = H_k + A_k' H_k W^{-1} A_k`, `W = I + G_k H_k`, from `A_0 = A`,
 /// `G_0 = B R^{-1} B'`, `H_0 = Q`; `H_k -> P`.
-pub fn dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<Dare, NdcError> {
+pub fn dare(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<Dare, NdcError> {
     check(a, b, q, r)?;
     let n = a.nrows();
     let rinv_bt = r.clone().cholesky().expect("checked").solve(&b.transpose());
@@ -74,8 +105,12 @@ pub fn dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f6
     for it in 1..=200 {
         let w = &eye + &gk * &hk;
         let lu = w.lu();
-        let winv_a = lu.solve(&ak).ok_or(NdcError::Dare("singular I + G H".into()))?;
-        let winv_g = lu.solve(&gk).ok_or(NdcError::Dare("singular I + G H".into()))?;
+        let winv_a = lu
+            .solve(&ak)
+            .ok_or(NdcError::Dare("singular I + G H".into()))?;
+        let winv_g = lu
+            .solve(&gk)
+            .ok_or(NdcError::Dare("singular I + G H".into()))?;
         let h_next = symm(&hk + ak.transpose() * &hk * &winv_a);
         let g_next = symm(&gk + &ak * winv_g * ak.transpose());
         let a_next = &ak * winv_a;
@@ -96,11 +131,19 @@ pub fn dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f6
 /// DARE by iterating the Riccati recursion `P <- Ric(P)` from `P = Q` until the relative
 /// change is below `tol` (at most `max_iter` iterations). Linear convergence; used to
 /// cross-check [`dare`].
-pub fn dare_iterate(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, tol: f64, max_iter: usize) -> Result<Dare, NdcError> {
+pub fn dare_iterate(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    tol: f64,
+    max_iter: usize,
+) -> Result<Dare, NdcError> {
     check(a, b, q, r)?;
     let mut p = q.clone();
     for it in 1..=max_iter {
-        let (next, _) = ric(a, b, q, r, &p).ok_or(NdcError::Dare("R + B'PB not positive definite".into()))?;
+        let (next, _) =
+            ric(a, b, q, r, &p).ok_or(NdcError::Dare("R + B'PB not positive definite".into()))?;
         let change = (&next - &p).norm() / next.norm().max(1e-300);
         p = next;
         if change < tol {
@@ -122,11 +165,20 @@ mod tests {
 
     #[test]
     fn scalar_dare_matches_closed_form() {
-        for &(a, b, q, r) in &[(0.5, 1.0, 1.0, 1.0), (1.0, 0.01, 1.0, 1.0), (1.3, 0.2, 2.0, 0.5), (-2.0, 1.0, 1.0, 3.0)] {
+        for &(a, b, q, r) in &[
+            (0.5, 1.0, 1.0, 1.0),
+            (1.0, 0.01, 1.0, 1.0),
+            (1.3, 0.2, 2.0, 0.5),
+            (-2.0, 1.0, 1.0, 3.0),
+        ] {
             let m = |v: f64| DMatrix::from_element(1, 1, v);
             let d = dare(&m(a), &m(b), &m(q), &m(r)).unwrap();
             let exact = scalar_closed_form(a, b, q, r);
-            assert!((d.p[(0, 0)] - exact).abs() < 1e-9 * exact, "{a} {b}: {} vs {exact}", d.p[(0, 0)]);
+            assert!(
+                (d.p[(0, 0)] - exact).abs() < 1e-9 * exact,
+                "{a} {b}: {} vs {exact}",
+                d.p[(0, 0)]
+            );
             // The closed loop a - b k is stable.
             assert!((a - b * d.k[(0, 0)]).abs() < 1.0);
         }
@@ -145,7 +197,11 @@ mod tests {
         assert!(d1.iterations < 60, "SDA took {}", d1.iterations);
         // Closed loop is Schur.
         let acl = &a - &b * &d1.k;
-        let rho = acl.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max);
+        let rho = acl
+            .complex_eigenvalues()
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0, f64::max);
         assert!(rho < 1.0, "rho {rho}");
     }
 
@@ -156,6 +212,12 @@ mod tests {
         let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
         let e = dare(&a, &b, &DMatrix::identity(2, 2), &DMatrix::identity(1, 1));
         assert!(e.is_err(), "{e:?}");
-        assert!(dare(&a, &b, &DMatrix::identity(2, 2), &DMatrix::from_element(1, 1, -1.0)).is_err());
+        assert!(dare(
+            &a,
+            &b,
+            &DMatrix::identity(2, 2),
+            &DMatrix::from_element(1, 1, -1.0)
+        )
+        .is_err());
     }
 }

@@ -210,9 +210,14 @@ mod tests {
 
     #[test]
     fn fixed_vertex_matches_matrix_product() {
-        let mut p =
-            PolytopicPlant::new(verts(), &[1.0, 2.0], AlphaPolicy::Fixed(1), Default::default(), 1)
-                .unwrap();
+        let mut p = PolytopicPlant::new(
+            verts(),
+            &[1.0, 2.0],
+            AlphaPolicy::Fixed(1),
+            Default::default(),
+            1,
+        )
+        .unwrap();
         p.step(0, &[0.5]);
         // [1 + 0.2, 0.5*2 + 0.2*0.5]
         assert!((p.state()[0] - 1.2).abs() < 1e-15);
@@ -257,8 +262,29 @@ mod tests {
 
     #[test]
     fn bad_setup_is_an_error() {
-        assert!(PolytopicPlant::new(verts(), &[1.0], AlphaPolicy::RandomVertex, Default::default(), 0).is_err());
-        assert!(PolytopicPlant::new(verts(), &[1.0, 0.0], AlphaPolicy::Fixed(2), Default::default(), 0).is_err());
-        assert!(PolytopicPlant::new(verts(), &[1.0, 0.0], AlphaPolicy::Adversarial, Default::default(), 0).is_err());
+        assert!(PolytopicPlant::new(
+            verts(),
+            &[1.0],
+            AlphaPolicy::RandomVertex,
+            Default::default(),
+            0
+        )
+        .is_err());
+        assert!(PolytopicPlant::new(
+            verts(),
+            &[1.0, 0.0],
+            AlphaPolicy::Fixed(2),
+            Default::default(),
+            0
+        )
+        .is_err());
+        assert!(PolytopicPlant::new(
+            verts(),
+            &[1.0, 0.0],
+            AlphaPolicy::Adversarial,
+            Default::default(),
+            0
+        )
+        .is_err());
     }
 }

@@ -62,7 +62,9 @@ pub struct PathPoint {
 pub enum RobotError {
     #[error("the robot has 5 states, initial error has {0} entries")]
     InitialDim(usize),
-    #[error("reference turn rate reaches {got} rad/s, beyond omega_ref_max = {max} covered by the PLDI")]
+    #[error(
+        "reference turn rate reaches {got} rad/s, beyond omega_ref_max = {max} covered by the PLDI"
+    )]
     TurnRate { got: f64, max: f64 },
     #[error("substeps must be >= 1")]
     Substeps,
@@ -261,9 +263,16 @@ mod tests {
     fn zero_error_follows_a_circle() {
         let p = params();
         let prof = ReferenceProfile::Constant { omega: 0.25 };
-        let mut plant =
-            RobotPlant::new(p.clone(), vec![1.0, 1.0, 0.3, 1.2, 3.0], prof, 0.01, 10, &[0.0; 5], true)
-                .unwrap();
+        let mut plant = RobotPlant::new(
+            p.clone(),
+            vec![1.0, 1.0, 0.3, 1.2, 3.0],
+            prof,
+            0.01,
+            10,
+            &[0.0; 5],
+            true,
+        )
+        .unwrap();
         for t in 0..1000 {
             plant.step(t, &[0.0, 0.0]);
         }
@@ -285,14 +294,30 @@ mod tests {
             period: 60.0,
         };
         let e0 = [0.5, 0.3, 0.0, std::f64::consts::FRAC_PI_3, 0.0];
-        let plant =
-            RobotPlant::new(p.clone(), vec![1.0, 1.0, 0.3, 1.2, 3.0], prof.clone(), 0.01, 10, &e0, false)
-                .unwrap();
-        for k in 0..5 {
-            assert!((plant.state()[k] - e0[k]).abs() < 1e-12);
+        let plant = RobotPlant::new(
+            p.clone(),
+            vec![1.0, 1.0, 0.3, 1.2, 3.0],
+            prof.clone(),
+            0.01,
+            10,
+            &e0,
+            false,
+        )
+        .unwrap();
+        for (s, e) in plant.state().iter().zip(e0) {
+            assert!((s - e).abs() < 1e-12);
         }
         assert_eq!(plant.pldi_valid(), Some(true));
-        let bad = RobotPlant::new(p.clone(), vec![1.0, 1.0, 0.3, 1.2, 3.0], prof, 0.01, 10, &[0.0, 0.0, 0.0, 1.3, 0.0], false).unwrap();
+        let bad = RobotPlant::new(
+            p.clone(),
+            vec![1.0, 1.0, 0.3, 1.2, 3.0],
+            prof,
+            0.01,
+            10,
+            &[0.0, 0.0, 0.0, 1.3, 0.0],
+            false,
+        )
+        .unwrap();
         assert_eq!(bad.pldi_valid(), Some(false));
         let fast = ReferenceProfile::Constant { omega: 0.9 };
         assert!(RobotPlant::new(p, vec![1.0; 5], fast, 0.01, 10, &e0, false).is_err());

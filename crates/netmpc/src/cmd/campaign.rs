@@ -16,6 +16,14 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// `println!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
 #[derive(clap::Args)]
 pub struct Args {
     /// Design artifact (DESIGN.json).
@@ -54,8 +62,14 @@ fn parse_shard(s: &str) -> anyhow::Result<(u64, u64)> {
     let (i, n) = s
         .split_once('/')
         .with_context(|| format!("--shard {s:?}: expected i/n, e.g. 0/4"))?;
-    let i: u64 = i.trim().parse().with_context(|| format!("--shard {s:?}: bad index"))?;
-    let n: u64 = n.trim().parse().with_context(|| format!("--shard {s:?}: bad count"))?;
+    let i: u64 = i
+        .trim()
+        .parse()
+        .with_context(|| format!("--shard {s:?}: bad index"))?;
+    let n: u64 = n
+        .trim()
+        .parse()
+        .with_context(|| format!("--shard {s:?}: bad count"))?;
     if n == 0 || i >= n {
         bail!("--shard {s:?}: need 0 <= i < n");
     }
@@ -67,14 +81,19 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
     let cj = args.out.join("campaign.json");
     if let Some(m) = &args.merge {
-        let text = std::fs::read_to_string(m).with_context(|| format!("{}: cannot read", m.display()))?;
+        let text =
+            std::fs::read_to_string(m).with_context(|| format!("{}: cannot read", m.display()))?;
         let rows = parse_runs_csv(&text, &m.display().to_string()).map_err(anyhow::Error::msg)?;
         let agg = aggregate(&rows);
         std::fs::write(&cj, serde_json::to_string_pretty(&agg)? + "\n")
             .with_context(|| format!("{}: cannot write", cj.display()))?;
-        println!(
+        outln!(
             "merged {} runs: {} failing, {} escapes, {} input violations -> {}",
-            agg.runs, agg.failed_runs, agg.escapes, agg.input_violations, cj.display()
+            agg.runs,
+            agg.failed_runs,
+            agg.escapes,
+            agg.input_violations,
+            cj.display()
         );
         return Ok(ExitCode::SUCCESS);
     }
@@ -88,11 +107,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         None => (0, 1),
     };
     let runs = shard_runs(args.runs, si, sn);
-    let opts = super::simulate::ncs_options(args.precision.as_deref(), scenario.precision, &args.wire);
+    let opts =
+        super::simulate::ncs_options(args.precision.as_deref(), scenario.precision, &args.wire);
     let bar = ProgressBar::new(runs.len() as u64);
     bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} runs [{elapsed_precise} < {eta_precise}]")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs [{elapsed_precise} < {eta_precise}]",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();
@@ -102,9 +124,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         b.build().context("building the thread pool")?
     };
     let start = std::time::Instant::now();
-    let rows = pool.install(|| {
-        run_campaign(&design, &scenario, args.seed, &runs, opts, &|| bar.inc(1))
-    })?;
+    let rows =
+        pool.install(|| run_campaign(&design, &scenario, args.seed, &runs, opts, &|| bar.inc(1)))?;
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     let rp = args.out.join("runs.csv");
@@ -138,17 +159,22 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     std::fs::write(&cj, serde_json::to_string_pretty(&json)? + "\n")
         .with_context(|| format!("{}: cannot write", cj.display()))?;
-    println!(
+    outln!(
         "{} runs ({} steps) in {:.1} s: {} failing runs, {} input violations, {} escapes, {} uncertified steps, {} data-loss steps",
         agg.runs, agg.steps, wall, agg.failed_runs, agg.input_violations, agg.escapes, agg.uncertified_steps, agg.data_loss_steps
     );
     if let Some(p) = agg.pldi_validity_violations {
-        println!("  PLDI validity violations: {p}");
+        outln!("  PLDI validity violations: {p}");
     }
     if !agg.failing_seeds.is_empty() {
-        let shown: Vec<String> = agg.failing_seeds.iter().take(10).map(u64::to_string).collect();
-        println!("  failing seeds (replay with --seed): {}", shown.join(", "));
+        let shown: Vec<String> = agg
+            .failing_seeds
+            .iter()
+            .take(10)
+            .map(u64::to_string)
+            .collect();
+        outln!("  failing seeds (replay with --seed): {}", shown.join(", "));
     }
-    println!("results in {} and {}", rp.display(), cj.display());
+    outln!("results in {} and {}", rp.display(), cj.display());
     Ok(ExitCode::SUCCESS)
 }

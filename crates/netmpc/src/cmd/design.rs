@@ -44,9 +44,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         ProgressBar::new(2 * n)
     };
     bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} sequence steps  {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} sequence steps  {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
     );
     let steps = Mutex::new([0u64; 2]);
     let progress = |p: Progress| match p {

@@ -132,9 +132,9 @@ fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {
 }
 
 fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
+    let auth = a.auth.mode()?;
     let design = load_design(&a.design)?;
     let sc = netmpc_sim::scenario::load_scenario(&a.scenario)?;
-    let auth = a.auth.mode()?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let log = a.out.join("plant.jsonl");
     let _ = std::fs::remove_file(&log);
@@ -180,8 +180,8 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn controller(a: ControllerArgs) -> anyhow::Result<ExitCode> {
-    let design = load_design(&a.design)?;
     let auth = a.auth.mode()?;
+    let design = load_design(&a.design)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let precision = if a.precision == "f32" {
         Precision::F32

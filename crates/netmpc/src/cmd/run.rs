@@ -169,11 +169,10 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         parse_interval(s)?;
     }
     let dir = &a.out;
+    // Logs and counters of an earlier run in the same directory must not be merged.
+    let _ = std::fs::remove_dir_all(dir.join("nodes"));
     std::fs::create_dir_all(dir.join("nodes"))
         .with_context(|| format!("creating {}", dir.display()))?;
-    for f in ["nodes/plant.jsonl", "nodes/controller.jsonl"] {
-        let _ = std::fs::remove_file(dir.join(f));
-    }
     let auth_args: Vec<String> = if a.insecure_no_auth {
         vec!["--insecure-no-auth".into()]
     } else {

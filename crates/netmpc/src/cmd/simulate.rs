@@ -10,6 +10,14 @@ use netmpc_sim::scenario::{load_scenario, Precision};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// `println!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
 #[derive(clap::Args)]
 pub struct Args {
     /// Design artifact (DESIGN.json) written by `netmpc design`.
@@ -66,40 +74,52 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("{}: cannot write", sp.display()))?;
     print_summary(&out.summary, &scenario.name, wall);
     if !args.no_plots {
-        let figs = crate::plots::sim::draw_run(&args.out, &design)
-            .context("drawing the figures")?;
-        println!("figures: {}", figs.join(", "));
+        let figs =
+            crate::plots::sim::draw_run(&args.out, &design).context("drawing the figures")?;
+        outln!("figures: {}", figs.join(", "));
     }
-    println!("results in {}", args.out.display());
+    outln!("results in {}", args.out.display());
     Ok(ExitCode::SUCCESS)
 }
 
 /// A few lines for the terminal.
 pub fn print_summary(s: &Summary, name: &str, wall: f64) {
-    println!(
+    outln!(
         "scenario {name} (seed {}): {} steps in {:.2} s ({:.0} steps/s)",
         s.seed,
         s.steps,
         wall,
         s.steps as f64 / wall.max(1e-9)
     );
-    println!(
+    outln!(
         "  input violations {} (max |u|/ubar {:.3}), escapes {}, uncertified steps {}",
-        s.input_violations, s.max_input_ratio, s.escapes, s.uncertified_steps
+        s.input_violations,
+        s.max_input_ratio,
+        s.escapes,
+        s.uncertified_steps
     );
-    println!(
+    outln!(
         "  data-loss steps {}, feedback-loss steps {}, solver fallbacks {}",
-        s.data_loss_steps, s.feedback_loss_steps, s.infeasible_steps
+        s.data_loss_steps,
+        s.feedback_loss_steps,
+        s.infeasible_steps
     );
     if let Some(p) = s.pldi_validity_violations {
-        println!("  PLDI validity violations {p}");
+        outln!("  PLDI validity violations {p}");
     }
-    println!(
+    outln!(
         "  IAE {:.4}, ISE {:.4}, final |x| {:.2e}, final set {} {}",
-        s.iae, s.ise, s.final_state_norm, s.final_family, s.final_index
+        s.iae,
+        s.ise,
+        s.final_state_norm,
+        s.final_family,
+        s.final_index
     );
-    println!(
+    outln!(
         "  controller step p50 {} ns, p99 {} ns, max {} ns; {:.1} bit/step to the actuator",
-        s.controller_step_ns.p50, s.controller_step_ns.p99, s.controller_step_ns.max, s.bits_per_step
+        s.controller_step_ns.p50,
+        s.controller_step_ns.p99,
+        s.controller_step_ns.max,
+        s.bits_per_step
     );
 }

@@ -63,11 +63,18 @@ impl Table {
     /// Read a CSV with a header line. Non-numeric fields are NaN in `num` and kept in
     /// `text`.
     pub fn read(path: &Path) -> anyhow::Result<Table> {
-        let s = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+        let s = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
         let mut lines = s.lines();
-        let header = lines.next().with_context(|| format!("{}: empty", path.display()))?;
+        let header = lines
+            .next()
+            .with_context(|| format!("{}: empty", path.display()))?;
         let names: Vec<&str> = header.split(',').collect();
-        let cols = names.iter().enumerate().map(|(i, n)| (n.to_string(), i)).collect();
+        let cols = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.to_string(), i))
+            .collect();
         let mut num = vec![Vec::new(); names.len()];
         let mut text = vec![Vec::new(); names.len()];
         for line in lines.filter(|l| !l.is_empty()) {
@@ -79,11 +86,17 @@ impl Table {
         Ok(Table { cols, num, text })
     }
     pub fn col(&self, name: &str) -> anyhow::Result<&[f64]> {
-        let i = *self.cols.get(name).with_context(|| format!("no column {name}"))?;
+        let i = *self
+            .cols
+            .get(name)
+            .with_context(|| format!("no column {name}"))?;
         Ok(&self.num[i])
     }
     pub fn text_col(&self, name: &str) -> anyhow::Result<&[String]> {
-        let i = *self.cols.get(name).with_context(|| format!("no column {name}"))?;
+        let i = *self
+            .cols
+            .get(name)
+            .with_context(|| format!("no column {name}"))?;
         Ok(&self.text[i])
     }
     pub fn has(&self, name: &str) -> bool {

@@ -34,10 +34,16 @@ pub fn draw_run(dir: &Path, design: &DesignArtifact) -> anyhow::Result<Vec<Strin
     let m = design.model.vertices[0].g.ncols();
     let robot = design.model.robot.is_some();
     let names: Vec<String> = if robot {
-        ["e_x (m)", "e_y (m)", "e_v (m/s)", "e_theta (rad)", "e_omega (rad/s)"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect()
+        [
+            "e_x (m)",
+            "e_y (m)",
+            "e_v (m/s)",
+            "e_theta (rad)",
+            "e_omega (rad/s)",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
     } else {
         (0..n).map(|i| format!("x{i}")).collect()
     };
@@ -48,15 +54,30 @@ pub fn draw_run(dir: &Path, design: &DesignArtifact) -> anyhow::Result<Vec<Strin
     };
     let tc = design.model.sampling_time;
     let mut out = Vec::new();
-    render_both!(dir, "states", (1000, 180 * n as u32 + 60), draw_states(&tr, &names, tc))
-        .context("states figure")?;
+    render_both!(
+        dir,
+        "states",
+        (1000, 180 * n as u32 + 60),
+        draw_states(&tr, &names, tc)
+    )
+    .context("states figure")?;
     out.push("states".to_string());
-    render_both!(dir, "inputs", (1000, 200 * m as u32 + 60), draw_inputs(&tr, &unames, &design.model.input, tc))
-        .context("inputs figure")?;
+    render_both!(
+        dir,
+        "inputs",
+        (1000, 200 * m as u32 + 60),
+        draw_inputs(&tr, &unames, &design.model.input, tc)
+    )
+    .context("inputs figure")?;
     out.push("inputs".to_string());
     let net = &design.model.network;
-    render_both!(dir, "network", (1000, 560), draw_network(&tr, net.mati, net.tau_c_max, design.tau_max, tc))
-        .context("network figure")?;
+    render_both!(
+        dir,
+        "network",
+        (1000, 560),
+        draw_network(&tr, net.mati, net.tau_c_max, design.tau_max, tc)
+    )
+    .context("network figure")?;
     out.push("network".to_string());
     let nsets = design.dd.len().max(design.iod.len());
     render_both!(dir, "set_index", (1000, 360), draw_index(&tr, nsets))
@@ -71,8 +92,13 @@ pub fn draw_run(dir: &Path, design: &DesignArtifact) -> anyhow::Result<Vec<Strin
     };
     if !pairs.is_empty() {
         let w = 560 * pairs.len() as u32;
-        render_both!(dir, "sets", (w, 1000), draw_sets(&tr, design, &pairs, &names))
-            .context("sets figure")?;
+        render_both!(
+            dir,
+            "sets",
+            (w, 1000),
+            draw_sets(&tr, design, &pairs, &names)
+        )
+        .context("sets figure")?;
         out.push("sets".to_string());
     }
     let pp = dir.join("robot_path.csv");
@@ -94,9 +120,11 @@ where
     Y: plotters::coord::ranged1d::Ranged<ValueType = f64>,
 {
     chart
-        .draw_series(spans.iter().map(|(a, b)| {
-            Rectangle::new([(*a, y.0), (*b, y.1)], SHADE.filled())
-        }))
+        .draw_series(
+            spans
+                .iter()
+                .map(|(a, b)| Rectangle::new([(*a, y.0), (*b, y.1)], SHADE.filled())),
+        )
         .map_err(perr)?;
     Ok(())
 }
@@ -112,7 +140,10 @@ fn draw_states<DB: DrawingBackend>(
     let spans = intervals(t, tr.col("data_loss")?, tc);
     let (title, rest) = root.split_vertically(40);
     title
-        .titled("States (error) against the reference 0; data-loss samples shaded", ("sans-serif", 20))
+        .titled(
+            "States (error) against the reference 0; data-loss samples shaded",
+            ("sans-serif", 20),
+        )
         .map_err(perr)?;
     let panels = rest.split_evenly((names.len(), 1));
     for (i, area) in panels.iter().enumerate() {
@@ -138,8 +169,11 @@ fn draw_states<DB: DrawingBackend>(
             BLACK.stroke_width(1),
         ))
         .map_err(perr)?;
-        c.draw_series(LineSeries::new(t.iter().copied().zip(x.iter().copied()), BLUE_.stroke_width(2)))
-            .map_err(perr)?;
+        c.draw_series(LineSeries::new(
+            t.iter().copied().zip(x.iter().copied()),
+            BLUE_.stroke_width(2),
+        ))
+        .map_err(perr)?;
     }
     Ok(())
 }
@@ -159,7 +193,10 @@ fn draw_inputs<DB: DrawingBackend>(
         InputSet::Ball { .. } => "||u|| <= r: bound on each component dashed",
     };
     title
-        .titled(&format!("Inputs applied by the actuator ({what})"), ("sans-serif", 20))
+        .titled(
+            &format!("Inputs applied by the actuator ({what})"),
+            ("sans-serif", 20),
+        )
         .map_err(perr)?;
     let panels = rest.split_evenly((names.len(), 1));
     for (k, area) in panels.iter().enumerate() {
@@ -182,11 +219,19 @@ fn draw_inputs<DB: DrawingBackend>(
             .draw()
             .map_err(perr)?;
         for s in [-b, b] {
-            c.draw_series(DashedLineSeries::new([(0.0, s), (t_hi, s)], 8, 4, RED_.stroke_width(2)))
-                .map_err(perr)?;
-        }
-        c.draw_series(LineSeries::new(t.iter().copied().zip(u.iter().copied()), BLUE_.stroke_width(1)))
+            c.draw_series(DashedLineSeries::new(
+                [(0.0, s), (t_hi, s)],
+                8,
+                4,
+                RED_.stroke_width(2),
+            ))
             .map_err(perr)?;
+        }
+        c.draw_series(LineSeries::new(
+            t.iter().copied().zip(u.iter().copied()),
+            BLUE_.stroke_width(1),
+        ))
+        .map_err(perr)?;
     }
     Ok(())
 }
@@ -203,7 +248,10 @@ fn draw_network<DB: DrawingBackend>(
     let t_hi = t.last().copied().unwrap_or(1.0).max(tc);
     let (title, rest) = root.split_vertically(40);
     title
-        .titled("Network: information ages (samples) and losses", ("sans-serif", 20))
+        .titled(
+            "Network: information ages (samples) and losses",
+            ("sans-serif", 20),
+        )
         .map_err(perr)?;
     let (top, rest) = rest.split_vertically(210);
     let (mid, bot) = rest.split_vertically(210);
@@ -215,11 +263,28 @@ fn draw_network<DB: DrawingBackend>(
             &top,
             sc,
             "tau_sc = tau_m",
-            vec![(lost_age, RED_, "data loss from here"), (tau_max.saturating_sub(tau_c_max) as f64, ORANGE_, "DD bound")],
+            vec![
+                (lost_age, RED_, "data loss from here"),
+                (
+                    tau_max.saturating_sub(tau_c_max) as f64,
+                    ORANGE_,
+                    "DD bound",
+                ),
+            ],
         ),
-        (&mid, ca, "tau_ca = tau_c", vec![(tau_c_max as f64, RED_, "tau_c_max")]),
+        (
+            &mid,
+            ca,
+            "tau_ca = tau_c",
+            vec![(tau_c_max as f64, RED_, "tau_c_max")],
+        ),
     ] {
-        let (_, hi) = range(data.iter().copied().chain(lines.iter().map(|l| l.0)).chain([0.0]));
+        let (_, hi) = range(
+            data.iter()
+                .copied()
+                .chain(lines.iter().map(|l| l.0))
+                .chain([0.0]),
+        );
         let mut c = ChartBuilder::on(area)
             .margin(6)
             .x_label_area_size(18)
@@ -231,13 +296,23 @@ fn draw_network<DB: DrawingBackend>(
             .light_line_style(WHITE.mix(0.0))
             .draw()
             .map_err(perr)?;
-        c.draw_series(LineSeries::new(t.iter().copied().zip(data.iter().copied()), BLUE_.stroke_width(1)))
-            .map_err(perr)?;
+        c.draw_series(LineSeries::new(
+            t.iter().copied().zip(data.iter().copied()),
+            BLUE_.stroke_width(1),
+        ))
+        .map_err(perr)?;
         for (y, col, label) in lines {
-            c.draw_series(DashedLineSeries::new([(0.0, y), (t_hi, y)], 8, 4, col.stroke_width(2)))
-                .map_err(perr)?
-                .label(format!("{label} ({y})"))
-                .legend(move |(x, yy)| PathElement::new(vec![(x, yy), (x + 20, yy)], col.stroke_width(2)));
+            c.draw_series(DashedLineSeries::new(
+                [(0.0, y), (t_hi, y)],
+                8,
+                4,
+                col.stroke_width(2),
+            ))
+            .map_err(perr)?
+            .label(format!("{label} ({y})"))
+            .legend(move |(x, yy)| {
+                PathElement::new(vec![(x, yy), (x + 20, yy)], col.stroke_width(2))
+            });
         }
         c.configure_series_labels()
             .background_style(WHITE.mix(0.8))
@@ -268,10 +343,14 @@ fn draw_network<DB: DrawingBackend>(
         (1.0, &fl, ORANGE_, "feedback loss"),
         (0.0, &un, GREY_, "uncertified"),
     ] {
-        c.draw_series(spans.iter().map(|(a, b)| Rectangle::new([(*a, row + 0.15), (*b, row + 0.85)], col.filled())))
-            .map_err(perr)?
-            .label(label)
-            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], col.filled()));
+        c.draw_series(
+            spans
+                .iter()
+                .map(|(a, b)| Rectangle::new([(*a, row + 0.15), (*b, row + 0.85)], col.filled())),
+        )
+        .map_err(perr)?
+        .label(label)
+        .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], col.filled()));
     }
     c.configure_series_labels()
         .background_style(WHITE.mix(0.8))
@@ -282,30 +361,50 @@ fn draw_network<DB: DrawingBackend>(
     Ok(())
 }
 
-fn draw_index<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, tr: &Table, nsets: usize) -> anyhow::Result<()> {
+fn draw_index<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    tr: &Table,
+    nsets: usize,
+) -> anyhow::Result<()> {
     let t = tr.col("t")?;
     let idx = tr.col("index")?;
     let fam = tr.text_col("family")?;
     let t_hi = t.last().copied().unwrap_or(1.0).max(1e-3);
     let mut c = ChartBuilder::on(root)
-        .caption("Selected set index i(t) by family (-1: none / outside)", ("sans-serif", 20))
+        .caption(
+            "Selected set index i(t) by family (-1: none / outside)",
+            ("sans-serif", 20),
+        )
         .margin(8)
         .x_label_area_size(30)
         .y_label_area_size(50)
         .build_cartesian_2d(0.0..t_hi, -2.0..(nsets as f64 + 1.0))
         .map_err(perr)?;
-    c.configure_mesh().x_desc("t (s)").y_desc("index").draw().map_err(perr)?;
+    c.configure_mesh()
+        .x_desc("t (s)")
+        .y_desc("index")
+        .draw()
+        .map_err(perr)?;
     for (name, col) in [("dd", BLUE_), ("iod", GREEN_), ("none", GREY_)] {
         let pts: Vec<(f64, f64)> = t
             .iter()
             .zip(idx)
             .zip(fam)
-            .filter(|(_, f)| f.as_str() == name)
+            .enumerate()
+            // Keep every change of (family, index) and every 10th sample (smaller SVGs).
+            .filter(|(k, ((_, i), f))| {
+                f.as_str() == name
+                    && (k % 10 == 0 || *k == 0 || idx[k - 1] != **i || fam[k - 1] != **f)
+            })
+            .map(|(_, v)| v)
             .map(|((a, b), _)| (*a, *b))
             .collect();
         c.draw_series(pts.iter().map(|p| Circle::new(*p, 2, col.filled())))
             .map_err(perr)?
-            .label(format!("{name} ({} samples)", pts.len()))
+            .label(format!(
+                "{name} ({} samples)",
+                fam.iter().filter(|f| f.as_str() == name).count()
+            ))
             .legend(move |(x, y)| Circle::new((x + 10, y), 4, col.filled()));
     }
     c.configure_series_labels()
@@ -316,8 +415,31 @@ fn draw_index<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, tr: &Table, nse
     Ok(())
 }
 
+/// Split a polyline where a step jumps by more than `jx` in x or `jy` in y.
+pub fn split_at_jumps(p: &[(f64, f64)], jx: f64, jy: f64) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    for q in p {
+        if let Some(last) = cur.last() {
+            if (q.0 - last.0).abs() > jx || (q.1 - last.1).abs() > jy {
+                out.push(std::mem::take(&mut cur));
+            }
+        }
+        cur.push(*q);
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
 /// Boundary points of the projection of `E(P)` on `(a, b)`.
-pub fn projected_ellipse(p: &netmpc_design::matrix::Mat, a: usize, b: usize, k: usize) -> Vec<(f64, f64)> {
+pub fn projected_ellipse(
+    p: &netmpc_design::matrix::Mat,
+    a: usize,
+    b: usize,
+    k: usize,
+) -> Vec<(f64, f64)> {
     let w = match p.clone().try_inverse() {
         Some(w) => w,
         None => return vec![],
@@ -351,7 +473,10 @@ fn draw_sets<DB: DrawingBackend>(
     names: &[String],
 ) -> anyhow::Result<()> {
     let cols = root.split_evenly((2, pairs.len()));
-    for (fi, (fam, col, fname)) in [(&d.dd, BLUE_, "DD"), (&d.iod, GREEN_, "IOD")].iter().enumerate() {
+    for (fi, (fam, col, fname)) in [(&d.dd, BLUE_, "DD"), (&d.iod, GREEN_, "IOD")]
+        .iter()
+        .enumerate()
+    {
         for (pi, &(a, b)) in pairs.iter().enumerate() {
             let area = &cols[fi * pairs.len() + pi];
             let xa = tr.col(&format!("x{a}"))?;
@@ -362,13 +487,28 @@ fn draw_sets<DB: DrawingBackend>(
             if chosen.last() != Some(&(nsets - 1)) {
                 chosen.push(nsets - 1);
             }
-            let ells: Vec<(usize, Vec<(f64, f64)>)> =
-                chosen.iter().map(|&i| (i, projected_ellipse(&fam.sets[i], a, b, 200))).collect();
-            let (xlo, xhi) = range(ells.iter().flat_map(|(_, e)| e.iter().map(|p| p.0)).chain(xa.iter().copied()));
-            let (ylo, yhi) = range(ells.iter().flat_map(|(_, e)| e.iter().map(|p| p.1)).chain(xb.iter().copied()));
+            let ells: Vec<(usize, Vec<(f64, f64)>)> = chosen
+                .iter()
+                .map(|&i| (i, projected_ellipse(&fam.sets[i], a, b, 200)))
+                .collect();
+            let (xlo, xhi) = range(
+                ells.iter()
+                    .flat_map(|(_, e)| e.iter().map(|p| p.0))
+                    .chain(xa.iter().copied()),
+            );
+            let (ylo, yhi) = range(
+                ells.iter()
+                    .flat_map(|(_, e)| e.iter().map(|p| p.1))
+                    .chain(xb.iter().copied()),
+            );
             let mut c = ChartBuilder::on(area)
                 .caption(
-                    format!("{fname} sets T_0..T_{} (every {step}th), projection on ({}, {})", nsets - 1, names[a], names[b]),
+                    format!(
+                        "{fname} sets T_0..T_{} (step {step}), projection on ({}, {})",
+                        nsets - 1,
+                        names[a],
+                        names[b]
+                    ),
                     ("sans-serif", 15),
                 )
                 .margin(8)
@@ -384,13 +524,23 @@ fn draw_sets<DB: DrawingBackend>(
                 .map_err(perr)?;
             for (i, e) in &ells {
                 let w = if *i == 0 || *i == nsets - 1 { 2 } else { 1 };
-                let style = if *i == 0 { RED_.stroke_width(w) } else { col.mix(0.8).stroke_width(w) };
-                c.draw_series(LineSeries::new(e.iter().copied(), style)).map_err(perr)?;
+                let style = if *i == 0 {
+                    RED_.stroke_width(w)
+                } else {
+                    col.mix(0.8).stroke_width(w)
+                };
+                c.draw_series(LineSeries::new(e.iter().copied(), style))
+                    .map_err(perr)?;
             }
-            c.draw_series(LineSeries::new(xa.iter().copied().zip(xb.iter().copied()), BLACK.stroke_width(1)))
-                .map_err(perr)?;
+            // Break the trajectory at jumps (e.g. the heading error wrapping at +-pi).
+            let pts: Vec<(f64, f64)> = xa.iter().copied().zip(xb.iter().copied()).collect();
+            for seg in split_at_jumps(&pts, 0.5 * (xhi - xlo), 0.5 * (yhi - ylo)) {
+                c.draw_series(LineSeries::new(seg, BLACK.stroke_width(1)))
+                    .map_err(perr)?;
+            }
             if let (Some(x0), Some(y0)) = (xa.first(), xb.first()) {
-                c.draw_series([Circle::new((*x0, *y0), 5, BLACK.filled())]).map_err(perr)?;
+                c.draw_series([Circle::new((*x0, *y0), 5, BLACK.filled())])
+                    .map_err(perr)?;
             }
         }
     }
@@ -413,23 +563,39 @@ fn draw_path<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &Table) -> an
         xhi = c + dy / 2.0;
     }
     let mut c = ChartBuilder::on(root)
-        .caption("Robot path (x, y) and the reference path", ("sans-serif", 20))
+        .caption(
+            "Robot path (x, y) and the reference path",
+            ("sans-serif", 20),
+        )
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(55)
         .build_cartesian_2d(xlo..xhi, ylo..yhi)
         .map_err(perr)?;
-    c.configure_mesh().x_desc("x (m)").y_desc("y (m)").draw().map_err(perr)?;
-    c.draw_series(DashedLineSeries::new(xr.iter().copied().zip(yr.iter().copied()), 8, 4, BLACK.stroke_width(2)))
-        .map_err(perr)?
-        .label("reference")
-        .legend(|(a, b)| PathElement::new(vec![(a, b), (a + 20, b)], BLACK.stroke_width(2)));
-    c.draw_series(LineSeries::new(x.iter().copied().zip(y.iter().copied()), BLUE_.stroke_width(2)))
-        .map_err(perr)?
-        .label("robot")
-        .legend(|(a, b)| PathElement::new(vec![(a, b), (a + 20, b)], BLUE_.stroke_width(2)));
+    c.configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .draw()
+        .map_err(perr)?;
+    c.draw_series(DashedLineSeries::new(
+        xr.iter().copied().zip(yr.iter().copied()),
+        8,
+        4,
+        BLACK.stroke_width(2),
+    ))
+    .map_err(perr)?
+    .label("reference")
+    .legend(|(a, b)| PathElement::new(vec![(a, b), (a + 20, b)], BLACK.stroke_width(2)));
+    c.draw_series(LineSeries::new(
+        x.iter().copied().zip(y.iter().copied()),
+        BLUE_.stroke_width(2),
+    ))
+    .map_err(perr)?
+    .label("robot")
+    .legend(|(a, b)| PathElement::new(vec![(a, b), (a + 20, b)], BLUE_.stroke_width(2)));
     if let (Some(a), Some(b)) = (x.first(), y.first()) {
-        c.draw_series([Circle::new((*a, *b), 5, BLUE_.filled())]).map_err(perr)?;
+        c.draw_series([Circle::new((*a, *b), 5, BLUE_.filled())])
+            .map_err(perr)?;
     }
     c.configure_series_labels()
         .background_style(WHITE.mix(0.8))
