@@ -19,8 +19,8 @@
 //!   U), [`CoreDesign::input_ratio`] (`<= 1` means `u` in U).
 //! * Set lookup: [`crate::lookup::find_set`] (smallest `i` with `x'P_i x <= 1`, bisection,
 //!   [`crate::lookup::Membership`]) and [`crate::lookup::locate`] (both families).
-//! * Online problem (25)-(27): [`crate::socp::OnlineSolver`] = [`crate::socp::SocpSettings`]
-//!   + [`crate::socp::SocpWorkspace`]; `solver.solve(&design, &OnlineProblem::new(family,
+//! * Online problem (25)-(27): [`crate::socp::OnlineSolver`] (= [`crate::socp::SocpSettings`]
+//!   and [`crate::socp::SocpWorkspace`]); `solver.solve(&design, &OnlineProblem::new(family,
 //!   target k, &x))` -> [`crate::socp::SocpSolution`] `{ u, s, status, iterations }`. The
 //!   tightening is chosen with [`crate::socp::Tightening`]: `Design` (`c_j = 1 - r_{k,j}`),
 //!   `AgeScaled(a / h_d)` (step 1.2.1.1) or `Unconstrained` (state outside every set; always
@@ -36,6 +36,9 @@
 //! `O(NS NX^2 + NV NX^2)`. `size_of::<RobotDesign<f64>>()` and `<f32>` are reported by
 //! `netmpc bench-online` and in BENCHMARKS.md; [`CoreDesign::storage_bytes`] returns it.
 //! A loader must reject designs exceeding any capacity (see [`DesignError::Capacity`]).
+// Dense kernels index several arrays over runtime dimensions, and `!(a <= b)` is used on
+// purpose so that NaN counts as a failure.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 use crate::linalg;
 pub use num_traits::Float;
 

@@ -1,5 +1,8 @@
 //! Ellipsoids `E(P) = {x : x'Px <= 1}` (THEORY-NOTES section 1) as borrowed views into a
 //! [`crate::design::CoreDesign`].
+// Dense kernels index several arrays over runtime dimensions, and `!(a <= b)` is used on
+// purpose so that NaN counts as a failure.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 use crate::linalg;
 use num_traits::Float;
 

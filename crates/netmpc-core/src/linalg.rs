@@ -3,6 +3,9 @@
 //! Matrices are row-major `[[T; C]; R]` arrays of which only the leading `rows x cols`
 //! block is used; entries outside it are ignored (the storage keeps them at zero). No heap,
 //! no `unsafe`, generic over [`num_traits::Float`] (`f32`, `f64`).
+// Dense kernels index several arrays over runtime dimensions, and `!(a <= b)` is used on
+// purpose so that NaN counts as a failure.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 use num_traits::Float;
 
 /// Failure of a Cholesky factorisation: the leading minor of this order (1-based) is not

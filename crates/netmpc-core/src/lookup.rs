@@ -4,6 +4,9 @@
 //! synthesis (`W_i >= W_{i-1}`, THEORY-NOTES section 3) and certified by `netmpc verify`;
 //! on nested sets membership is monotone in `i`, so `O(log N)` quadratic forms suffice.
 //! [`find_set_linear`] is the nesting-free scan, used by tests as the reference.
+// Dense kernels index several arrays over runtime dimensions, and `!(a <= b)` is used on
+// purpose so that NaN counts as a failure.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 use crate::design::{CoreDesign, Family};
 use num_traits::Float;
 

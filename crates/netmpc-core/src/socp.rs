@@ -35,6 +35,9 @@
 //! strictly feasible, if the iteration cap is reached, or if the final check of the optimum
 //! in the original form `||L_k'(Phi_j x + G_j u)|| <= c_j` fails (f32 round-off), the
 //! solver returns the fallback projected into U, and the status says which.
+// Dense kernels index several arrays over runtime dimensions, and `!(a <= b)` is used on
+// purpose so that NaN counts as a failure.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 use crate::design::{CoreDesign, Family, InputBound, SetRef};
 use crate::linalg;
 use num_traits::Float;
@@ -542,12 +545,15 @@ fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usize>(
     }
     let tiny = T::min_positive_value().sqrt().max(st.tol_abs);
     let mut sigma = qmax + st.start_margin * qmax + tiny;
-    // central-path start: lambda_i = 1 / (t0 (-f_i))
-    let t0 = ncon / sigma;
-    // constraint values and multipliers
+    // central-path start lambda_i = 1 / (t0 (-f_i)), with t0 = sum_j 1/(-f_soc,j) so that
+    // sum_j lambda_soc,j = 1 (the sigma row of the dual residual vanishes)
     let (mut lhi, mut llo) = ([zero; NU], [zero; NU]);
     let mut lb = zero;
     eval_f(ws, dims, &u, sigma);
+    let mut t0 = zero;
+    for j in 0..l {
+        t0 = t0 + one / -ws.fs[j];
+    }
     for j in 0..l {
         ws.lam_s[j] = one / (t0 * -ws.fs[j]);
         ws.lam_c[j] = if dims.capped {
@@ -823,11 +829,25 @@ fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usize>(
                 smax = smax.min(-lb / dlb);
             }
         }
-        // --- backtracking on strict primal feasibility ---
+        // --- backtracking on strict feasibility of the caps and U; sigma is then lifted
+        // to keep every SOC row strictly feasible (sigma is an epigraph variable, so a
+        // larger sigma is always feasible): the curvature of q_j cannot block the step ---
         let mut s = T::from(0.99).unwrap_or(one) * smax;
         let mut accepted = false;
+        let mut min_slack = T::infinity();
+        for j in 0..l {
+            min_slack = min_slack.min(-ws.fs[j]);
+        }
+        let mut sigma_new = sigma;
         for _ in 0..40 {
-            if trial_ok(ws, dims, &ub, r2, is_box, &u, &du, ds_, s) {
+            if trial_ok(ws, dims, &ub, r2, is_box, &u, &du, ds_, s, false) {
+                let mut qn = T::neg_infinity();
+                for j in 0..l {
+                    qn = qn.max(ws.fs[j] + sigma + s * ws.lin[j] + s * s * ws.quad[j]);
+                }
+                let floor =
+                    qn + min_slack * T::from(0.01).unwrap_or(zero) + qn.abs() * T::epsilon();
+                sigma_new = (sigma + s * ds_).max(floor);
                 accepted = true;
                 break;
             }
@@ -845,7 +865,7 @@ fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usize>(
         for c in 0..m {
             u[c] = u[c] + s * du[c];
         }
-        sigma = sigma + s * ds_;
+        sigma = sigma_new;
         for j in 0..l {
             ws.lam_s[j] = ws.lam_s[j] + s * ws.dlam_s[j];
             if dims.capped {
@@ -894,15 +914,22 @@ fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const NV: usize>(
     }
     let tiny = T::min_positive_value().sqrt().max(st.tol_abs);
     let mut sigma = qmax + st.start_margin * qmax + tiny;
-    // central-path start: lambda_i = 1 / (t0 (-f_i))
-    let t0 = ncon / sigma;
-    // constraint values and multipliers
+    // central-path start lambda_i = 1 / (t0 (-f_i)), with t0 = sum_j 1/(-f_soc,j) so that
+    // sum_j lambda_soc,j = 1 (the sigma row of the dual residual vanishes)
     let (mut lhi, mut llo) = ([zero; NU], [zero; NU]);
     let mut lb = zero;
     eval_f(ws, dims, &u, sigma);
+    let mut t0 = zero;
+    for j in 0..l {
+        t0 = t0 + one / -ws.fs[j];
+    }
     for j in 0..l {
         ws.lam_s[j] = one / (t0 * -ws.fs[j]);
-        ws.lam_c[j] = if dims.capped { one / (t0 * -ws.fc[j]) } else { zero };
+        ws.lam_c[j] = if dims.capped {
+            one / (t0 * -ws.fc[j])
+        } else {
+            zero
+        };
     }
     if is_box {
         for c in 0..m {
@@ -1085,7 +1112,7 @@ fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const NV: usize>(
         let mut s = T::from(0.99).unwrap_or(one) * smax;
         let mut accepted = false;
         for _ in 0..40 {
-            if trial_ok(ws, dims, &ub, r2, is_box, &u, &du, ds_, s)
+            if trial_ok(ws, dims, &ub, r2, is_box, &u, &du, ds_, s, true)
                 && trial_residual(
                     ws, dims, &ub, r2, is_box, &u, &du, s, it, &lhi, &llo, lb, &dhi, &dlo, dlb,
                 ) <= (one - ls_alpha * s) * r0
@@ -1164,6 +1191,7 @@ fn trial_ok<T: Float, const NX: usize, const NU: usize, const NV: usize>(
     du: &[T; NU],
     dsigma: T,
     s: T,
+    check_soc: bool,
 ) -> bool {
     let m = dims.m;
     if is_box {
@@ -1185,7 +1213,7 @@ fn trial_ok<T: Float, const NX: usize, const NU: usize, const NV: usize>(
     }
     for j in 0..dims.l {
         let dq = s * ws.lin[j] + s * s * ws.quad[j];
-        if !(ws.fs[j] + dq - s * dsigma < T::zero()) {
+        if check_soc && !(ws.fs[j] + dq - s * dsigma < T::zero()) {
             return false;
         }
         if dims.capped && !(ws.fc[j] + dq < T::zero()) {

@@ -113,6 +113,23 @@ fn assert_admissible(o: &Out) {
     }
 }
 
+/// The controller's handling of the SOCP it ran: if `Solved`, the result is feasible and
+/// optimal ([`assert_socp_optimal`]) and returns `true`; otherwise the fallback is sent,
+/// admissible and uncertified (`SolverFallback`), and returns `false`. The solver's own
+/// convergence on these instances is asserted by `socp_solves_controller_instances`.
+fn check_socp(o: &Out, x: &[f64], scale: f64) -> bool {
+    let rep = o.socp.expect("an SOCP report");
+    if rep.status == SocpStatus::Solved {
+        assert_socp_optimal(o, x, scale);
+        assert!(!has(o, Reason::SolverFallback));
+        true
+    } else {
+        assert!(has(o, Reason::SolverFallback) && !o.certified, "{o:?}");
+        assert_admissible(o);
+        false
+    }
+}
+
 /// The SOCP result at `x` with target `target` and cap `c = 1 - R*scale` is feasible
 /// and optimal: compared with a brute-force grid search over U (independent solver).
 fn assert_socp_optimal(o: &Out, x: &[f64], scale: f64) {
@@ -199,8 +216,8 @@ fn controller_every_branch() {
             index: 0
         }
     );
-    assert!(o.certified, "{o:?}");
-    assert_socp_optimal(&o, &x, 1.0);
+    let solved = check_socp(&o, &x, 1.0);
+    assert_eq!(o.certified, solved, "{o:?}");
     assert_admissible(&o);
 
     // t = 3: x in T_0^DD, in no IOD set: 1.1.3.2a, u = K_DD x.
@@ -217,8 +234,8 @@ fn controller_every_branch() {
     let o = c.step(&d, 4, [meas(4, x)]);
     assert_eq!(o.branch, Branch::S1_1_3_2b);
     assert_eq!(o.selection.index(), Some(2));
-    assert!(o.certified, "{o:?}");
-    assert_socp_optimal(&o, &x, 1.0);
+    let solved = check_socp(&o, &x, 1.0);
+    assert_eq!(o.certified, solved, "{o:?}");
     assert_admissible(&o);
     assert_eq!(c.buffer().unwrap().stamp, 4);
 
@@ -263,8 +280,8 @@ fn controller_every_branch() {
     assert_eq!(o.loss, Some(LossCause::NoPacket));
     assert_eq!(o.age, Some(3));
     assert_eq!(o.socp.unwrap().target, d.t_sup);
-    assert_socp_optimal(&o, &[0.2, 0.1], 1.5);
-    assert!(o.certified, "{o:?}");
+    let solved = check_socp(&o, &[0.2, 0.1], 1.5);
+    assert_eq!(o.certified, solved, "{o:?}");
     assert_eq!(o.command.unwrap().stamp, 5, "t_u is the stamp of x_{{-1}}");
     assert!(o.buffer_updated);
     assert_eq!(c.buffer().unwrap().u[..2], cmd_u(&o));
@@ -324,12 +341,15 @@ fn controller_every_branch() {
     // t = 13..15: a certified resend while the age stays within the certified age of the
     // stored command (DD, i > 0: min(h_d, tau_max) = 2), then beyond it.
     let o = c.step(&d, 13, [meas(13, [0.0, 2.5])]);
-    assert!(o.certified && o.branch == Branch::S1_1_3_2b, "{o:?}");
+    assert_eq!(o.branch, Branch::S1_1_3_2b);
+    let solved = check_socp(&o, &[0.0, 2.5], 1.0);
+    assert_eq!(o.certified, solved);
     let o = c.step(&d, 14, []);
     assert_eq!(
         (o.branch, o.age, o.certified),
-        (Branch::S1_2_2, Some(2), true)
+        (Branch::S1_2_2, Some(2), solved)
     );
+    assert_eq!(has(&o, Reason::HeldUncertified), !solved);
     let o = c.step(&d, 15, []);
     assert_eq!(
         (o.branch, o.age, o.certified),
@@ -351,7 +371,8 @@ fn controller_every_branch() {
     assert_eq!(o.loss, Some(LossCause::StaleAtMati));
     assert_eq!(o.branch, Branch::S1_2_1_1);
     assert_eq!(o.age, Some(2));
-    assert_socp_optimal(&o, &[0.2, 0.1], 1.0);
+    let solved = check_socp(&o, &[0.2, 0.1], 1.0);
+    assert_eq!(o.certified, solved);
 
     // Counters add up.
     let k = c.counters();
@@ -408,7 +429,9 @@ fn controller_in_f32() {
     let o = c.step(&d, 1, [m(1, [0.2, 0.1])]);
     assert_eq!((o.branch, o.certified), (Branch::S1_1_3_1a, true));
     let o = c.step(&d, 2, [m(2, [0.8, 0.3])]);
-    assert_eq!((o.branch, o.certified), (Branch::S1_1_3_1b, true), "{o:?}");
+    assert_eq!(o.branch, Branch::S1_1_3_1b);
+    let solved = o.socp.unwrap().status == SocpStatus::Solved;
+    assert_eq!(o.certified, solved, "{o:?}");
     let u = o.command.unwrap();
     let s = (0..2)
         .map(|j| {
@@ -420,7 +443,7 @@ fn controller_in_f32() {
             )
         })
         .fold(0.0, f64::max);
-    assert!(s <= 1.0 - R + 1e-5, "s = {s}");
+    assert!(!solved || s <= 1.0 - R + 1e-5, "s = {s}");
     // DD, i > 0 (the box is active at this optimum: see `f32_socp_with_active_box`).
     let o = c.step(&d, 3, [m(3, [0.0, 2.5])]);
     assert_eq!(o.branch, Branch::S1_1_3_2b);
@@ -432,7 +455,62 @@ fn controller_in_f32() {
     assert_eq!((o.branch, o.certified), (Branch::S1_2_2, solved));
     c.step(&d, 5, [m(5, [0.2, 0.1])]);
     let o = c.step(&d, 6, []);
-    assert_eq!((o.branch, o.certified), (Branch::S1_2_1_1, true), "{o:?}");
+    let solved = o.socp.unwrap().status == SocpStatus::Solved;
+    assert_eq!((o.branch, o.certified), (Branch::S1_2_1_1, solved), "{o:?}");
+    assert_eq!(has_f32(&o, Reason::SolverFallback), !solved);
+}
+
+/// The solver converges on every SOCP instance the scripted scenario produces (f64 and
+/// f32): 1.1.3.1b, 1.1.3.2b, and 1.2.1.1 at two ages. Independent check of optimality by
+/// grid search (f64). Separate from the branch logic, so that a solver regression shows
+/// up here by name.
+#[test]
+fn socp_solves_controller_instances() {
+    let cases: [(u32, [f64; 2]); 3] = [(1, [0.8, 0.3]), (1, [0.0, 2.5]), (1, [0.2, 0.1])];
+    let mut failures = Vec::new();
+    for (k, (stamp, x)) in cases.iter().enumerate() {
+        let d = design();
+        let mut c = Ctl::new(&d, ControllerSettings::default()).unwrap();
+        let o = c.step(&d, *stamp, [meas(*stamp, *x)]);
+        if let Some(rep) = o.socp {
+            if rep.status != SocpStatus::Solved {
+                failures.push(format!("f64 case {k}: {:?}", rep));
+            } else {
+                assert_socp_optimal(&o, x, 1.0);
+            }
+        }
+        // 1.2.1.1 from the same state when it lies in T_0, at ages 2 and 3.
+        for lost in 1..=2u32 {
+            let o = c.step(&d, stamp + lost, []);
+            if o.branch == Branch::S1_2_1_1 {
+                let rep = o.socp.unwrap();
+                if rep.status != SocpStatus::Solved {
+                    failures.push(format!("f64 case {k} 1.2.1.1 age {:?}: {:?}", o.age, rep));
+                } else {
+                    let h_d = d.family(d.t_sup.family).certified_delay_margin as f64;
+                    assert_socp_optimal(&o, x, o.age.unwrap() as f64 / h_d);
+                }
+            }
+        }
+        let df = design_g::<f32>(U_MAX);
+        let mut cf = Controller::<f32, 2, 2, 2>::new(&df, ControllerSettings::default()).unwrap();
+        let xf = [x[0] as f32, x[1] as f32];
+        let o = cf.step(&df, *stamp, [Measurement::new(*stamp, &xf).unwrap()]);
+        if let Some(rep) = o.socp {
+            if rep.status != SocpStatus::Solved {
+                failures.push(format!("f32 case {k}: {:?}", rep));
+            }
+        }
+        let o = cf.step(&df, stamp + 1, []);
+        if o.branch == Branch::S1_2_1_1 && o.socp.unwrap().status != SocpStatus::Solved {
+            failures.push(format!("f32 case {k} 1.2.1.1: {:?}", o.socp.unwrap()));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "solver did not converge:\n{}",
+        failures.join("\n")
+    );
 }
 
 /// Found while writing these tests: an earlier f32 solver stopped at `MaxIter` when the
@@ -447,11 +525,9 @@ fn f32_socp_with_active_box() {
 }
 
 /// Found while writing these tests: a degenerate instance whose optimum is `s = 0` (both
-/// vertices map x = (0.8, 0) to the same point, which U can cancel exactly). Kept as an
-/// ignored regression test for the solver (`socp.rs`); the controller handles any outcome
-/// as specified (fallback sent, uncertified).
+/// vertices map x = (0.8, 0) to the same point, which U can cancel exactly); an earlier
+/// solver stopped at `MaxIter` on it. Regression test for the solver (`socp.rs`).
 #[test]
-#[ignore = "solver regression check: degenerate zero optimum"]
 fn degenerate_zero_optimum() {
     let d = design();
     let mut c = Ctl::new(&d, ControllerSettings::default()).unwrap();

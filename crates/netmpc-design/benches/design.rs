@@ -18,6 +18,9 @@ fn main() {
     let model_path = args
         .first()
         .map(PathBuf::from)
+        // `cargo bench` runs in the crate directory: resolve relative paths against the
+        // workspace root when they do not exist here.
+        .map(|p| if p.exists() { p } else { root.join(p) })
         .unwrap_or_else(|| root.join("examples/robot/robot.toml"));
     let model = load_model(&model_path).expect("model loads");
     let t = std::time::Instant::now();

@@ -25,7 +25,10 @@ fn design() -> (DesignArtifact, &'static str) {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/designs/robot.json");
     match DesignArtifact::load(&p) {
         Ok(a) => (a, "robot fixture"),
-        Err(_) => (synthetic_design::synthetic_artifact(7, false), "synthetic (robot fixture absent)"),
+        Err(_) => (
+            synthetic_design::synthetic_artifact(7, false),
+            "synthetic (robot fixture absent)",
+        ),
     }
 }
 
@@ -54,7 +57,10 @@ fn online_step(c: &mut Criterion) {
     let (d64, d32) = load_robot(&a).expect("fits the robot capacity");
     let inst = draw_instances(&a, 2000, 0.1, 2);
     let xs64: Vec<Vec<f64>> = inst.iter().map(|i| i.x.clone()).collect();
-    let xs32: Vec<Vec<f32>> = xs64.iter().map(|x| x.iter().map(|v| *v as f32).collect()).collect();
+    let xs32: Vec<Vec<f32>> = xs64
+        .iter()
+        .map(|x| x.iter().map(|v| *v as f32).collect())
+        .collect();
     let mut g = c.benchmark_group("online_step");
     {
         let d: &RobotDesign<f64> = &d64;

@@ -6,10 +6,10 @@
 //! KB), so it is kept off the caller's stack after construction.
 use crate::artifact::{DesignArtifact, FamilyId, FamilyRecord};
 use crate::model::InputSet;
+use netmpc_core::design::Float;
 use netmpc_core::design::{
     CoreDesign, DefaultDesign, DesignError, Dim, Family, InputBound, RobotDesign, SetRef,
 };
-use netmpc_core::design::Float;
 
 /// Why an artifact does not fit the core storage.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -20,18 +20,16 @@ pub enum CoreLoadError {
         value: usize,
         limit: usize,
     },
-    #[error("{family}.sets[{index}] is not positive definite (Cholesky fails at leading minor {order})")]
+    #[error(
+        "{family}.sets[{index}] is not positive definite (Cholesky fails at leading minor {order})"
+    )]
     NotPositiveDefinite {
         family: &'static str,
         index: usize,
         order: usize,
     },
     #[error("{what}: value {value:e} overflows the core scalar type (max {max:e})")]
-    Overflow {
-        what: String,
-        value: f64,
-        max: f64,
-    },
+    Overflow { what: String, value: f64, max: f64 },
     #[error("design rejected by the core storage: {0}")]
     Invalid(String),
 }
@@ -165,7 +163,9 @@ fn load_family<T: Float, const NX: usize, const NU: usize, const NV: usize, cons
     for i in 0..fr.len() {
         let p = cvec(row_major(&fr.sets[i]), &|| format!("{name}.sets[{i}]"))?;
         let k = cvec(row_major(&fr.gains[i]), &|| format!("{name}.gains[{i}]"))?;
-        let r = cvec(fr.radii[i].iter().copied(), &|| format!("{name}.radii[{i}]"))?;
+        let r = cvec(fr.radii[i].iter().copied(), &|| {
+            format!("{name}.radii[{i}]")
+        })?;
         d.push_set(fam, &p, &k, &r).map_err(map_err)?;
     }
     let f = d.family_mut(fam);
@@ -273,20 +273,18 @@ pub mod socp_reference {
             for (j, v) in verts.iter().enumerate() {
                 let lg = &lt * &v.g;
                 lphi.push(&lt * &v.phi);
-                let push_y = |row0: usize,
-                                  ii: &mut Vec<usize>,
-                                  jj: &mut Vec<usize>,
-                                  vv: &mut Vec<f64>| {
-                    for r in 0..n {
-                        for c in 0..m {
-                            if lg[(r, c)] != 0.0 {
-                                ii.push(row0 + r);
-                                jj.push(c);
-                                vv.push(-lg[(r, c)]);
+                let push_y =
+                    |row0: usize, ii: &mut Vec<usize>, jj: &mut Vec<usize>, vv: &mut Vec<f64>| {
+                        for r in 0..n {
+                            for c in 0..m {
+                                if lg[(r, c)] != 0.0 {
+                                    ii.push(row0 + r);
+                                    jj.push(c);
+                                    vv.push(-lg[(r, c)]);
+                                }
                             }
                         }
-                    }
-                };
+                    };
                 // objective cone (s; y_j): -s row then -M_j u rows
                 ii.push(row);
                 jj.push(m);
@@ -310,11 +308,11 @@ pub mod socp_reference {
             }
             match &a.model.input {
                 InputSet::Box { u_max } => {
-                    for c in 0..m {
+                    for (c, ub) in u_max.iter().enumerate().take(m) {
                         ii.push(row + c);
                         jj.push(c);
                         vv.push(1.0);
-                        b.push(u_max[c]);
+                        b.push(*ub);
                         ii.push(row + m + c);
                         jj.push(c);
                         vv.push(-1.0);
@@ -367,13 +365,7 @@ pub mod socp_reference {
     }
 
     /// `b` rows `a_j = L_k' Phi_j x` of the objective and cap cones.
-    fn fill_b(
-        lphi: &[Mat],
-        y_rows: &[(usize, Option<usize>)],
-        n: usize,
-        x: &[f64],
-        b: &mut [f64],
-    ) {
+    fn fill_b(lphi: &[Mat], y_rows: &[(usize, Option<usize>)], n: usize, x: &[f64], b: &mut [f64]) {
         let xv = nalgebra::DVector::from_column_slice(&x[..n]);
         for (j, lp) in lphi.iter().enumerate() {
             let aj = lp * &xv;
@@ -623,9 +615,21 @@ pub mod timing {
             && a.dd.len() <= 51
             && a.iod.len() <= 51;
         if fits_robot {
-            run_cap::<5, 2, 16, 51>(a, steps, clarabel_steps, seed, "robot (NX 5, NU 2, NV 16, NS 51)")
+            run_cap::<5, 2, 16, 51>(
+                a,
+                steps,
+                clarabel_steps,
+                seed,
+                "robot (NX 5, NU 2, NV 16, NS 51)",
+            )
         } else {
-            run_cap::<8, 4, 16, 64>(a, steps, clarabel_steps, seed, "default (NX 8, NU 4, NV 16, NS 64)")
+            run_cap::<8, 4, 16, 64>(
+                a,
+                steps,
+                clarabel_steps,
+                seed,
+                "default (NX 8, NU 4, NV 16, NS 64)",
+            )
         }
     }
 
@@ -634,7 +638,13 @@ pub mod timing {
         targets: Vec<Option<(Family, usize, bool, f64)>>,
     }
 
-    fn time_controller<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
+    fn time_controller<
+        T: Float,
+        const NX: usize,
+        const NU: usize,
+        const NV: usize,
+        const NS: usize,
+    >(
         d: &CoreDesign<T, NX, NU, NV, NS>,
         xs: &[Vec<T>],
     ) -> Result<Timed, CoreLoadError> {
@@ -644,12 +654,14 @@ pub mod timing {
         let mut targets = Vec::with_capacity(xs.len());
         // warm-up
         for (t, x) in xs.iter().take(200).enumerate() {
-            let meas = Measurement::new(t as u32, x).map_err(|e| CoreLoadError::Invalid(format!("{e:?}")))?;
+            let meas = Measurement::new(t as u32, x)
+                .map_err(|e| CoreLoadError::Invalid(format!("{e:?}")))?;
             std::hint::black_box(ctl.step(d, t as u32, Some(meas)));
         }
         for (q, x) in xs.iter().enumerate() {
             let t = (q + 1000) as u32;
-            let meas = Measurement::new(t, x).map_err(|e| CoreLoadError::Invalid(format!("{e:?}")))?;
+            let meas =
+                Measurement::new(t, x).map_err(|e| CoreLoadError::Invalid(format!("{e:?}")))?;
             let t0 = Instant::now();
             let out = ctl.step(d, t, Some(meas));
             let dt = t0.elapsed().as_nanos() as u64;
@@ -678,21 +690,29 @@ pub mod timing {
         let d32: Box<CoreDesign<f32, NX, NU, NV, NS>> = load_core(a)?;
         let inst = draw_instances(a, steps.max(1), 0.1, seed);
         let xs64: Vec<Vec<f64>> = inst.iter().map(|i| i.x.clone()).collect();
-        let xs32: Vec<Vec<f32>> = inst.iter().map(|i| i.x.iter().map(|v| *v as f32).collect()).collect();
+        let xs32: Vec<Vec<f32>> = inst
+            .iter()
+            .map(|i| i.x.iter().map(|v| *v as f32).collect())
+            .collect();
         let t64 = time_controller(&*d64, &xs64)?;
         let t32 = time_controller(&*d32, &xs32)?;
         // lookup + SOCP only, with the paper's selection (IOD first), design radii
         let mut solver = OnlineSolver::<f64, NX, NU, NV>::default();
         let mut socp_ns = Vec::with_capacity(xs64.len());
-        let (mut iters_sum, mut iters_max, mut solves, mut fallbacks) = (0u64, 0u32, 0usize, 0usize);
+        let (mut iters_sum, mut iters_max, mut solves, mut fallbacks) =
+            (0u64, 0u32, 0usize, 0usize);
         for x in &xs64 {
             let t0 = Instant::now();
             let sel = match find_set(&*d64, Family::Iod, x) {
                 Membership::In(i) => Some((Family::Iod, i)),
-                Membership::Outside => find_set(&*d64, Family::Dd, x).index().map(|i| (Family::Dd, i)),
+                Membership::Outside => find_set(&*d64, Family::Dd, x)
+                    .index()
+                    .map(|i| (Family::Dd, i)),
             };
             let sol = match sel {
-                Some((f, i)) if i > 0 => Some(solver.solve(&*d64, &OnlineProblem::new(f, i - 1, x))),
+                Some((f, i)) if i > 0 => {
+                    Some(solver.solve(&*d64, &OnlineProblem::new(f, i - 1, x)))
+                }
                 _ => None,
             };
             socp_ns.push(t0.elapsed().as_nanos() as u64);
@@ -719,7 +739,8 @@ pub mod timing {
             let x = &xs64[q];
             let key = (fam(f), k);
             if let std::collections::hash_map::Entry::Vacant(e) = refs.entry(key) {
-                let r = ReferenceSocp::new(a, key.0, k, Some(1.0), x).map_err(CoreLoadError::Invalid)?;
+                let r = ReferenceSocp::new(a, key.0, k, Some(1.0), x)
+                    .map_err(CoreLoadError::Invalid)?;
                 e.insert(r);
             }
             let r = refs.get_mut(&key).expect("inserted");

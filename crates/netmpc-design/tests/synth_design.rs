@@ -1,5 +1,6 @@
 //! End-to-end design of the textbook plant (examples/textbook/double_integrator.toml)
 //! with a small N: nesting, input admissibility, and infeasible cases naming the step.
+#![allow(clippy::needless_range_loop)] // matrix index loops read better here
 use netmpc_design::matrix::Mat;
 use netmpc_design::model::Model;
 use netmpc_design::model_file::load_model;
@@ -11,7 +12,7 @@ fn textbook(n: usize) -> Model {
         .join("../../examples/textbook/double_integrator.toml");
     let mut m = load_model(&p).expect("textbook model loads");
     m.options.horizon = n;
-    m.options.iod.delay_budget = None; // the file asks exactly 3, which is infeasible
+    m.options.iod.delay_budget = None; // automatic budget (the file may fix one)
     m
 }
 

@@ -1,5 +1,6 @@
 //! Each LMI builder against an independent check: the LMI matrix is rebuilt with plain
 //! nalgebra from the returned variables and its eigenvalues checked; plus closed forms.
+#![allow(clippy::needless_range_loop)] // matrix index loops read better here
 use nalgebra::DMatrix;
 use netmpc_design::model::IncrementModel;
 use netmpc_design::model::{CostWeights, InputSet, SolverTolerances};
@@ -64,13 +65,17 @@ fn scalar_one_step_matches_closed_form() {
         h_d: 0,
         model: IncrementModel::Global,
         d_global: None,
-        tighten: 0.0,
+        tighten: 1e-5,
         tol: &tol,
         label: "t",
     };
     let (w, k, _margin, _) = one_step(&spec, &spec.w0, &[0.0], 1).unwrap();
-    // Closed form: sqrt(w) = (sqrt(wk) + b ub) / a, capped by X_op (w <= 1).
-    let want = ((wk.sqrt() + b * ub) / a).powi(2).min(1.0);
+    // Closed form: sqrt(w) = (c sqrt(wk) + b ub) / a, capped by X_op (w <= 1), with the
+    // synthesis tightenings c = 1 - 1e-5 and ub^2 (1 - 1e-6).
+    let c = 1.0 - 1e-5;
+    let want = ((c * wk.sqrt() + b * ub * (1.0f64 - 1e-6).sqrt()) / a)
+        .powi(2)
+        .min(1.0);
     assert!((w[(0, 0)] - want).abs() < 1e-5, "{} vs {want}", w[(0, 0)]);
     // Rebuilt LMI [wk, (a + b k) w; *, w] >= 0 and |k| sqrt(w) <= ub.
     let w0 = w[(0, 0)];
@@ -114,6 +119,7 @@ fn dd_lmi_rebuilt_is_negative_definite() {
             eps,
             delta: 1e-6,
             contain_in: &[],
+            xop_fraction: 1.0,
             tol: &tol,
             label: "t",
         };

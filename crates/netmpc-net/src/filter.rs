@@ -140,7 +140,9 @@ impl PacketFilter {
 mod tests {
     use super::*;
     use crate::mac::{Blake3Mac, Key, DOMAIN_CONTROL};
-    use netmpc_core::codec::{encode_command, encode_measurement, Command, EncodeOptions, Measurement};
+    use netmpc_core::codec::{
+        encode_command, encode_measurement, Command, EncodeOptions, Measurement,
+    };
 
     fn cfg(accept: Kind) -> FilterConfig {
         FilterConfig {
@@ -189,15 +191,25 @@ mod tests {
         // A command at a measurement filter.
         let cmd = Command::<f64, 2>::new(300, &[0.1, 0.2]).unwrap();
         let mut buf = vec![0u8; 64];
-        let n = encode_command(&cmd, &EncodeOptions::default().seq(Some(301)), &auth, &mut buf)
-            .unwrap();
+        let n = encode_command(
+            &cmd,
+            &EncodeOptions::default().seq(Some(301)),
+            &auth,
+            &mut buf,
+        )
+        .unwrap();
         assert!(f.check(&auth, 301, &buf[..n], &mut c).is_none());
         assert_eq!(c.rejected("wrong_kind"), 1);
         // Commands are keyed by their issue tick (sequence): same stamp, new issue passes.
         let mut g = PacketFilter::new(cfg(Kind::Command));
         assert!(g.check(&auth, 301, &buf[..n], &mut c).is_some());
-        let n2 = encode_command(&cmd, &EncodeOptions::default().seq(Some(302)), &auth, &mut buf)
-            .unwrap();
+        let n2 = encode_command(
+            &cmd,
+            &EncodeOptions::default().seq(Some(302)),
+            &auth,
+            &mut buf,
+        )
+        .unwrap();
         assert!(g.check(&auth, 302, &buf[..n2], &mut c).is_some());
     }
 }

@@ -8,6 +8,7 @@ pub mod clock;
 pub mod counters;
 pub mod filter;
 pub mod mac;
+pub mod node;
 pub mod ready;
 pub mod relay;
 pub mod replay;
@@ -16,7 +17,6 @@ pub mod shutdown;
 pub mod signed;
 pub mod udp;
 pub mod wait;
-pub mod node;
 
 pub use counters::Counters;
 pub use mac::{Blake3Mac, Key};

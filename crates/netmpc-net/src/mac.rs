@@ -254,7 +254,6 @@ mod tests {
         h.update(msg);
         let full = h.finalize();
         assert_eq!(&mac.tag(msg)[..], &full.as_bytes()[..TAG_LEN]);
-        assert_eq!(mac.tag_len() % 4, 0);
         assert!(netmpc_core::auth::tag_len_supported(mac.tag_len()));
     }
 

@@ -129,11 +129,12 @@ pub fn plant_node(
     let scheme = ncs_scheme(a, opts)?;
     let (ctl, clk) = auth.authenticators();
     let filter = PacketFilter::new(filter_config(a, Kind::Command));
-    let io = UdpTransport::bind(listen, controller, ctl.clone(), filter)
-        .map_err(|source| SetupError::Bind {
+    let io = UdpTransport::bind(listen, controller, ctl.clone(), filter).map_err(|source| {
+        SetupError::Bind {
             addr: listen,
             source,
-        })?;
+        }
+    })?;
     let duration = o.duration.unwrap_or(sc.duration).min(sc.duration.max(0.0));
     let steps = (duration / tc).round().max(0.0) as u64;
     let cfg = PlantNodeConfig {
@@ -186,11 +187,12 @@ pub fn controller_node(
     )?;
     let (ctl, clk) = auth.authenticators();
     let filter = PacketFilter::new(filter_config(a, Kind::Measurement));
-    let io = UdpTransport::bind(listen, plant, ctl.clone(), filter)
-        .map_err(|source| SetupError::Bind {
+    let io = UdpTransport::bind(listen, plant, ctl.clone(), filter).map_err(|source| {
+        SetupError::Bind {
             addr: listen,
             source,
-        })?;
+        }
+    })?;
     Ok(ControllerNode::new(
         io,
         Box::new(SignedController {

@@ -11,7 +11,7 @@
 //!
 //! With a zero-length authenticator (`--insecure-no-auth`) the wrappers are the identity.
 use crate::mac::verify_trailing;
-use netmpc_core::auth::Authenticator;
+use netmpc_core::auth::{tag_len_supported, Authenticator};
 use netmpc_core::codec::Header;
 use netmpc_sim::roles::{
     ActuatorReport, ActuatorRole, ControllerReport, ControllerRole, SensorRole, Tick,
@@ -31,7 +31,7 @@ pub fn sign(auth: &dyn Authenticator, pkt: &mut Vec<u8>) -> bool {
         return true;
     }
     match Header::parse(pkt) {
-        Ok(h) if h.tag_len == 0 && h.packet_bytes() == pkt.len() && n % 4 == 0 && n <= 60 => {
+        Ok(h) if h.tag_len == 0 && h.packet_bytes() == pkt.len() && tag_len_supported(n) => {
             pkt[2] = (pkt[2] & 0x0F) | (((n / 4) as u8) << TAG_SHIFT);
             crate::mac::sign_append(auth, pkt);
             true

@@ -46,7 +46,10 @@ mod tests {
         assert!(!readable(&a, Duration::from_micros(1500)));
         let dt = t0.elapsed();
         // The point of this module: well below the 4 ms scheduler tick.
-        assert!(dt >= Duration::from_micros(1500) && dt < Duration::from_millis(3), "{dt:?}");
+        assert!(
+            dt >= Duration::from_micros(1500) && dt < Duration::from_millis(3),
+            "{dt:?}"
+        );
         let b = UdpSocket::bind("127.0.0.1:0").unwrap();
         b.send_to(b"x", a.local_addr().unwrap()).unwrap();
         assert!(readable(&a, Duration::from_millis(500)));

@@ -148,6 +148,13 @@ pub struct Summary {
     pub solve_ns: Percentiles,
     /// Mean bits per sample sent controller -> actuator (whole datagrams).
     pub bits_per_step: f64,
+    /// Of `bits_per_step`, the payload bits (stamp + values; the paper's 96 bit/step for
+    /// NCS-MPC with m = 2 and 32-bit scalars) and the header/tag bits, when the scheme's
+    /// codec tells them (NCS-MPC: `netmpc_core::codec::Header`).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub payload_bits_per_step: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub header_bits_per_step: Option<f64>,
     /// Mean bits per sample sent sensor -> controller.
     pub sc_bits_per_step: f64,
     /// Largest command datagram (bits).

@@ -246,7 +246,20 @@ pub fn run_ncs(
     out_dir: Option<&Path>,
 ) -> Result<RunOutput, RunError> {
     let scheme = ncs_scheme(a, opts)?;
-    run_scheme(a, sc, seed, scheme, out_dir)
+    let mut out = run_scheme(a, sc, seed, scheme, out_dir)?;
+    // Every NCS-MPC command datagram has the same layout: split its bits.
+    let m = a.model.vertices[0].g.ncols().min(255) as u8;
+    let h = netmpc_core::codec::EncodeOptions::default()
+        .width(opts.wire)
+        .seq(Some(0))
+        .header(netmpc_core::codec::Kind::Command, m, 0);
+    let s = &mut out.summary;
+    if s.max_datagram_bits == 8 * h.packet_bytes() as u64 {
+        let frac = h.payload_bits() as f64 / (8 * h.packet_bytes()) as f64;
+        s.payload_bits_per_step = Some(s.bits_per_step * frac);
+        s.header_bits_per_step = Some(s.bits_per_step * (1.0 - frac));
+    }
+    Ok(out)
 }
 
 /// Run any scheme once (see [`run_ncs`]).

@@ -47,7 +47,11 @@ fn setup(name: &str) -> (PathBuf, PathBuf, PathBuf) {
         .arg(root().join("examples/textbook/kothare_antenna.toml"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "design failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "design failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let sc = dir.join("scenario.toml");
     std::fs::write(&sc, SCENARIO).unwrap();
     (dir, design, sc)
@@ -57,7 +61,9 @@ fn column(csv: &str, name: &str) -> Vec<String> {
     let mut lines = csv.lines();
     let head: Vec<&str> = lines.next().unwrap().split(',').collect();
     let k = head.iter().position(|h| *h == name).unwrap();
-    lines.map(|l| l.split(',').nth(k).unwrap().to_string()).collect()
+    lines
+        .map(|l| l.split(',').nth(k).unwrap().to_string())
+        .collect()
 }
 
 #[test]
@@ -74,9 +80,14 @@ fn compare_writes_both_columns_on_identical_channels() {
         .arg(&out_dir)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out_dir.join("comparison.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("comparison.json")).unwrap())
+            .unwrap();
     for scheme in ["ncs_mpc", "mpc_ndc"] {
         let o = &v[scheme];
         for f in [
@@ -94,23 +105,42 @@ fn compare_writes_both_columns_on_identical_channels() {
             assert!(o.get(f).is_some(), "{scheme}.{f} missing");
         }
         assert!(o["cpu_step_ns"]["p50"].as_u64().unwrap() > 0);
-        assert!(o["cpu_step_ns"]["p99"].as_u64().unwrap() >= o["cpu_step_ns"]["p50"].as_u64().unwrap());
+        assert!(
+            o["cpu_step_ns"]["p99"].as_u64().unwrap() >= o["cpu_step_ns"]["p50"].as_u64().unwrap()
+        );
         assert_eq!(o["input_violations"].as_u64(), Some(0), "{scheme}");
     }
     // Payloads: NCS-MPC 32-bit stamp + m = 1 f32; MPC-NDC stamp + 33 f32.
     assert_eq!(v["ncs_mpc"]["packet_payload_bits"].as_u64(), Some(64));
-    assert_eq!(v["mpc_ndc"]["packet_payload_bits"].as_u64(), Some(32 + 33 * 32));
+    assert_eq!(
+        v["mpc_ndc"]["packet_payload_bits"].as_u64(),
+        Some(32 + 33 * 32)
+    );
     // Identical channels and plant: same measurement ages at every sample, same x(0).
     let a = std::fs::read_to_string(out_dir.join("ncs_mpc_trace.csv")).unwrap();
     let b = std::fs::read_to_string(out_dir.join("mpc_ndc_trace.csv")).unwrap();
     assert_eq!(column(&a, "tau_sc"), column(&b, "tau_sc"));
     assert_eq!(column(&a, "x0")[0], column(&b, "x0")[0]);
     assert_eq!(column(&a, "x1")[0], column(&b, "x1")[0]);
-    assert!(column(&a, "tau_sc").iter().collect::<std::collections::BTreeSet<_>>().len() > 3);
+    assert!(
+        column(&a, "tau_sc")
+            .iter()
+            .collect::<std::collections::BTreeSet<_>>()
+            .len()
+            > 3
+    );
     let md = std::fs::read_to_string(out_dir.join("comparison.md")).unwrap();
     assert!(md.contains("| metric | NCS-MPC | MPC-NDC |"), "{md}");
-    for f in ["compare_states.png", "compare_states.svg", "compare_inputs.png", "compare_inputs.svg"] {
-        assert!(std::fs::metadata(out_dir.join(f)).unwrap().len() > 1000, "{f}");
+    for f in [
+        "compare_states.png",
+        "compare_states.svg",
+        "compare_inputs.png",
+        "compare_inputs.svg",
+    ] {
+        assert!(
+            std::fs::metadata(out_dir.join(f)).unwrap().len() > 1000,
+            "{f}"
+        );
     }
 }
 
@@ -129,13 +159,19 @@ fn compare_campaign_writes_runs_and_aggregates() {
         .args(["--runs", "3", "--seed", "5", "--no-plots"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let csv = std::fs::read_to_string(out_dir.join("compare_runs.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 3 * 2);
     let seeds: std::collections::BTreeSet<String> = column(&csv, "seed").into_iter().collect();
     assert_eq!(seeds.len(), 3);
-    let g: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out_dir.join("compare_aggregate.json")).unwrap()).unwrap();
+    let g: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out_dir.join("compare_aggregate.json")).unwrap(),
+    )
+    .unwrap();
     assert_eq!(g["runs"].as_u64(), Some(3));
     let wins = g["ncs_mpc"]["iae_wins"].as_u64().unwrap()
         + g["mpc_ndc"]["iae_wins"].as_u64().unwrap()
@@ -150,14 +186,29 @@ fn compare_campaign_writes_runs_and_aggregates() {
 #[test]
 fn compare_rejects_zero_runs_and_missing_files() {
     let out = Command::new(bin())
-        .args(["compare", "/nonexistent/design.json", "--scenario", "/nonexistent/s.toml", "--out"])
+        .args([
+            "compare",
+            "/nonexistent/design.json",
+            "--scenario",
+            "/nonexistent/s.toml",
+            "--out",
+        ])
         .arg(tmp("bad"))
         .output()
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/design.json"));
     let out = Command::new(bin())
-        .args(["compare", "x.json", "--scenario", "s.toml", "--out", "o", "--runs", "0"])
+        .args([
+            "compare",
+            "x.json",
+            "--scenario",
+            "s.toml",
+            "--out",
+            "o",
+            "--runs",
+            "0",
+        ])
         .output()
         .unwrap();
     assert!(!out.status.success());

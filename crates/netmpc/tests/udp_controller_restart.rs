@@ -24,7 +24,10 @@ fn controller_killed_and_restarted() {
     let offline = s["udp"]["controller_offline_steps"].as_u64().unwrap();
     // 1.5 s = 150 samples down, plus the restart and the new clock sync.
     assert!((140..=300).contains(&offline), "offline {offline}");
-    assert_eq!(s["controller_branches"]["offline"].as_u64().unwrap(), offline);
+    assert_eq!(
+        s["controller_branches"]["offline"].as_u64().unwrap(),
+        offline
+    );
     let rows = trace(&out.join("trace.csv"));
     let branch_of = |lo: f64, hi: f64| -> Vec<String> {
         rows.iter()
@@ -39,13 +42,21 @@ fn controller_killed_and_restarted() {
     let fb = plant["fallback_ticks"].as_u64().unwrap();
     assert!(fb >= 100, "fallback ticks {fb}");
     assert!(s["actuator_branches"]["fallback.zero"].as_u64().unwrap() == fb);
-    for r in rows.iter().filter(|r| (1.7..2.9).contains(&r["t"].parse::<f64>().unwrap())) {
+    for r in rows
+        .iter()
+        .filter(|r| (1.7..2.9).contains(&r["t"].parse::<f64>().unwrap()))
+    {
         assert_eq!(r["u0"], "0", "zero fallback at t = {}", r["t"]);
     }
     // Back in closed loop: the restarted controller computes commands again.
     let back = branch_of(3.5, 6.0);
     assert!(back.iter().filter(|b| b.starts_with("1.1")).count() > 100);
-    assert!(s["nodes"]["controller"]["sent"].as_u64().unwrap() > 300);
-    assert_eq!(s["clock"].as_array().unwrap().len(), 2, "two controller lifetimes");
+    // Both lifetimes' counters: the killed one left its last periodic snapshot.
+    assert!(s["nodes"]["controller"]["sent"].as_u64().unwrap() > 250);
+    assert_eq!(
+        s["clock"].as_array().unwrap().len(),
+        2,
+        "two controller lifetimes"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -43,10 +43,17 @@ fn run_matches_simulator_and_reports_nodes() {
     }
     let nodes = &s["nodes"];
     for n in ["plant", "controller", "relay_sc", "relay_ca"] {
-        assert!(nodes[n]["received"].as_u64().unwrap() > 0, "{n}: {}", nodes[n]);
+        assert!(
+            nodes[n]["received"].as_u64().unwrap() > 0,
+            "{n}: {}",
+            nodes[n]
+        );
     }
     for k in ["sent", "received", "late", "stale", "duplicate"] {
-        assert!(nodes["plant"][k].is_u64() && nodes["controller"][k].is_u64(), "{k}");
+        assert!(
+            nodes["plant"][k].is_u64() && nodes["controller"][k].is_u64(),
+            "{k}"
+        );
     }
     // One measurement per sample; nothing hostile here, so nothing rejected.
     let p = &nodes["plant"];
@@ -64,8 +71,14 @@ fn run_matches_simulator_and_reports_nodes() {
     assert_eq!(rejected, 0);
     // Clock: same host, so the true offset is 0; the estimate is within half the RTT.
     let c = &s["clock"][0];
-    let (off, rtt) = (c["offset_ns"].as_i64().unwrap(), c["rtt_ns"].as_i64().unwrap());
-    assert!(rtt > 0 && off.abs() <= rtt / 2 + 50_000, "offset {off} rtt {rtt}");
+    let (off, rtt) = (
+        c["offset_ns"].as_i64().unwrap(),
+        c["rtt_ns"].as_i64().unwrap(),
+    );
+    assert!(
+        rtt > 0 && off.abs() <= rtt / 2 + 50_000,
+        "offset {off} rtt {rtt}"
+    );
     // nodes.json lists four loopback addresses.
     let nj = json(&udp.join("nodes.json"));
     for n in ["plant", "controller", "relay_sc", "relay_ca"] {
@@ -81,7 +94,10 @@ fn run_matches_simulator_and_reports_nodes() {
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;
-        let mode = std::fs::metadata(udp.join("key")).unwrap().permissions().mode();
+        let mode = std::fs::metadata(udp.join("key"))
+            .unwrap()
+            .permissions()
+            .mode();
         assert_eq!(mode & 0o077, 0);
     }
     let _ = std::fs::remove_dir_all(&dir);
@@ -98,7 +114,14 @@ fn bad_key_file_is_a_clear_error() {
         std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o600)).unwrap();
     }
     let o = std::process::Command::new(BIN)
-        .args(["node", "controller", "--design", "x.json", "--listen", "127.0.0.1:0"])
+        .args([
+            "node",
+            "controller",
+            "--design",
+            "x.json",
+            "--listen",
+            "127.0.0.1:0",
+        ])
         .args(["--plant", "127.0.0.1:9", "--key"])
         .arg(&key)
         .output()
@@ -108,7 +131,14 @@ fn bad_key_file_is_a_clear_error() {
     assert!(err.contains("expected exactly 32 raw bytes"), "{err}");
     // Neither flag: refused by the argument parser.
     let o = std::process::Command::new(BIN)
-        .args(["node", "controller", "--design", "x.json", "--listen", "127.0.0.1:0"])
+        .args([
+            "node",
+            "controller",
+            "--design",
+            "x.json",
+            "--listen",
+            "127.0.0.1:0",
+        ])
         .args(["--plant", "127.0.0.1:9"])
         .output()
         .unwrap();

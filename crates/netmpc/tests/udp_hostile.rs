@@ -32,7 +32,8 @@ fn hostile_datagrams_are_rejected_counted_and_never_applied() {
     let wrong = Blake3Mac::for_domain(&Key([0xa5; 32]), DOMAIN_CONTROL);
 
     let ctl = UdpSocket::bind("127.0.0.1:0").unwrap();
-    ctl.set_read_timeout(Some(Duration::from_millis(100))).unwrap();
+    ctl.set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
     let evil = UdpSocket::bind("127.0.0.1:0").unwrap();
     let ready = dir.join("plant.ready");
     let mut child = std::process::Command::new(BIN)

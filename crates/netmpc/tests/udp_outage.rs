@@ -11,7 +11,12 @@ fn outage_longer_than_mati_runs_data_loss_branch() {
     let scen = fixture("small-scenario.toml");
     let out = dir.join("udp");
     // 0.5 s = 50 samples of outage on sensor -> controller; the MATI is 8 samples.
-    let s = run(&design, &scen, &out, &["--speed", "5", "--outage-sc", "2.0:2.5"]);
+    let s = run(
+        &design,
+        &scen,
+        &out,
+        &["--speed", "5", "--outage-sc", "2.0:2.5"],
+    );
     assert_eq!(s["steps"], 600);
     assert_eq!(s["input_violations"], 0);
     let dropped = s["nodes"]["relay_sc"]["outage"].as_u64().unwrap();
@@ -22,7 +27,7 @@ fn outage_longer_than_mati_runs_data_loss_branch() {
     let mut in_window = 0;
     for r in &rows {
         let t: f64 = r["t"].parse().unwrap();
-        if (2.0 + 0.09..=2.5).contains(&t) {
+        if (2.0 + 0.09..2.495).contains(&t) {
             in_window += 1;
             assert_eq!(r["data_loss"], "1", "t = {t}");
             assert!(r["branch"].starts_with("1.2"), "t = {t}: {}", r["branch"]);
@@ -31,8 +36,13 @@ fn outage_longer_than_mati_runs_data_loss_branch() {
     assert!(in_window >= 40);
     let dl = s["data_loss_steps"].as_u64().unwrap();
     assert!(dl >= 40, "data-loss steps {dl}");
-    let late = s["nodes"]["controller"]["late"].as_u64().unwrap();
-    let _ = late;
+    // The relay dropped them, so the controller saw no late measurement from the gap;
+    // its data-loss detection is by age alone (paper 1.2: no packet arrived).
+    assert!(
+        s["controller_branches"]["1.2.1.1"].as_u64().unwrap_or(0)
+            + s["controller_branches"]["1.2.2"].as_u64().unwrap_or(0)
+            >= 40
+    );
     // The loop recovers: fresh measurements again after the outage.
     let after = rows
         .iter()

@@ -143,3 +143,29 @@ fn malformed_files_give_a_clean_error() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("does_not_exist.json"));
 }
+
+/// The shipped synthesised designs verify, and a scaled set in them does not.
+#[test]
+fn shipped_fixtures_verify_and_tampered_copies_fail() {
+    let dir =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../netmpc-design/tests/fixtures/designs");
+    for name in ["robot.json", "textbook.json"] {
+        let p = dir.join(name);
+        if !p.exists() {
+            eprintln!("fixture {} not present: skipped", p.display());
+            continue;
+        }
+        let o = verify(&p, &["--quiet"]);
+        assert!(
+            o.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stdout)
+        );
+        let mut a = DesignArtifact::load(&p).unwrap();
+        let i = a.dd.sets.len() / 2;
+        a.dd.sets[i] *= 1.05;
+        let t = write(&a, &format!("tampered_{name}"));
+        let o = verify(&t, &["--quiet"]);
+        assert!(!o.status.success(), "{name}: scaled P_{i} verified");
+    }
+}

@@ -48,6 +48,10 @@ pub fn xop_rows(p: &mut Problem, w: &MatExpr, xbar: &[f64], label: &str) {
 /// `e_k' W e_k <= bound_sq[k]`.
 pub fn xop_rows_sq(p: &mut Problem, w: &MatExpr, bound_sq: &[f64], label: &str) {
     for (k, b) in bound_sq.iter().enumerate() {
-        p.le(w.get(k, k), &Affine::constant(*b), format!("{label}.xop{k}"));
+        p.le(
+            w.get(k, k),
+            &Affine::constant(*b),
+            format!("{label}.xop{k}"),
+        );
     }
 }

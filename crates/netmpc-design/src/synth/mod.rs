@@ -1,10 +1,17 @@
 //! Offline synthesis (paper Section 3): SDP modelling over Clarabel, terminal laws,
 //! sequences, conditions (21)-(24), `T_sup`.
 //!
-//! - [`svec`]: the PSD-cone packing convention;
-//! - [`sdp`]: the modelling layer over Clarabel;
+//! - [`svec`]: the PSD-cone packing convention (single owner);
+//! - [`sdp`]: the modelling layer over Clarabel (variables, affine matrix expressions,
+//!   PSD / linear / exponential cones, status enum);
 //! - [`logdet`]: `max log det` via exponential cones;
-//! - [`scaling`]: the state scaling all SDPs are solved in.
+//! - [`scaling`]: the state scaling every SDP is solved in (THEORY-NOTES §3);
+//! - [`terminal_dd`], [`terminal_iod`], [`terminal`]: the terminal laws (THEORY-NOTES §2);
+//! - [`tau_max`]: the `tau_max` search;
+//! - [`increment`], [`sequence`]: increment models and one-step controllable sequences
+//!   (THEORY-NOTES §3);
+//! - [`conditions`]: (21), (22) and `T_sup` (THEORY-NOTES §4);
+//! - [`pipeline`], [`settings`], [`summary`]: `design(model, settings, progress)`.
 pub mod conditions;
 pub mod increment;
 pub mod linalg;
@@ -22,6 +29,6 @@ pub mod terminal;
 pub mod terminal_dd;
 pub mod terminal_iod;
 
-pub use pipeline::{design, DesignOutcome};
+pub use pipeline::{design, fill_claims, DesignOutcome};
 pub use settings::{DesignError, DesignSettings, Progress};
 pub use summary::DesignSummary;

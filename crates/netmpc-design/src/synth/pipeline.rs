@@ -78,6 +78,7 @@ impl Ctx<'_> {
             eps: 1.0,
             delta: self.settings.lmi_delta,
             contain_in: &[],
+            xop_fraction: self.settings.terminal_xop_fraction,
             tol: &self.model.options.solver,
             label,
         }

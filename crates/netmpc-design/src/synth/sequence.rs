@@ -10,8 +10,8 @@
 //! Then `K_{k+1} = Y W^-1`, `P_{k+1} = W^-1`.
 use super::increment::{free_shapes, radii};
 use super::linalg::inv_spd;
-use super::lmi::{input_rows, xop_rows_sq};
 use super::linalg::{max_eig, min_eig};
+use super::lmi::{input_rows, xop_rows_sq};
 use super::logdet::add_logdet;
 use super::scaling::Scaled;
 use super::sdp::{MatExpr, Problem, SolveStatus};
@@ -112,13 +112,25 @@ pub fn one_step(
     r: &[f64],
     step: usize,
 ) -> Result<(Mat, Mat, f64, SolveRecord), (SolveStatus, SolveRecord)> {
+    one_step_with(spec, wk, r, step, 1.0)
+}
+
+/// [`one_step`] with the tightenings (`tighten`, [`XOP_SHRINK`]) multiplied by `boost`.
+pub fn one_step_with(
+    spec: &SequenceSpec,
+    wk: &Mat,
+    r: &[f64],
+    step: usize,
+    boost: f64,
+) -> Result<(Mat, Mat, f64, SolveRecord), (SolveStatus, SolveRecord)> {
+    let xop_shrink = XOP_SHRINK * boost;
     let sc = spec.sc;
     let (n, m) = (sc.n(), sc.m());
     let mut p = Problem::new();
     let w = p.sym_var(n);
     let y = p.full_var(m, n);
     for (j, rj) in r.iter().enumerate().take(sc.l()) {
-        let c = (1.0 - rj) * (1.0 - spec.tighten);
+        let c = (1.0 - rj) * (1.0 - spec.tighten * boost);
         let top = MatExpr::constant(&(wk * (c * c)));
         let off = w.lmul(&sc.a[j]).add(&y.lmul(&sc.b[j]));
         let offt = off.transpose();
@@ -133,7 +145,7 @@ pub fn one_step(
         &y,
         &w,
         &format!("{}.step{step}", spec.label),
-        1.0 - XOP_SHRINK,
+        1.0 - xop_shrink,
     );
     p.psd(
         &w.sub(&MatExpr::constant(wk)),
@@ -142,7 +154,7 @@ pub fn one_step(
     // X_op with a little room, but never below what W_k already uses (W = W_k must stay
     // feasible once a set touches X_op).
     let bound: Vec<f64> = (0..n)
-        .map(|i| (sc.xbar[i] * sc.xbar[i] * (1.0 - XOP_SHRINK)).max(wk[(i, i)]))
+        .map(|i| (sc.xbar[i] * sc.xbar[i] * (1.0 - xop_shrink)).max(wk[(i, i)]))
         .collect();
     xop_rows_sq(&mut p, &w, &bound, &format!("{}.step{step}", spec.label));
     let obj = add_logdet(&mut p, &w, &format!("{}.step{step}", spec.label));
@@ -175,7 +187,7 @@ pub fn one_step(
     // Certify, don't trust: re-check the step with the nominal radii; a step whose
     // re-check fails is a failed step.
     let margin = check_step(spec, wk, &wv, &kv, r);
-    if !(margin >= 1e-10) {
+    if margin.is_nan() || margin < 1e-10 {
         let mut rec = rec;
         rec.status = format!("{} (re-check margin {margin:.2e})", rec.status);
         return Err((SolveStatus::NumericalError, rec));
@@ -234,7 +246,7 @@ pub fn run_sequence(
     on_step: &(dyn Fn(usize) + Sync),
 ) -> Result<SequenceResult, (SequenceFailure, Vec<SolveRecord>)> {
     let mut w = vec![spec.w0.clone()];
-    let mut k = Vec::new();
+    let mut k: Vec<Mat> = Vec::new();
     let mut all_r = Vec::new();
     let mut margins = Vec::new();
     let mut solves = Vec::new();
@@ -256,7 +268,23 @@ pub fn run_sequence(
                 solves,
             ));
         }
-        match one_step(spec, &wk, &r, step) {
+        if stalled.is_some() {
+            // Same data as the failed step: repeat without solving again.
+            let kk = k.last().unwrap().clone();
+            w.push(wk);
+            k.push(kk);
+            margins.push(margins.last().copied().unwrap_or(0.0));
+            all_r.push(r);
+            on_step(step);
+            continue;
+        }
+        let mut res = one_step(spec, &wk, &r, step);
+        if let Err((_, rec)) = &res {
+            // One retry with 10x the tightenings (solver-accuracy failures of the re-check).
+            solves.push(rec.clone());
+            res = one_step_with(spec, &wk, &r, step, 10.0);
+        }
+        match res {
             Ok((wn, kn, mg, rec)) => {
                 solves.push(rec);
                 w.push(wn);

@@ -18,6 +18,10 @@ pub struct DesignSettings {
     pub seq_tighten: f64,
     /// Run the solver-free certificate at the end to fill `claims`. Default `true`.
     pub certify: bool,
+    /// The DD terminal set `E(P + h S)` is kept inside this fraction of X_op, so that
+    /// its zero-input images `A_j T_0` fit in X_op and condition (22) can hold.
+    /// Default `0.9`.
+    pub terminal_xop_fraction: f64,
 }
 
 impl Default for DesignSettings {
@@ -28,6 +32,7 @@ impl Default for DesignSettings {
             lmi_delta: 1e-6,
             seq_tighten: 1e-5,
             certify: true,
+            terminal_xop_fraction: 0.9,
         }
     }
 }
@@ -47,6 +52,10 @@ impl DesignSettings {
     }
     pub fn seq_tighten(mut self, t: f64) -> Self {
         self.seq_tighten = t;
+        self
+    }
+    pub fn terminal_xop_fraction(mut self, f: f64) -> Self {
+        self.terminal_xop_fraction = f;
         self
     }
     pub fn certify(mut self, on: bool) -> Self {

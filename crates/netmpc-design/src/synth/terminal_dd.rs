@@ -33,6 +33,9 @@ pub struct DdSpec<'a> {
     /// Extra containments `E(P + h S)` inside `E(W_out^-1)` (scaled `W_out`), e.g.
     /// `W_N^IOD` for (21) and `A_j^-1 W_N^IOD A_j^-T` so that `A_j T_0^DD ⊆ T_N^IOD` (22).
     pub contain_in: &'a [Mat],
+    /// `E(P + h S)` is kept inside `xop_fraction * X_op` (< 1 leaves room for the
+    /// zero-input images `A_j T_0` of condition (22) inside X_op).
+    pub xop_fraction: f64,
     pub tol: &'a SolverTolerances,
     pub label: &'a str,
 }
@@ -237,7 +240,8 @@ pub fn solve_dd(spec: &DdSpec) -> Result<DdSolution, (SolveStatus, SolveRecord)>
     for k in 0..n {
         let qk = MatExpr::from_fn(1, n, |_, c| q.get(k, c).clone());
         let qkt = qk.transpose();
-        let c = MatExpr::identity(1, sc.xbar[k] * sc.xbar[k]);
+        let xb = sc.xbar[k] * spec.xop_fraction;
+        let c = MatExpr::identity(1, xb * xb);
         p.psd(
             &MatExpr::blocks(&[vec![Some(&c), Some(&qk)], vec![Some(&qkt), Some(&lk0)]]),
             format!("{lbl}.xop{k}"),

@@ -23,7 +23,9 @@ pub fn synthetic_artifact(seed: u64, ball: bool) -> DesignArtifact {
     let (n, m, l, nsets) = (5usize, 2usize, 16usize, 51usize);
     let mut rng = StdRng::seed_from_u64(seed);
     let mut r = |s: f64| (rng.random::<f64>() * 2.0 - 1.0) * s;
-    let mut a0 = Mat::from_diagonal(&nalgebra::DVector::from_vec(vec![0.9, 0.85, 0.95, 0.97, 0.88]));
+    let mut a0 = Mat::from_diagonal(&nalgebra::DVector::from_vec(vec![
+        0.9, 0.85, 0.95, 0.97, 0.88,
+    ]));
     for v in a0.iter_mut() {
         *v += r(0.04);
     }
@@ -56,12 +58,15 @@ pub fn synthetic_artifact(seed: u64, ball: bool) -> DesignArtifact {
             mcl.singular_values().max().powi(2)
         })
         .fold(0.0, f64::max);
-    assert!(rho < 0.97, "synthetic design not contractive enough: rho = {rho}");
+    assert!(
+        rho < 0.97,
+        "synthetic design not contractive enough: rho = {rho}"
+    );
     // largest gamma with K E(P/gamma) inside U
     let gamma_top = (0..m)
         .map(|i| {
             let kr = k.row(i);
-            let v = (&kr * p.clone().try_inverse().unwrap() * kr.transpose())[(0, 0)];
+            let v = (kr * p.clone().try_inverse().unwrap() * kr.transpose())[(0, 0)];
             if ball {
                 1.0 / (m as f64 * v)
             } else {

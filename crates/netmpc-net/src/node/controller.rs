@@ -14,7 +14,7 @@ use std::time::Instant;
 pub struct ControllerNodeConfig {
     /// Answered rounds wanted from the clock-sync exchange (default 8).
     pub sync_rounds: u32,
-    /// Wall ns between two sync requests (default 20 ms).
+    /// Wall ns between two sync requests (default 10 ms).
     pub sync_interval_ns: i64,
     /// Stop after this many wall ns (`None`: until a stop request).
     pub duration_ns: Option<i64>,
@@ -22,16 +22,20 @@ pub struct ControllerNodeConfig {
     pub last_tick: Option<u64>,
     /// Where to append the per-sample log.
     pub log: Option<PathBuf>,
+    /// Where to write the counters (and the clock estimate): rewritten atomically every
+    /// 100 samples and at exit, so a killed controller leaves recent counters behind.
+    pub counters: Option<PathBuf>,
 }
 
 impl Default for ControllerNodeConfig {
     fn default() -> Self {
         ControllerNodeConfig {
             sync_rounds: 8,
-            sync_interval_ns: 20_000_000,
+            sync_interval_ns: 10_000_000,
             duration_ns: None,
             last_tick: None,
             log: None,
+            counters: None,
         }
     }
 }
@@ -86,7 +90,19 @@ impl ControllerNode {
             tick_ns: 1,
         };
         let mut buf = Vec::with_capacity(80);
-        while (client.answered() as u32) < self.cfg.sync_rounds {
+        // At least `sync_rounds` answered rounds; more (up to 8x) while the best RTT is
+        // above a quarter of the tick, the offset error bound being RTT / 2.
+        loop {
+            let answered = client.answered() as u32;
+            if answered >= 8 * self.cfg.sync_rounds.max(1) {
+                break;
+            }
+            if answered >= self.cfg.sync_rounds {
+                match client.estimate() {
+                    Some((e, tb)) if e.rtt_ns <= (tb.tick_ns / 4) as i64 => break,
+                    _ => {}
+                }
+            }
             let now = clock.now_ns();
             if now >= deadline_ns || stop() {
                 break;
@@ -118,16 +134,12 @@ impl ControllerNode {
     pub fn run(&mut self, stop: &dyn Fn() -> bool) -> std::io::Result<ControllerRun> {
         let clock = self.clock;
         let start = clock.now_ns();
-        let end = self
-            .cfg
-            .duration_ns
-            .map(|d| start + d)
-            .unwrap_or(i64::MAX);
+        let end = self.cfg.duration_ns.map(|d| start + d).unwrap_or(i64::MAX);
         let mut counters_extra = Counters::default();
         let mut rows = Vec::new();
         let Some((est, base)) = self.sync(end, stop) else {
-            let mut counters = self.io.counters.clone();
-            counters.add("sync_failed", 1);
+            counters_extra.add("sync_failed", 1);
+            let counters = self.save_counters(&counters_extra, 0, None);
             return Ok(ControllerRun {
                 rows,
                 counters,
@@ -135,7 +147,7 @@ impl ControllerNode {
             });
         };
         let mut log = match &self.cfg.log {
-            Some(p) => Some(RowWriter::append(p, 50)?),
+            Some(p) => Some(RowWriter::append(p, 10)?),
             None => None,
         };
         // Late-sync fences: a restarted controller does not answer samples it missed.
@@ -149,6 +161,7 @@ impl ControllerNode {
         let mut out = Vec::with_capacity(128);
         let mut newest_meas: Option<u64> = None;
         let mut t = first;
+        let mut next_save = 100;
         loop {
             if self.cfg.last_tick.is_some_and(|l| t > l) {
                 break;
@@ -203,19 +216,43 @@ impl ControllerNode {
             }
             rows.push(row);
             t += 1;
+            if rows.len() >= next_save {
+                next_save += 100;
+                self.save_counters(&counters_extra, rows.len(), Some(est));
+            }
         }
         if let Some(l) = log.as_mut() {
             l.flush()?;
         }
-        let mut counters = self.io.counters.clone();
-        for (k, v) in counters_extra.extra {
-            counters.add(&k, v);
-        }
-        counters.add("steps", rows.len() as u64);
+        let counters = self.save_counters(&counters_extra, rows.len(), Some(est));
         Ok(ControllerRun {
             rows,
             counters,
             sync: Some(est),
         })
+    }
+
+    /// The node's counters; written to `cfg.counters` when set (best effort).
+    fn save_counters(
+        &self,
+        extra: &Counters,
+        steps: usize,
+        sync: Option<SyncEstimate>,
+    ) -> Counters {
+        let mut counters = self.io.counters.clone();
+        for (k, v) in &extra.extra {
+            counters.add(k, *v);
+        }
+        counters.add("steps", steps as u64);
+        if let Some(p) = &self.cfg.counters {
+            if let Ok(mut v) = serde_json::to_value(&counters) {
+                if let (Some(o), Some(s)) = (v.as_object_mut(), sync) {
+                    o.insert("clock".into(), serde_json::to_value(s).unwrap_or_default());
+                }
+                let text = serde_json::to_string_pretty(&v).unwrap_or_default() + "\n";
+                let _ = crate::ready::write_atomic(p, text.as_bytes());
+            }
+        }
+        counters
     }
 }

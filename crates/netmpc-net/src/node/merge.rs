@@ -72,11 +72,7 @@ pub fn merge(
                     certified: c.certified,
                     solve_ns: c.solve_ns,
                     infeasible: c.infeasible,
-                    rejected: c
-                        .rejected
-                        .iter()
-                        .map(|(r, k)| (names.get(r), *k))
-                        .collect(),
+                    rejected: c.rejected.iter().map(|(r, k)| (names.get(r), *k)).collect(),
                 };
                 (rep, c.tau_sc, c.step_ns, c.tx_bits)
             }
@@ -93,11 +89,7 @@ pub fn merge(
         let act = ActuatorReport {
             branch: names.get(&p.branch),
             stamp: None,
-            rejected: p
-                .rejected
-                .iter()
-                .map(|(r, k)| (names.get(r), *k))
-                .collect(),
+            rejected: p.rejected.iter().map(|(r, k)| (names.get(r), *k)).collect(),
         };
         let data_loss = tau_sc < 0 || tau_sc >= cfg.data_loss_age as i64;
         let rec = StepRecord {

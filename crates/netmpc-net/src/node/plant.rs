@@ -110,7 +110,7 @@ impl PlantNode {
             }
         };
         let mut log = match &self.cfg.log {
-            Some(p) => Some(RowWriter::append(p, 50)?),
+            Some(p) => Some(RowWriter::append(p, 10)?),
             None => None,
         };
         let (n, m) = (self.plant.n(), self.plant.m());
@@ -137,8 +137,13 @@ impl PlantNode {
                 self.io.send(t, &meas);
             }
             // Phase 0.75: actuate.
-            self.io
-                .poll_until(&clock, &base, base.at(t, ACTUATOR_PHASE), &mut on_sync, stop);
+            self.io.poll_until(
+                &clock,
+                &base,
+                base.at(t, ACTUATOR_PHASE),
+                &mut on_sync,
+                stop,
+            );
             arrived.clear();
             self.io.recv(t, &mut arrived);
             for a in &self.io.accepted {

@@ -125,7 +125,11 @@ impl Relay {
             .map(|(spec, seed)| ChannelModel::new(spec, seed));
         let period = opts.impairments.period.unwrap_or(1.0);
         let outages = opts.impairments.outages.clone();
-        let mut to = if opts.to_file.is_some() { None } else { Some(opts.to) };
+        let mut to = if opts.to_file.is_some() {
+            None
+        } else {
+            Some(opts.to)
+        };
         let mut next_to_check = start;
         let mut q = PendingQueue::new(opts.max_pending, opts.max_pending_bytes);
         let mut c = Counters::default();

@@ -461,7 +461,9 @@ mod tests {
     fn continuous_uniform_bounds() {
         let d = DelaySpec::parse("uniform:10ms:20ms").unwrap();
         let mut rng = rand::rngs::StdRng::seed_from_u64(2);
-        let xs: Vec<f64> = (0..2000).map(|_| d.sample(&mut rng, None).unwrap()).collect();
+        let xs: Vec<f64> = (0..2000)
+            .map(|_| d.sample(&mut rng, None).unwrap())
+            .collect();
         assert!(xs.iter().all(|&x| (0.01..0.02).contains(&x)));
         let mean = xs.iter().sum::<f64>() / xs.len() as f64;
         assert!((mean - 0.015).abs() < 0.0005);

@@ -86,7 +86,7 @@ pub const fn payload_bits(width: usize, count: usize) -> usize {
 }
 
 fn encode(kind: Kind, stamp: u32, width: usize, values: &[f64], out: &mut Vec<u8>) {
-    debug_assert!(width > 0 && width <= 255 && values.len() % width == 0);
+    debug_assert!(width > 0 && width <= 255 && values.len().is_multiple_of(width));
     let count = values.len() / width;
     debug_assert!(count <= u16::MAX as usize);
     out.clear();
@@ -198,7 +198,7 @@ mod tests {
         #[test]
         fn garbage_never_panics(bytes in proptest::collection::vec(any::<u8>(), 0..300)) {
             let mut out = vec![0.0; 10];
-            if let Ok(_) = decode(&bytes, Kind::Measurement, 5, 2, &mut out) {
+            if decode(&bytes, Kind::Measurement, 5, 2, &mut out).is_ok() {
                 prop_assert_eq!(bytes.len(), datagram_bytes(5, 2));
                 prop_assert!(out.iter().all(|v| v.is_finite()));
             }

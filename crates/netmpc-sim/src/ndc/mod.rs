@@ -39,6 +39,9 @@
 //!   `delta_ca > 0` and an early delivery) applies element 0; before any sequence, zero.
 //!   Memory: `Nc m` scalars and the stamp.
 //! - The robust Kothare-type LMI terminal cost is **not** implemented (DARE only).
+// Dense linear algebra reads best with explicit index loops.
+#![allow(clippy::needless_range_loop)]
+
 pub mod actuator;
 pub mod codec;
 pub mod compare;
@@ -159,10 +162,8 @@ impl NdcDesign {
         settings: NdcSettings,
     ) -> Result<Self, NdcError> {
         let (n, m) = (model.n(), model.m());
-        if !(settings.q_weight > 0.0 && settings.r_weight > 0.0)
-            || !settings.q_weight.is_finite()
-            || !settings.r_weight.is_finite()
-        {
+        let positive = |w: f64| w.is_finite() && w > 0.0;
+        if !positive(settings.q_weight) || !positive(settings.r_weight) {
             return Err(NdcError::Setting(
                 "q_weight and r_weight must be positive".into(),
             ));

@@ -135,7 +135,7 @@ impl BoxQp {
         let eig = h.clone().symmetric_eigen();
         let lmin = eig.eigenvalues.min();
         let lmax = eig.eigenvalues.max();
-        if !(lmin > 0.0) || !lmax.is_finite() {
+        if lmin.is_nan() || lmin <= 0.0 || !lmax.is_finite() {
             return Err(NdcError::Dimension(format!(
                 "QP: H must be positive definite (eigenvalues in [{lmin:e}, {lmax:e}])"
             )));

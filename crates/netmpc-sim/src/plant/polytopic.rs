@@ -261,6 +261,48 @@ mod tests {
     }
 
     #[test]
+    fn adversary_aims_at_the_controllers_target_set() {
+        // Vertex 0 keeps x1, vertex 1 moves it into x0: which one is worse depends on
+        // the shape the adversary uses.
+        let v = vec![
+            Vertex {
+                phi: Mat::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 1.0]),
+                g: Mat::from_row_slice(2, 1, &[0.0, 0.0]),
+            },
+            Vertex {
+                phi: Mat::from_row_slice(2, 2, &[1.0, 2.0, 0.0, 0.0]),
+                g: Mat::from_row_slice(2, 1, &[0.0, 0.0]),
+            },
+        ];
+        // x = [0, 1]: vertex 0 -> [0, 1], vertex 1 -> [2, 0].
+        let weigh_x1 = Mat::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 100.0]);
+        let weigh_x0 = Mat::from_row_slice(2, 2, &[100.0, 0.0, 0.0, 1.0]);
+        let sets = AdversarySets {
+            dd: vec![weigh_x0.clone(), weigh_x1.clone(), weigh_x0.clone()],
+            iod: vec![weigh_x1.clone(), weigh_x0.clone()],
+        };
+        let mut p = PolytopicPlant::new(v, &[0.0, 1.0], AlphaPolicy::Adversarial, sets, 0).unwrap();
+        let mut step = |family: Option<&'static str>, index: Option<usize>| {
+            p.x = vec![0.0, 1.0];
+            p.observe_controller(&ControllerReport {
+                family,
+                index,
+                ..Default::default()
+            });
+            p.step(0, &[0.0]);
+            p.last_alpha().to_vec()
+        };
+        // Selected T_2^DD -> target T_1^DD (weighs x1) -> vertex 0.
+        assert_eq!(step(Some("dd"), Some(2)), vec![1.0, 0.0]);
+        // Selected T_1^IOD -> target T_0^IOD (weighs x1) -> vertex 0.
+        assert_eq!(step(Some("iod"), Some(1)), vec![1.0, 0.0]);
+        // Selected T_0^DD -> T_0^DD itself (weighs x0) -> vertex 1.
+        assert_eq!(step(Some("dd"), Some(0)), vec![0.0, 1.0]);
+        // No selection -> T_N^DD (weighs x0) -> vertex 1.
+        assert_eq!(step(None, None), vec![0.0, 1.0]);
+    }
+
+    #[test]
     fn bad_setup_is_an_error() {
         assert!(PolytopicPlant::new(
             verts(),

@@ -89,7 +89,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     for (r, &seed) in seeds.iter().enumerate() {
         let pair = run_pair(&design, &scenario, seed, &settings, ncs_opts)
             .with_context(|| format!("comparison run {r} (seed {seed})"))?;
-        rows.push((r as u64, seed, pair.ncs.metrics.clone(), pair.ndc.metrics.clone()));
+        rows.push((
+            r as u64,
+            seed,
+            pair.ncs.metrics.clone(),
+            pair.ndc.metrics.clone(),
+        ));
         if first.is_none() {
             first = Some(pair);
         }
@@ -99,7 +104,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let jp = args.out.join("comparison.json");
     std::fs::write(&jp, serde_json::to_string_pretty(&cmp)? + "\n")
         .with_context(|| format!("{}: cannot write", jp.display()))?;
-    let (n, m) = (design.model.vertices[0].phi.nrows(), design.model.vertices[0].g.ncols());
+    let (n, m) = (
+        design.model.vertices[0].phi.nrows(),
+        design.model.vertices[0].g.ncols(),
+    );
     for (name, tr) in [("ncs_mpc", &pair.ncs.trace), ("mpc_ndc", &pair.ndc.trace)] {
         let p = args.out.join(format!("{name}_trace.csv"));
         write_trace(&p, tr, n, m).with_context(|| format!("{}: cannot write", p.display()))?;
@@ -120,10 +128,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if !args.no_plots {
         let robot = design.model.robot.is_some();
         let names: Vec<String> = if robot {
-            ["e_x (m)", "e_y (m)", "e_v (m/s)", "e_theta (rad)", "e_omega (rad/s)"]
-                .iter()
-                .map(|s| s.to_string())
-                .collect()
+            [
+                "e_x (m)",
+                "e_y (m)",
+                "e_v (m/s)",
+                "e_theta (rad)",
+                "e_omega (rad/s)",
+            ]
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
         } else {
             (0..n).map(|i| format!("x{i}")).collect()
         };
@@ -157,7 +171,11 @@ fn write_trace(path: &Path, tr: &Trace, n: usize, m: usize) -> std::io::Result<(
     }
     writeln!(w, "{h}")?;
     for k in 0..tr.time.len() {
-        write!(w, "{},{},{},{}", tr.time[k], tr.tau_sc[k], tr.tau_ca[k], tr.sent[k] as u8)?;
+        write!(
+            w,
+            "{},{},{},{}",
+            tr.time[k], tr.tau_sc[k], tr.tau_ca[k], tr.sent[k] as u8
+        )?;
         for v in &tr.x[k] {
             write!(w, ",{v}")?;
         }
@@ -185,28 +203,118 @@ fn ratio(a: f64, b: f64) -> String {
 pub fn markdown(c: &Comparison, scenario: &str) -> String {
     let (a, b) = (&c.ncs_mpc, &c.mpc_ndc);
     let mut s = String::new();
-    let _ = writeln!(s, "# NCS-MPC vs MPC-NDC: scenario `{scenario}`, seed {}, {} steps\n", c.seed, c.steps);
+    let _ = writeln!(
+        s,
+        "# NCS-MPC vs MPC-NDC: scenario `{scenario}`, seed {}, {} steps\n",
+        c.seed, c.steps
+    );
     let _ = writeln!(s, "| metric | NCS-MPC | MPC-NDC | MPC-NDC / NCS-MPC |");
     let _ = writeln!(s, "|---|---:|---:|---:|");
     let mut row = |name: &str, x: String, y: String, r: String| {
         let _ = writeln!(s, "| {name} | {x} | {y} | {r} |");
     };
-    row("controller step p50 (ns)", a.cpu_step_ns.p50.to_string(), b.cpu_step_ns.p50.to_string(), ratio(a.cpu_step_ns.p50 as f64, b.cpu_step_ns.p50 as f64));
-    row("controller step p99 (ns)", a.cpu_step_ns.p99.to_string(), b.cpu_step_ns.p99.to_string(), ratio(a.cpu_step_ns.p99 as f64, b.cpu_step_ns.p99 as f64));
-    row("controller step mean (ns)", format!("{:.0}", a.cpu_step_mean_ns), format!("{:.0}", b.cpu_step_mean_ns), ratio(a.cpu_step_mean_ns, b.cpu_step_mean_ns));
-    row("payload bits per step", format!("{:.1}", a.bits_per_step), format!("{:.1}", b.bits_per_step), ratio(a.bits_per_step, b.bits_per_step));
-    row("bits per step with header", format!("{:.1}", a.bits_per_step_with_header), format!("{:.1}", b.bits_per_step_with_header), ratio(a.bits_per_step_with_header, b.bits_per_step_with_header));
-    row("payload bits per packet", a.packet_payload_bits.to_string(), b.packet_payload_bits.to_string(), ratio(a.packet_payload_bits as f64, b.packet_payload_bits as f64));
-    row("actuator memory (bytes)", a.actuator_memory_bytes.to_string(), b.actuator_memory_bytes.to_string(), ratio(a.actuator_memory_bytes as f64, b.actuator_memory_bytes as f64));
-    row("controller memory (bytes)", a.controller_memory_bytes.to_string(), b.controller_memory_bytes.to_string(), ratio(a.controller_memory_bytes as f64, b.controller_memory_bytes as f64));
-    row("IAE", format!("{:.4}", a.iae), format!("{:.4}", b.iae), ratio(a.iae, b.iae));
-    row("ISE", format!("{:.4}", a.ise), format!("{:.4}", b.ise), ratio(a.ise, b.ise));
-    row("settling time, 5 % band (s)", opt(a.settling_time_s), opt(b.settling_time_s), "-".into());
-    row("input violations", a.input_violations.to_string(), b.input_violations.to_string(), "-".into());
-    row("escapes (outside T_N^DD ∪ T_N^IOD)", a.escapes.to_string(), b.escapes.to_string(), "-".into());
-    row("infeasible / fallback solves", a.infeasible_solves.to_string(), b.infeasible_solves.to_string(), "-".into());
-    row("final ||x||", format!("{:.2e}", a.final_state_norm), format!("{:.2e}", b.final_state_norm), "-".into());
-    row("data-loss / feedback-loss steps", format!("{} / {}", a.data_loss_steps, a.feedback_loss_steps), format!("{} / {}", b.data_loss_steps, b.feedback_loss_steps), "-".into());
+    row(
+        "controller step p50 (ns)",
+        a.cpu_step_ns.p50.to_string(),
+        b.cpu_step_ns.p50.to_string(),
+        ratio(a.cpu_step_ns.p50 as f64, b.cpu_step_ns.p50 as f64),
+    );
+    row(
+        "controller step p99 (ns)",
+        a.cpu_step_ns.p99.to_string(),
+        b.cpu_step_ns.p99.to_string(),
+        ratio(a.cpu_step_ns.p99 as f64, b.cpu_step_ns.p99 as f64),
+    );
+    row(
+        "controller step mean (ns)",
+        format!("{:.0}", a.cpu_step_mean_ns),
+        format!("{:.0}", b.cpu_step_mean_ns),
+        ratio(a.cpu_step_mean_ns, b.cpu_step_mean_ns),
+    );
+    row(
+        "payload bits per step",
+        format!("{:.1}", a.bits_per_step),
+        format!("{:.1}", b.bits_per_step),
+        ratio(a.bits_per_step, b.bits_per_step),
+    );
+    row(
+        "bits per step with header",
+        format!("{:.1}", a.bits_per_step_with_header),
+        format!("{:.1}", b.bits_per_step_with_header),
+        ratio(a.bits_per_step_with_header, b.bits_per_step_with_header),
+    );
+    row(
+        "payload bits per packet",
+        a.packet_payload_bits.to_string(),
+        b.packet_payload_bits.to_string(),
+        ratio(a.packet_payload_bits as f64, b.packet_payload_bits as f64),
+    );
+    row(
+        "actuator memory (bytes)",
+        a.actuator_memory_bytes.to_string(),
+        b.actuator_memory_bytes.to_string(),
+        ratio(
+            a.actuator_memory_bytes as f64,
+            b.actuator_memory_bytes as f64,
+        ),
+    );
+    row(
+        "controller memory (bytes)",
+        a.controller_memory_bytes.to_string(),
+        b.controller_memory_bytes.to_string(),
+        ratio(
+            a.controller_memory_bytes as f64,
+            b.controller_memory_bytes as f64,
+        ),
+    );
+    row(
+        "IAE",
+        format!("{:.4}", a.iae),
+        format!("{:.4}", b.iae),
+        ratio(a.iae, b.iae),
+    );
+    row(
+        "ISE",
+        format!("{:.4}", a.ise),
+        format!("{:.4}", b.ise),
+        ratio(a.ise, b.ise),
+    );
+    row(
+        "settling time, 5 % band (s)",
+        opt(a.settling_time_s),
+        opt(b.settling_time_s),
+        "-".into(),
+    );
+    row(
+        "input violations",
+        a.input_violations.to_string(),
+        b.input_violations.to_string(),
+        "-".into(),
+    );
+    row(
+        "escapes (outside T_N^DD ∪ T_N^IOD)",
+        a.escapes.to_string(),
+        b.escapes.to_string(),
+        "-".into(),
+    );
+    row(
+        "infeasible / fallback solves",
+        a.infeasible_solves.to_string(),
+        b.infeasible_solves.to_string(),
+        "-".into(),
+    );
+    row(
+        "final ||x||",
+        format!("{:.2e}", a.final_state_norm),
+        format!("{:.2e}", b.final_state_norm),
+        "-".into(),
+    );
+    row(
+        "data-loss / feedback-loss steps",
+        format!("{} / {}", a.data_loss_steps, a.feedback_loss_steps),
+        format!("{} / {}", b.data_loss_steps, b.feedback_loss_steps),
+        "-".into(),
+    );
     let st = &c.mpc_ndc_settings;
     let _ = writeln!(
         s,
@@ -289,17 +397,59 @@ fn aggregate_markdown(g: &Aggregate) -> String {
     let _ = writeln!(s, "## Campaign: {} seeds\n", g.runs);
     let _ = writeln!(s, "| aggregate | NCS-MPC | MPC-NDC |");
     let _ = writeln!(s, "|---|---:|---:|");
-    let _ = writeln!(s, "| mean / worst IAE | {:.4} / {:.4} | {:.4} / {:.4} |", a.mean_iae, a.worst_iae, b.mean_iae, b.worst_iae);
-    let _ = writeln!(s, "| mean / worst ISE | {:.4} / {:.4} | {:.4} / {:.4} |", a.mean_ise, a.worst_ise, b.mean_ise, b.worst_ise);
-    let _ = writeln!(s, "| runs won on IAE (ties {}) | {} | {} |", g.iae_ties, a.iae_wins, b.iae_wins);
-    let _ = writeln!(s, "| mean step p50 / worst p99 (ns) | {:.0} / {} | {:.0} / {} |", a.mean_cpu_step_p50_ns, a.worst_cpu_step_p99_ns, b.mean_cpu_step_p50_ns, b.worst_cpu_step_p99_ns);
-    let _ = writeln!(s, "| mean payload bits per step | {:.1} | {:.1} |", a.mean_bits_per_step, b.mean_bits_per_step);
-    let _ = writeln!(s, "| mean settling time (s) / not settled | {} / {} | {} / {} |", opt(a.mean_settling_time_s), a.not_settled, opt(b.mean_settling_time_s), b.not_settled);
-    let _ = writeln!(s, "| input violations / escapes / fallbacks (total) | {} / {} / {} | {} / {} / {} |", a.input_violations, a.escapes, a.infeasible_solves, b.input_violations, b.escapes, b.infeasible_solves);
+    let _ = writeln!(
+        s,
+        "| mean / worst IAE | {:.4} / {:.4} | {:.4} / {:.4} |",
+        a.mean_iae, a.worst_iae, b.mean_iae, b.worst_iae
+    );
+    let _ = writeln!(
+        s,
+        "| mean / worst ISE | {:.4} / {:.4} | {:.4} / {:.4} |",
+        a.mean_ise, a.worst_ise, b.mean_ise, b.worst_ise
+    );
+    let _ = writeln!(
+        s,
+        "| runs won on IAE (ties {}) | {} | {} |",
+        g.iae_ties, a.iae_wins, b.iae_wins
+    );
+    let _ = writeln!(
+        s,
+        "| mean step p50 / worst p99 (ns) | {:.0} / {} | {:.0} / {} |",
+        a.mean_cpu_step_p50_ns,
+        a.worst_cpu_step_p99_ns,
+        b.mean_cpu_step_p50_ns,
+        b.worst_cpu_step_p99_ns
+    );
+    let _ = writeln!(
+        s,
+        "| mean payload bits per step | {:.1} | {:.1} |",
+        a.mean_bits_per_step, b.mean_bits_per_step
+    );
+    let _ = writeln!(
+        s,
+        "| mean settling time (s) / not settled | {} / {} | {} / {} |",
+        opt(a.mean_settling_time_s),
+        a.not_settled,
+        opt(b.mean_settling_time_s),
+        b.not_settled
+    );
+    let _ = writeln!(
+        s,
+        "| input violations / escapes / fallbacks (total) | {} / {} / {} | {} / {} / {} |",
+        a.input_violations,
+        a.escapes,
+        a.infeasible_solves,
+        b.input_violations,
+        b.escapes,
+        b.infeasible_solves
+    );
     s
 }
 
-fn write_runs(path: &Path, rows: &[(u64, u64, SchemeMetrics, SchemeMetrics)]) -> std::io::Result<()> {
+fn write_runs(
+    path: &Path,
+    rows: &[(u64, u64, SchemeMetrics, SchemeMetrics)],
+) -> std::io::Result<()> {
     let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
     writeln!(w, "run,seed,scheme,iae,ise,settling_time_s,cpu_step_p50_ns,cpu_step_p99_ns,bits_per_step,bits_per_step_with_header,input_violations,escapes,infeasible_solves,final_state_norm")?;
     for (r, seed, a, b) in rows {

@@ -188,10 +188,15 @@ fn controller(a: ControllerArgs) -> anyhow::Result<ExitCode> {
     } else {
         Precision::F64
     };
+    // Several controller lifetimes (restarts) write their own counters file.
+    let counters = a
+        .out
+        .join(format!("counters-controller-{}.json", std::process::id()));
     let cfg = ControllerNodeConfig {
         sync_rounds: a.sync_rounds.max(1),
         duration_ns: a.duration.map(|d| (d * 1e9) as i64),
         log: Some(a.out.join("controller.jsonl")),
+        counters: Some(counters),
         ..Default::default()
     };
     let mut node = controller_node(&design, precision, a.listen, a.plant, &auth, cfg)?;
@@ -203,13 +208,6 @@ fn controller(a: ControllerArgs) -> anyhow::Result<ExitCode> {
         a.ready_file.as_deref(),
     )?;
     let run = node.run(&shutdown::requested)?;
-    let mut v = serde_json::to_value(&run.counters)?;
-    if let (Some(o), Some(s)) = (v.as_object_mut(), run.sync) {
-        o.insert("clock".into(), serde_json::to_value(s)?);
-    }
-    // Several controller lifetimes (restarts) append their own file.
-    let name = format!("counters-controller-{}.json", std::process::id());
-    write_json(&a.out.join(name), &v)?;
     if run.sync.is_none() {
         eprintln!("netmpc node controller: clock sync with the plant did not complete");
         return Ok(ExitCode::from(3));

@@ -120,8 +120,13 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         .collect::<Result<_, _>>()?;
     if let (Some(sp), Some(link)) = (&a.scenario, &a.link) {
         let sc = netmpc_sim::scenario::load_scenario(sp)?;
-        let tc = period.context("--scenario needs the sampling period: give --design or --period")?;
-        let (src, k) = if link == "sc" { (&sc.sc, 1) } else { (&sc.ca, 2) };
+        let tc =
+            period.context("--scenario needs the sampling period: give --design or --period")?;
+        let (src, k) = if link == "sc" {
+            (&sc.sc, 1)
+        } else {
+            (&sc.ca, 2)
+        };
         let spec = src
             .to_spec(tc)
             .with_context(|| format!("scenario {}: channel.{link}", sp.display()))?;
@@ -135,7 +140,12 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     o.duration = a.duration;
     let relay = Relay::bind(o).with_context(|| format!("relay on {}", a.from))?;
     let addr = relay.local_addr()?;
-    ready::announce("relay", addr, serde_json::json!({}), a.ready_file.as_deref())?;
+    ready::announce(
+        "relay",
+        addr,
+        serde_json::json!({}),
+        a.ready_file.as_deref(),
+    )?;
     let c = relay.run(&shutdown::requested)?;
     if let Some(p) = &a.counters {
         ready::write_atomic(p, serde_json::to_string_pretty(&c)?.as_bytes())

@@ -74,10 +74,13 @@ struct Proc {
 
 fn spawn(exe: &Path, dir: &Path, name: &str, args: Vec<String>) -> anyhow::Result<Proc> {
     let logs = dir.join("nodes");
-    let tag = format!("{name}-{}", std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_micros())
-        .unwrap_or(0));
+    let tag = format!(
+        "{name}-{}",
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_micros())
+            .unwrap_or(0)
+    );
     let out = std::fs::File::create(logs.join(format!("{tag}.out")))?;
     let err = std::fs::File::create(logs.join(format!("{tag}.err")))?;
     let ready = logs.join(format!("{tag}.ready"));
@@ -222,7 +225,10 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             s(&"--epoch-unix-ns"),
             s(&epoch),
             s(&"--counters"),
-            nodes_dir.join(format!("counters-relay-{link}.json")).display().to_string(),
+            nodes_dir
+                .join(format!("counters-relay-{link}.json"))
+                .display()
+                .to_string(),
         ];
         for o in outages {
             v.push("--outage".into());
@@ -232,8 +238,18 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     };
     let mut procs: Vec<Proc> = Vec::new();
     let result = (|| -> anyhow::Result<(Value, Vec<Proc>)> {
-        let mut rsc = spawn(&exe, dir, "relay_sc", relay_args("sc", &to_sc, &a.outage_sc))?;
-        let mut rca = spawn(&exe, dir, "relay_ca", relay_args("ca", &to_ca, &a.outage_ca))?;
+        let mut rsc = spawn(
+            &exe,
+            dir,
+            "relay_sc",
+            relay_args("sc", &to_sc, &a.outage_sc),
+        )?;
+        let mut rca = spawn(
+            &exe,
+            dir,
+            "relay_ca",
+            relay_args("ca", &to_ca, &a.outage_ca),
+        )?;
         let t = Duration::from_secs(30);
         let vsc = wait_ready(&mut rsc, t)?;
         let vca = wait_ready(&mut rca, t)?;
@@ -328,7 +344,15 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
                 killed = true;
             }
             if killed && now >= wall_of(k1) {
-                let args = procs[3].args.clone();
+                // The restarted controller binds the port it had (its configured
+                // address, which the relay in front of it forwards to).
+                let mut args = procs[3].args.clone();
+                if let Some(i) = args.iter().position(|x| x == "--listen") {
+                    args[i + 1] = nodes["controller"]["addr"]
+                        .as_str()
+                        .unwrap_or("127.0.0.1:0")
+                        .to_string();
+                }
                 let mut c = spawn(&exe, dir, "controller", args)?;
                 let v = wait_ready(&mut c, Duration::from_secs(30))?;
                 if addr_of(&v) != nodes["controller"]["addr"].as_str().unwrap_or("") {
@@ -380,7 +404,22 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         m,
     };
     let mut w = TraceWriter::create(&dir.join("trace.csv"), n, m)?;
-    let summary = merge(&cfg, &plant_rows, &ctrl_rows, Some(&mut w))?;
+    let mut summary = merge(&cfg, &plant_rows, &ctrl_rows, Some(&mut w))?;
+    // Split the command bits as `netmpc simulate` does (the header part here includes
+    // the 16-byte tag).
+    let tag_len = if a.insecure_no_auth {
+        0
+    } else {
+        netmpc_net::mac::TAG_LEN as u8
+    };
+    let h = netmpc_core::codec::EncodeOptions::default()
+        .seq(Some(0))
+        .header(netmpc_core::codec::Kind::Command, m.min(255) as u8, tag_len);
+    if summary.max_datagram_bits == 8 * h.packet_bytes() as u64 {
+        let frac = h.payload_bits() as f64 / (8 * h.packet_bytes()) as f64;
+        summary.payload_bits_per_step = Some(summary.bits_per_step * frac);
+        summary.header_bits_per_step = Some(summary.bits_per_step * (1.0 - frac));
+    }
     // Counters: the controller's lifetimes are summed; their clock estimates listed.
     let mut ctrl_total = Counters::default();
     let mut clocks = Vec::new();
@@ -397,7 +436,11 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             }
         }
     }
-    let offline = summary.controller_branches.get("offline").copied().unwrap_or(0);
+    let offline = summary
+        .controller_branches
+        .get("offline")
+        .copied()
+        .unwrap_or(0);
     let mut sv = serde_json::to_value(&summary)?;
     let counters = json!({
         "plant": read_counters(&nodes_dir.join("counters-plant.json")),

@@ -115,8 +115,12 @@ pub fn print_summary(s: &Summary, name: &str, wall: f64) {
         s.final_family,
         s.final_index
     );
+    let payload = s
+        .payload_bits_per_step
+        .map(|p| format!(" ({p:.1} payload)"))
+        .unwrap_or_default();
     outln!(
-        "  controller step p50 {} ns, p99 {} ns, max {} ns; {:.1} bit/step to the actuator",
+        "  controller step p50 {} ns, p99 {} ns, max {} ns; {:.1} bit/step to the actuator{payload}",
         s.controller_step_ns.p50,
         s.controller_step_ns.p99,
         s.controller_step_ns.max,

@@ -29,10 +29,20 @@ pub fn draw_compare(
 ) -> anyhow::Result<Vec<String>> {
     let n = state_names.len() as u32;
     let m = input_names.len() as u32;
-    render_both!(dir, "compare_states", (1000, 170 * n + 70), draw_states(ncs, ndc, state_names))
-        .context("compare_states figure")?;
-    render_both!(dir, "compare_inputs", (1000, 200 * m + 70), draw_inputs(ncs, ndc, input_names, input))
-        .context("compare_inputs figure")?;
+    render_both!(
+        dir,
+        "compare_states",
+        (1000, 170 * n + 70),
+        draw_states(ncs, ndc, state_names)
+    )
+    .context("compare_states figure")?;
+    render_both!(
+        dir,
+        "compare_inputs",
+        (1000, 200 * m + 70),
+        draw_inputs(ncs, ndc, input_names, input)
+    )
+    .context("compare_inputs figure")?;
     Ok(vec!["compare_states".into(), "compare_inputs".into()])
 }
 
@@ -47,17 +57,31 @@ fn series(tr: &Trace, k: usize, inputs: bool) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// What one panel shows: component `k` of the states (or inputs), with an optional
+/// symmetric bound drawn dashed.
+struct PanelSpec<'a> {
+    k: usize,
+    inputs: bool,
+    name: &'a str,
+    last: bool,
+    bound: Option<f64>,
+    legend: bool,
+}
+
 fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     ncs: &Trace,
     ndc: &Trace,
-    k: usize,
-    inputs: bool,
-    name: &str,
-    last: bool,
-    bound: Option<f64>,
-    legend: bool,
+    spec: PanelSpec,
 ) -> anyhow::Result<()> {
+    let PanelSpec {
+        k,
+        inputs,
+        name,
+        last,
+        bound,
+        legend,
+    } = spec;
     let a = series(ncs, k, inputs);
     let b = series(ndc, k, inputs);
     let t_hi = ncs.time.last().copied().unwrap_or(1.0).max(1e-9);
@@ -83,8 +107,13 @@ fn panel<DB: DrawingBackend>(
         None => vec![0.0],
     };
     for y in refs {
-        c.draw_series(DashedLineSeries::new([(0.0, y), (t_hi, y)], 6, 4, BLACK.stroke_width(1)))
-            .map_err(perr)?;
+        c.draw_series(DashedLineSeries::new(
+            [(0.0, y), (t_hi, y)],
+            6,
+            4,
+            BLACK.stroke_width(1),
+        ))
+        .map_err(perr)?;
     }
     c.draw_series(LineSeries::new(b, ORANGE_.stroke_width(2)))
         .map_err(perr)?
@@ -113,11 +142,22 @@ fn draw_states<DB: DrawingBackend>(
 ) -> anyhow::Result<()> {
     let (title, rest) = root.split_vertically(40);
     title
-        .titled("States: NCS-MPC (blue) vs MPC-NDC (orange), same seeds; reference 0 dashed", ("sans-serif", 20))
+        .titled(
+            "States: NCS-MPC (blue) vs MPC-NDC (orange), same seeds; reference 0 dashed",
+            ("sans-serif", 20),
+        )
         .map_err(perr)?;
     let panels = rest.split_evenly((names.len(), 1));
     for (i, area) in panels.iter().enumerate() {
-        panel(area, ncs, ndc, i, false, &names[i], i + 1 == names.len(), None, i == 0)?;
+        let spec = PanelSpec {
+            k: i,
+            inputs: false,
+            name: &names[i],
+            last: i + 1 == names.len(),
+            bound: None,
+            legend: i == 0,
+        };
+        panel(area, ncs, ndc, spec)?;
     }
     Ok(())
 }
@@ -131,7 +171,10 @@ fn draw_inputs<DB: DrawingBackend>(
 ) -> anyhow::Result<()> {
     let (title, rest) = root.split_vertically(40);
     title
-        .titled("Inputs: NCS-MPC (blue) vs MPC-NDC (orange); bounds of U dashed", ("sans-serif", 20))
+        .titled(
+            "Inputs: NCS-MPC (blue) vs MPC-NDC (orange); bounds of U dashed",
+            ("sans-serif", 20),
+        )
         .map_err(perr)?;
     let panels = rest.split_evenly((names.len(), 1));
     for (i, area) in panels.iter().enumerate() {
@@ -139,7 +182,15 @@ fn draw_inputs<DB: DrawingBackend>(
             InputSet::Box { u_max } => u_max.get(i).copied(),
             InputSet::Ball { u_radius } => Some(*u_radius),
         };
-        panel(area, ncs, ndc, i, true, &names[i], i + 1 == names.len(), bound, i == 0)?;
+        let spec = PanelSpec {
+            k: i,
+            inputs: true,
+            name: &names[i],
+            last: i + 1 == names.len(),
+            bound,
+            legend: i == 0,
+        };
+        panel(area, ncs, ndc, spec)?;
     }
     Ok(())
 }
