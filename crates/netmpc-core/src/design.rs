@@ -532,3 +532,65 @@ fn check_finite<T: Float>(what: &'static str, s: &[T]) -> Result<(), DesignError
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check<T: Float + core::fmt::Debug>() {
+        let c = |v: f64| T::from(v).unwrap();
+        let ub = [c(1.0); 2];
+        type D<T> = CoreDesign<T, 3, 2, 2, 2>;
+        assert_eq!(
+            D::<T>::new(4, 1, 1, InputBound::Box { u_max: ub }).unwrap_err(),
+            DesignError::Capacity {
+                dim: Dim::States,
+                value: 4,
+                limit: 3
+            }
+        );
+        let mut d = D::<T>::new(2, 1, 1, InputBound::Box { u_max: ub }).unwrap();
+        let eye = [c(1.0), c(0.0), c(0.0), c(1.0)];
+        let bad = [c(1.0), c(2.0), c(2.0), c(1.0)];
+        assert!(matches!(
+            d.push_set(Family::Dd, &bad, &[c(0.0); 2], &[c(0.0)]),
+            Err(DesignError::NotPositiveDefinite {
+                index: 0,
+                order: 2,
+                ..
+            })
+        ));
+        assert!(matches!(
+            d.push_set(Family::Dd, &eye, &[c(0.0); 2], &[c(1.0)]),
+            Err(DesignError::BadRadius { .. })
+        ));
+        d.push_set(Family::Dd, &eye, &[c(-0.5), c(3.0)], &[c(0.1)])
+            .unwrap();
+        d.push_set(Family::Dd, &eye, &[c(0.0); 2], &[c(0.1)])
+            .unwrap();
+        assert!(matches!(
+            d.push_set(Family::Dd, &eye, &[c(0.0); 2], &[c(0.1)]),
+            Err(DesignError::Capacity { dim: Dim::Sets, .. })
+        ));
+        // K x, projection into U, membership
+        let x = [c(0.2), c(0.5)];
+        let mut u = d.gain_input(Family::Dd, 0, &x);
+        assert!((u[0] - c(1.4)).abs() < c(1e-6));
+        d.project_input(&mut u);
+        assert_eq!(u[0], c(1.0));
+        assert!(d.input_ratio(&u) <= c(1.0));
+        assert!(d.contains(Family::Dd, 0, &x));
+        assert!(!d.contains(Family::Dd, 5, &x));
+        assert!(!d.contains(Family::Iod, 0, &x));
+    }
+
+    #[test]
+    fn capacity_pd_and_helpers_f64() {
+        check::<f64>();
+    }
+
+    #[test]
+    fn capacity_pd_and_helpers_f32() {
+        check::<f32>();
+    }
+}

@@ -91,3 +91,69 @@ pub fn locate<T: Float, const NX: usize, const NU: usize, const NV: usize, const
         iod: find_set(d, Family::Iod, x),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::design::{CoreDesign, InputBound};
+
+    /// Nested ellipses `P_i = diag(1, 4) / rho_i^2`, `rho_i = 0.5 * 1.2^i`.
+    fn nested<T: Float>() -> CoreDesign<T, 2, 1, 1, 16> {
+        let mut ub = [T::zero(); 1];
+        ub[0] = T::one();
+        let mut d = CoreDesign::new(2, 1, 1, InputBound::Box { u_max: ub }).unwrap();
+        let c = |v: f64| T::from(v).unwrap();
+        for i in 0..12 {
+            let r2 = (0.5 * 1.2f64.powi(i)).powi(2);
+            let p = [c(1.0 / r2), c(0.0), c(0.0), c(4.0 / r2)];
+            d.push_set(Family::Iod, &p, &[c(0.0), c(0.0)], &[c(0.0)])
+                .unwrap();
+        }
+        d
+    }
+
+    fn check<T: Float + core::fmt::Debug>() {
+        let d = nested::<T>();
+        let c = |v: f64| T::from(v).unwrap();
+        for k in 0..200 {
+            let a = k as f64 * 0.037;
+            let r = 0.05 + 0.02 * k as f64;
+            let x = [c(r * a.cos()), c(r * a.sin() * 0.5)];
+            let b = find_set(&d, Family::Iod, &x);
+            assert_eq!(b, find_set_linear(&d, Family::Iod, &x), "x = {x:?}");
+            if let Membership::In(i) = b {
+                assert!(d.contains(Family::Iod, i, &x));
+                assert!(i == 0 || !d.contains(Family::Iod, i - 1, &x));
+            }
+        }
+        assert_eq!(
+            find_set(&d, Family::Iod, &[c(100.0), c(0.0)]),
+            Membership::Outside
+        );
+        assert_eq!(
+            find_set(&d, Family::Iod, &[T::nan(), c(0.0)]),
+            Membership::Outside
+        );
+        assert_eq!(
+            find_set(&d, Family::Dd, &[c(0.0), c(0.0)]),
+            Membership::Outside
+        );
+        assert_eq!(
+            find_set(&d, Family::Iod, &[c(0.0), c(0.0)]),
+            Membership::In(0)
+        );
+        let loc = locate(&d, &[c(0.0), c(0.0)]);
+        assert_eq!(loc.iod.index(), Some(0));
+        assert_eq!(loc.dd, Membership::Outside);
+    }
+
+    #[test]
+    fn bisection_matches_scan_f64() {
+        check::<f64>();
+    }
+
+    #[test]
+    fn bisection_matches_scan_f32() {
+        check::<f32>();
+    }
+}

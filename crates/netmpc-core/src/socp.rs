@@ -20,13 +20,16 @@
 //! `u in U` in `m + 1` variables with `sigma = s^2 = J`. After the `O(l n m^2)` reduction,
 //! every Newton step costs `O(l m^2)`, independent of `n`.
 //!
-//! It is solved by a primal log-barrier path-following method: centring by Newton steps on
-//! `t sigma - sum log(sigma - q_j) - sum log(c_j^2 - q_j) - log-barrier(U)` (self-concordant),
-//! with the damped step `1/(1+lambda)` while the Newton decrement `lambda` is large (which
-//! keeps the iterate strictly feasible without evaluating a logarithm), full steps near the
-//! centre, then `t <- mu t`, until the duality-gap bound `nu / t` is below
-//! `max(tol_abs, tol_rel sigma)`. The `(m+1)`-square Newton system is reduced by eliminating
-//! `sigma` (Schur complement, SPD `m x m`, Cholesky).
+//! It is solved by a dense primal-dual interior-point method (Boyd & Vandenberghe,
+//! Algorithm 11.2) with Mehrotra's predictor-corrector: each iteration forms the
+//! `(m+1)`-square Newton matrix, reduces it by eliminating `sigma` (Schur complement, SPD
+//! `m x m`, Cholesky, factored once for the predictor and the corrector solve), takes 0.99
+//! of the largest step keeping the multipliers positive, backtracks on the radius rows and
+//! U, and then lifts `sigma` so that every epigraph row `q_j <= sigma` stays strictly
+//! feasible (curvature of `q_j` therefore cannot stall the step). It stops when the
+//! surrogate gap `eta = -f'lambda <= max(tol_abs, tol_rel sigma)` and the dual residual is
+//! below `tol_feas`. If it fails within half the iteration budget, the plain primal-dual
+//! iteration with a residual-norm line search (monotone, slower) runs with the rest.
 //!
 //! # Always admissible
 //!
@@ -49,7 +52,8 @@ use num_traits::Float;
 /// * `tol_feas = max(1e-9, 1000 eps)` (f64: 1e-9, f32: 1.2e-4): dual residual norm;
 /// * `max_iter = 100`: fixed cap on primal-dual iterations over the whole solve (the
 ///   Mehrotra iteration gets half, the merit-function safeguard the rest);
-/// * `mu = 10`: centring parameter (`t = mu * #constraints / eta`);
+/// * `mu = 10`: centring parameter of the safeguard iteration (`t = mu * #constraints / eta`;
+///   Mehrotra chooses its own);
 /// * `start_margin = 0.1`: relative slack of the initial `sigma` above `max_j q_j`;
 /// * `stall_tol_rel = max(1e-8, 1e4 eps)` (f64: 1e-8, f32: 1.2e-3): if the line search
 ///   stalls (round-off, typically f32) at a point whose gap and dual residual are below

@@ -6,8 +6,12 @@
 //! Checks: the objective `J = s^2` agrees within 1e-6 relative (objectives, not `u`: the
 //! optimum is flat, DEPENDENCY-NOTES); the core's `u` satisfies (27) and `u in U` within
 //! 1e-9 (f64), evaluated independently with nalgebra; every returned `u` is in U; the
-//! fallback is used only where the core says so. f32 is checked on the same instances with
-//! looser bounds.
+//! fallback is used only where the core says so (and on real designs in at most 1 % of the
+//! instances). f32 is checked on the same instances with looser bounds (objective within
+//! 1e-3, constraints within 1e-5). Instances that Clarabel ends as `AlmostSolved` at these
+//! tight tolerances (about 0.3 %) are counted in `ref_failed`, not compared; the floors on
+//! `compared` bound them. On real designs the lookup by bisection must agree with the linear
+//! scan unless the design violates nesting (counted).
 #[path = "support/synthetic_design.rs"]
 mod synthetic_design;
 

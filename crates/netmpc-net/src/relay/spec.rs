@@ -8,6 +8,7 @@
 //! - delay: `none` | `fixed:V` | `uniform:A:B` | `normal:MEAN:SD` (clamped at 0) |
 //!   `exp:MEAN`. With sample units, `uniform:A:B` draws an integer number of samples in
 //!   `A..=B` (as the simulator's channels), `fixed`/`normal`/`exp` are rounded to samples.
+//!   In `uniform:A:B` a bare bound takes the unit of the other (`uniform:0:50ms`).
 //! - loss: `none` | `bernoulli:P` | `ge:P_GB:P_BG[:LOSS_GOOD:LOSS_BAD]` (Gilbert-Elliott
 //!   two-state chain stepped once per datagram: `P_GB` = P(good -> bad), `P_BG` =
 //!   P(bad -> good); loss probability `LOSS_GOOD` (default 0) in the good state and
@@ -89,6 +90,18 @@ impl TimeValue {
     }
 }
 
+/// Scale of the unit suffix of a time value text (`us`, `ms`, `s`).
+fn unit_of(text: &str) -> f64 {
+    let t = text.trim();
+    if t.ends_with("us") {
+        1e-6
+    } else if t.ends_with("ms") {
+        1e-3
+    } else {
+        1.0
+    }
+}
+
 /// A delay distribution (plant seconds once resolved).
 #[derive(Clone, Debug, PartialEq)]
 pub enum DelaySpec {
@@ -117,11 +130,18 @@ impl DelaySpec {
                 ))
             }
         };
-        if let DelaySpec::Uniform(a, b) = &d {
-            if a.is_samples() != b.is_samples() {
-                return Err(err("delay", s, "both bounds must use the same unit kind"));
-            }
-        }
+        // `uniform:0:50ms`: a bare bound takes the unit of the other one.
+        let d = match d {
+            DelaySpec::Uniform(TimeValue::Samples(a), TimeValue::Seconds(b)) => DelaySpec::Uniform(
+                TimeValue::Seconds(a * unit_of(parts[2])),
+                TimeValue::Seconds(b),
+            ),
+            DelaySpec::Uniform(TimeValue::Seconds(a), TimeValue::Samples(b)) => DelaySpec::Uniform(
+                TimeValue::Seconds(a),
+                TimeValue::Seconds(b * unit_of(parts[1])),
+            ),
+            d => d,
+        };
         Ok(d)
     }
 
@@ -381,8 +401,8 @@ mod tests {
     #[test]
     fn parse_examples() {
         assert_eq!(
-            DelaySpec::parse("uniform:0:50ms").unwrap_err().what,
-            "delay"
+            DelaySpec::parse("uniform:0:50ms").unwrap(),
+            DelaySpec::Uniform(TimeValue::Seconds(0.0), TimeValue::Seconds(0.05))
         );
         assert_eq!(
             DelaySpec::parse("uniform:0ms:50ms").unwrap(),
