@@ -455,6 +455,29 @@ mod tests {
         }
     }
 
+    proptest::proptest! {
+        // Parsers reject bad text with an error, never a panic.
+        #[test]
+        fn parsers_never_panic(s in "[a-z0-9:.,=_ -]{0,40}") {
+            let _ = DelaySpec::parse(&s);
+            let _ = LossSpec::parse(&s);
+            let _ = Outage::parse(&s);
+            let _ = ReorderSpec::parse(&s);
+            let _ = WindowSpec::parse(&s);
+            let _ = TimeValue::parse(&s);
+        }
+
+        #[test]
+        fn structured_delays_never_panic(
+            kind in proptest::sample::select(vec!["fixed", "uniform", "normal", "exp", "none"]),
+            a in "[0-9]{0,3}(us|ms|s)?",
+            b in "[0-9]{0,3}(us|ms|s)?",
+        ) {
+            let _ = DelaySpec::parse(&format!("{kind}:{a}:{b}"));
+            let _ = DelaySpec::parse(&format!("{kind}:{a}"));
+        }
+    }
+
     #[test]
     fn samples_need_period_and_are_integer() {
         let d = DelaySpec::parse("uniform:2:5").unwrap();
