@@ -264,7 +264,11 @@ mod tests {
             let d = Mat::from_diagonal(&eig.eigenvalues.map(f64::exp));
             let r = &eig.eigenvectors * d * eig.eigenvectors.transpose();
             let scale = r.iter().map(|x| x.abs()).fold(1.0, f64::max);
-            proptest::prop_assert!(max_abs_diff(&e, &r) <= 1e-11 * scale, "diff {}", max_abs_diff(&e, &r));
+            // Both sides carry rounding that grows with ||A|| (squarings here, the
+            // eigenvector round-off there): a CI run found a 1e-11-relative gap at ||A|| ~ 15.
+            // 1e-9 relative still rejects any wrong Pade coefficient or squaring count,
+            // which give errors of 1e-4 or more.
+            proptest::prop_assert!(max_abs_diff(&e, &r) <= 1e-9 * scale, "diff {}", max_abs_diff(&e, &r));
         }
 
         /// Non-normal A of moderate norm: compare with a 60-term Taylor series, and check

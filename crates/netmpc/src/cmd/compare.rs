@@ -126,26 +126,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     std::fs::write(&mp, &md).with_context(|| format!("{}: cannot write", mp.display()))?;
     print!("{md}");
     if !args.no_plots {
-        let robot = design.model.robot.is_some();
-        let names: Vec<String> = if robot {
-            [
-                "e_x (m)",
-                "e_y (m)",
-                "e_v (m/s)",
-                "e_theta (rad)",
-                "e_omega (rad/s)",
-            ]
-            .iter()
-            .map(|s| s.to_string())
-            .collect()
-        } else {
-            (0..n).map(|i| format!("x{i}")).collect()
-        };
-        let unames: Vec<String> = if robot {
-            vec!["u~ T_L (N m)".into(), "u~ T_R (N m)".into()]
-        } else {
-            (0..m).map(|i| format!("u{i}")).collect()
-        };
+        let (names, unames) = crate::plots::common::axis_labels(&design);
         let figs = crate::plots::compare::draw_compare(
             &args.out,
             &pair.ncs.trace,

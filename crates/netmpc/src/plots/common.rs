@@ -137,3 +137,29 @@ pub fn intervals(t: &[f64], flag: &[f64], dt: f64) -> Vec<(f64, f64)> {
     }
     out
 }
+
+/// Axis labels of the states and inputs of a design: the robot's named error states and
+/// torque deviations, or `x0..`, `u0..` for any other plant.
+pub fn axis_labels(design: &netmpc_design::artifact::DesignArtifact) -> (Vec<String>, Vec<String>) {
+    let n = design.model.vertices[0].phi.nrows();
+    let m = design.model.vertices[0].g.ncols();
+    if design.model.robot.is_some() {
+        let states = [
+            "e_x (m)",
+            "e_y (m)",
+            "e_v (m/s)",
+            "e_theta (rad)",
+            "e_omega (rad/s)",
+        ];
+        let inputs = ["u~ T_L (N m)", "u~ T_R (N m)"];
+        (
+            states.iter().map(|s| s.to_string()).collect(),
+            inputs.iter().map(|s| s.to_string()).collect(),
+        )
+    } else {
+        (
+            (0..n).map(|i| format!("x{i}")).collect(),
+            (0..m).map(|i| format!("u{i}")).collect(),
+        )
+    }
+}

@@ -33,25 +33,7 @@ pub fn draw_run(dir: &Path, design: &DesignArtifact) -> anyhow::Result<Vec<Strin
     let n = design.model.vertices[0].phi.nrows();
     let m = design.model.vertices[0].g.ncols();
     let robot = design.model.robot.is_some();
-    let names: Vec<String> = if robot {
-        [
-            "e_x (m)",
-            "e_y (m)",
-            "e_v (m/s)",
-            "e_theta (rad)",
-            "e_omega (rad/s)",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect()
-    } else {
-        (0..n).map(|i| format!("x{i}")).collect()
-    };
-    let unames: Vec<String> = if robot {
-        vec!["u~ T_L (N m)".into(), "u~ T_R (N m)".into()]
-    } else {
-        (0..m).map(|i| format!("u{i}")).collect()
-    };
+    let (names, unames) = crate::plots::common::axis_labels(design);
     let tc = design.model.sampling_time;
     let mut out = Vec::new();
     render_both!(
