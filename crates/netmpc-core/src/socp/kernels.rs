@@ -1,0 +1,216 @@
+//! Dense kernels of the online solver: evaluating the quadratic constraints, strict
+//! feasibility tests, line-search trials and the final check in the original form.
+// Dense kernels index several arrays over runtime dimensions, and `!(a <= b)` is used on
+// purpose so that NaN counts as a failure.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+use super::*;
+use crate::linalg;
+use num_traits::Float;
+
+/// `q_j(u) = alpha_j + 2 beta_j'u + u'Q_j u`.
+#[inline]
+pub(super) fn qval<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    j: usize,
+    m: usize,
+    u: &[T; NU],
+) -> T {
+    let two = T::one() + T::one();
+    let mut s = ws.alpha[j];
+    for c in 0..m {
+        let mut qu = T::zero();
+        for c2 in 0..m {
+            qu = qu + ws.q[j][c][c2] * u[c2];
+        }
+        s = s + u[c] * (two * ws.beta[j][c] + qu);
+    }
+    s
+}
+
+pub(super) fn strictly_in_u<T: Float, const NU: usize>(
+    b: &InputBound<T, NU>,
+    m: usize,
+    u: &[T; NU],
+) -> bool {
+    match b {
+        InputBound::Box { u_max } => (0..m).all(|c| u[c].abs() < u_max[c]),
+        InputBound::Ball { radius } => linalg::dot(u, u, m) < *radius * *radius,
+    }
+}
+
+pub(super) fn strictly_capped<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims,
+    u: &[T; NU],
+) -> bool {
+    !dims.capped || (0..dims.l).all(|j| qval(ws, j, dims.m, u) < ws.c2[j])
+}
+
+/// `f_soc,j = q_j(u) - sigma`, `f_cap,j = q_j(u) - c_j^2` and `w_j = grad q_j(u)`.
+pub(super) fn eval_f<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims,
+    u: &[T; NU],
+    sigma: T,
+) {
+    let two = T::one() + T::one();
+    for j in 0..dims.l {
+        let mut q = ws.alpha[j];
+        for c in 0..dims.m {
+            let mut qu = T::zero();
+            for c2 in 0..dims.m {
+                qu = qu + ws.q[j][c][c2] * u[c2];
+            }
+            ws.w[j][c] = two * (ws.beta[j][c] + qu);
+            q = q + u[c] * (two * ws.beta[j][c] + qu);
+        }
+        ws.fs[j] = q - sigma;
+        ws.fc[j] = if dims.capped { q - ws.c2[j] } else { -T::one() };
+        ws.ifs[j] = T::one() / -ws.fs[j];
+        ws.ifc[j] = T::one() / -ws.fc[j];
+    }
+}
+
+/// Strict feasibility of `(u + s du, sigma + s dsigma)`, with `q_j` along the line as the
+/// quadratic `q_j + s lin_j + s^2 quad_j` (current `f` in the workspace).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn trial_ok<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims,
+    ub: &[T; NU],
+    r2: T,
+    is_box: bool,
+    u: &[T; NU],
+    du: &[T; NU],
+    dsigma: T,
+    s: T,
+    check_soc: bool,
+) -> bool {
+    let m = dims.m;
+    if is_box {
+        for c in 0..m {
+            let v = u[c] + s * du[c];
+            if !(v < ub[c] && v > -ub[c]) {
+                return false;
+            }
+        }
+    } else {
+        let mut nn = T::zero();
+        for c in 0..m {
+            let v = u[c] + s * du[c];
+            nn = nn + v * v;
+        }
+        if !(nn < r2) {
+            return false;
+        }
+    }
+    for j in 0..dims.l {
+        let dq = s * ws.lin[j] + s * s * ws.quad[j];
+        if check_soc && !(ws.fs[j] + dq - s * dsigma < T::zero()) {
+            return false;
+        }
+        if dims.capped && !(ws.fc[j] + dq < T::zero()) {
+            return false;
+        }
+    }
+    true
+}
+
+/// `||r_t||` (dual and centrality residuals) at step `s` along the primal-dual direction.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn trial_residual<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims,
+    ub: &[T; NU],
+    r2: T,
+    is_box: bool,
+    u: &[T; NU],
+    du: &[T; NU],
+    s: T,
+    it: T,
+    lhi: &[T; NU],
+    llo: &[T; NU],
+    lb: T,
+    dhi: &[T; NU],
+    dlo: &[T; NU],
+    dlb: T,
+) -> T {
+    let m = dims.m;
+    let two = T::one() + T::one();
+    let mut rd = [T::zero(); NU];
+    let mut rds = T::one();
+    let mut rc2 = T::zero();
+    // sigma moves by s * dsigma; recover it from f_s along the line
+    for j in 0..dims.l {
+        let dq = s * ws.lin[j] + s * s * ws.quad[j];
+        let ls = ws.lam_s[j] + s * ws.dlam_s[j];
+        rds = rds - ls;
+        let mut lsum = ls;
+        // f_s(s) = f_s + dq - s dsigma: dsigma enters via lin/f bookkeeping in trial_ok;
+        // here the centrality uses the same expression
+        let fs = ws.fs[j] + dq - s * ws.dsig;
+        let rc = -ls * fs - it;
+        rc2 = rc2 + rc * rc;
+        if dims.capped {
+            let lc = ws.lam_c[j] + s * ws.dlam_c[j];
+            lsum = lsum + lc;
+            let rc = -lc * (ws.fc[j] + dq) - it;
+            rc2 = rc2 + rc * rc;
+        }
+        for c in 0..m {
+            rd[c] = rd[c] + lsum * (ws.w[j][c] + two * s * ws.v[j][c]);
+        }
+    }
+    if is_box {
+        for c in 0..m {
+            let v = u[c] + s * du[c];
+            let (h, lo) = (lhi[c] + s * dhi[c], llo[c] + s * dlo[c]);
+            rd[c] = rd[c] + h - lo;
+            let (a, b) = (h * (ub[c] - v) - it, lo * (ub[c] + v) - it);
+            rc2 = rc2 + a * a + b * b;
+        }
+    } else {
+        let mut nn = T::zero();
+        let lbs = lb + s * dlb;
+        for c in 0..m {
+            let v = u[c] + s * du[c];
+            nn = nn + v * v;
+            rd[c] = rd[c] + two * lbs * v;
+        }
+        let rc = lbs * (r2 - nn) - it;
+        rc2 = rc2 + rc * rc;
+    }
+    (linalg::dot(&rd, &rd, m) + rds * rds + rc2).sqrt()
+}
+
+/// `(max_j ||a_j + M_j u||, min_j (c_j - ||a_j + M_j u||))` in the original form.
+pub(super) fn evaluate_ws<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    n: usize,
+    dims: Dims,
+    u: &[T; NU],
+) -> (T, T) {
+    let mut smax = T::zero();
+    let mut slack = T::infinity();
+    for j in 0..dims.l {
+        let mut nrm2 = T::zero();
+        for r in 0..n {
+            let mut y = ws.a[j][r];
+            for c in 0..dims.m {
+                y = y + ws.mm[j][r][c] * u[c];
+            }
+            nrm2 = nrm2 + y * y;
+        }
+        let nrm = nrm2.sqrt();
+        if !(nrm <= smax) {
+            smax = nrm;
+        }
+        if dims.capped {
+            let sl = ws.c2[j].sqrt() - nrm;
+            if !(sl >= slack) {
+                slack = sl;
+            }
+        }
+    }
+    (smax, slack)
+}

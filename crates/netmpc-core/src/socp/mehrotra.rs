@@ -1,0 +1,377 @@
+//! The main iteration: primal-dual interior point with Mehrotra's predictor-corrector on
+//! the reduced QCQP (see the parent module's docs, "Method").
+// Dense kernels index several arrays over runtime dimensions, and `!(a <= b)` is used on
+// purpose so that NaN counts as a failure.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+use super::*;
+use crate::linalg;
+use num_traits::Float;
+
+use super::kernels::*;
+
+/// Primal-dual interior-point iteration (Boyd & Vandenberghe, Algorithm 11.2) on the QCQP
+/// `min sigma` s.t. `f_i(z) <= 0`, `z = (u, sigma)`, from the strictly feasible `u`.
+/// Returns the final `u` and the iteration count, or the failure status.
+pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    input: &InputBound<T, NU>,
+    dims: Dims,
+    st: &SocpSettings<T>,
+    u0: [T; NU],
+) -> Result<([T; NU], u32), (SocpStatus, u32)> {
+    let (m, l) = (dims.m, dims.l);
+    let zero = T::zero();
+    let one = T::one();
+    let two = one + one;
+    let is_box = matches!(input, InputBound::Box { .. });
+    let (ub, r2) = match input {
+        InputBound::Box { u_max } => (*u_max, zero),
+        InputBound::Ball { radius } => ([zero; NU], *radius * *radius),
+    };
+    let ncon = T::from(l + if dims.capped { l } else { 0 } + if is_box { 2 * m } else { 1 })
+        .unwrap_or(one);
+    let mut u = u0;
+    let mut qmax = zero;
+    for j in 0..l {
+        qmax = qmax.max(qval(ws, j, m, &u));
+    }
+    let tiny = T::min_positive_value().sqrt().max(st.tol_abs);
+    let mut sigma = qmax + st.start_margin * qmax + tiny;
+    // central-path start lambda_i = 1 / (t0 (-f_i)), with t0 = sum_j 1/(-f_soc,j) so that
+    // sum_j lambda_soc,j = 1 (the sigma row of the dual residual vanishes)
+    let (mut lhi, mut llo) = ([zero; NU], [zero; NU]);
+    let mut lb = zero;
+    eval_f(ws, dims, &u, sigma);
+    let mut t0 = zero;
+    for j in 0..l {
+        t0 = t0 + one / -ws.fs[j];
+    }
+    for j in 0..l {
+        ws.lam_s[j] = one / (t0 * -ws.fs[j]);
+        ws.lam_c[j] = if dims.capped {
+            one / (t0 * -ws.fc[j])
+        } else {
+            zero
+        };
+    }
+    if is_box {
+        for c in 0..m {
+            lhi[c] = one / (t0 * (ub[c] - u[c]));
+            llo[c] = one / (t0 * (ub[c] + u[c]));
+        }
+    } else {
+        lb = one / (t0 * (r2 - linalg::dot(&u, &u, m)));
+    }
+    let half = T::from(0.5).unwrap_or(one);
+    let mut iters = 0u32;
+    loop {
+        // --- residuals at the current point ---
+        let mut eta = zero;
+        let mut rd = [zero; NU];
+        let mut rds = one;
+        for j in 0..l {
+            eta = eta - ws.lam_s[j] * ws.fs[j];
+            rds = rds - ws.lam_s[j];
+            let lsum = ws.lam_s[j] + ws.lam_c[j];
+            if dims.capped {
+                eta = eta - ws.lam_c[j] * ws.fc[j];
+            }
+            for c in 0..m {
+                rd[c] = rd[c] + lsum * ws.w[j][c];
+            }
+        }
+        let uu = linalg::dot(&u, &u, m);
+        if is_box {
+            for c in 0..m {
+                rd[c] = rd[c] + lhi[c] - llo[c];
+                eta = eta + lhi[c] * (ub[c] - u[c]) + llo[c] * (ub[c] + u[c]);
+            }
+        } else {
+            for c in 0..m {
+                rd[c] = rd[c] + two * lb * u[c];
+            }
+            eta = eta + lb * (r2 - uu);
+        }
+        let rdual2 = linalg::dot(&rd, &rd, m) + rds * rds;
+        let gap_tol = st.tol_abs.max(st.tol_rel * sigma);
+        if eta <= gap_tol && rdual2 <= st.tol_feas * st.tol_feas {
+            return Ok((u, iters));
+        }
+        if iters >= st.max_iter {
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        iters += 1;
+        // --- Newton matrix H = sum lambda_i hess f_i + sum (lambda_i / -f_i) a_i a_i' ---
+        let mut huu = [[zero; NU]; NU];
+        let mut hus = [zero; NU];
+        let mut hss = zero;
+        for j in 0..l {
+            let ds = ws.lam_s[j] * ws.ifs[j];
+            let mut dww = ds;
+            let mut lq = ws.lam_s[j];
+            hss = hss + ds;
+            if dims.capped {
+                dww = dww + ws.lam_c[j] * ws.ifc[j];
+                lq = lq + ws.lam_c[j];
+            }
+            for c in 0..m {
+                let wc = ws.w[j][c];
+                hus[c] = hus[c] - ds * wc;
+                for c2 in c..m {
+                    huu[c][c2] = huu[c][c2] + dww * wc * ws.w[j][c2] + two * lq * ws.q[j][c][c2];
+                }
+            }
+        }
+        let (mut nh, mut nl) = ([one; NU], [one; NU]);
+        let nb = r2 - uu;
+        if is_box {
+            for c in 0..m {
+                nh[c] = ub[c] - u[c];
+                nl[c] = ub[c] + u[c];
+                huu[c][c] = huu[c][c] + lhi[c] / nh[c] + llo[c] / nl[c];
+            }
+        } else {
+            let db = lb / nb;
+            for c in 0..m {
+                for c2 in c..m {
+                    huu[c][c2] = huu[c][c2] + (two * two) * db * u[c] * u[c2];
+                }
+                huu[c][c] = huu[c][c] + two * lb;
+            }
+        }
+        // Schur complement on sigma, factored once for both solves
+        let ihss = one / hss;
+        let mut sch = [[zero; NU]; NU];
+        for c in 0..m {
+            for c2 in c..m {
+                let v = huu[c][c2] - hus[c] * hus[c2] * ihss;
+                sch[c][c2] = v;
+                sch[c2][c] = v;
+            }
+        }
+        let mut lsch = [[zero; NU]; NU];
+        if linalg::cholesky(&sch, m, &mut lsch).is_err() {
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        // reduced solve for RHS weights rho_i (constraint i contributes a_i rho_i / ... ):
+        // H dz = -(grad f0 + sum a_i rho_i), rho_i = (1/t + kappa_i) / (-f_i)
+        let solve = |gu: &[T; NU], gs: T| -> ([T; NU], T) {
+            let mut rhs = [zero; NU];
+            for c in 0..m {
+                rhs[c] = -gu[c] + hus[c] * gs * ihss;
+            }
+            let mut y = [zero; NU];
+            let mut du = [zero; NU];
+            linalg::solve_lower(&lsch, m, &rhs, &mut y);
+            linalg::solve_lower_transpose(&lsch, m, &y, &mut du);
+            let dsg = (-gs - linalg::dot(&hus, &du, m)) * ihss;
+            (du, dsg)
+        };
+        // --- predictor (affine) step: rho = 0 ---
+        let (du_a, ds_a) = solve(&[zero; NU], one);
+        let mut s_a = one;
+        for j in 0..l {
+            let lin = linalg::dot(&ws.w[j], &du_a, m);
+            ws.lin[j] = lin;
+            let ad = lin - ds_a;
+            let dl = -ws.lam_s[j] + ws.lam_s[j] * ws.ifs[j] * ad;
+            ws.dlam_s[j] = dl;
+            if dl < zero {
+                s_a = s_a.min(-ws.lam_s[j] / dl);
+            }
+            if ad > zero {
+                s_a = s_a.min(-ws.fs[j] / ad);
+            }
+            if dims.capped {
+                let dl = -ws.lam_c[j] + ws.lam_c[j] * ws.ifc[j] * lin;
+                ws.dlam_c[j] = dl;
+                if dl < zero {
+                    s_a = s_a.min(-ws.lam_c[j] / dl);
+                }
+                if lin > zero {
+                    s_a = s_a.min(-ws.fc[j] / lin);
+                }
+            }
+        }
+        let (mut dhi_a, mut dlo_a) = ([zero; NU], [zero; NU]);
+        let mut dlb_a = zero;
+        let udu_a = linalg::dot(&u, &du_a, m);
+        if is_box {
+            for c in 0..m {
+                dhi_a[c] = -lhi[c] + lhi[c] / nh[c] * du_a[c];
+                dlo_a[c] = -llo[c] - llo[c] / nl[c] * du_a[c];
+                for (lam, dl) in [(lhi[c], dhi_a[c]), (llo[c], dlo_a[c])] {
+                    if dl < zero {
+                        s_a = s_a.min(-lam / dl);
+                    }
+                }
+                if du_a[c] > zero {
+                    s_a = s_a.min(nh[c] / du_a[c]);
+                } else if du_a[c] < zero {
+                    s_a = s_a.min(-nl[c] / du_a[c]);
+                }
+            }
+        } else {
+            dlb_a = -lb + lb / nb * two * udu_a;
+            if dlb_a < zero {
+                s_a = s_a.min(-lb / dlb_a);
+            }
+        }
+        // affine gap (linearised constraints)
+        let mut eta_a = zero;
+        for j in 0..l {
+            let ad = ws.lin[j] - ds_a;
+            eta_a = eta_a + (ws.lam_s[j] + s_a * ws.dlam_s[j]) * (-ws.fs[j] - s_a * ad);
+            if dims.capped {
+                eta_a = eta_a + (ws.lam_c[j] + s_a * ws.dlam_c[j]) * (-ws.fc[j] - s_a * ws.lin[j]);
+            }
+        }
+        if is_box {
+            for c in 0..m {
+                eta_a = eta_a + (lhi[c] + s_a * dhi_a[c]) * (nh[c] - s_a * du_a[c]);
+                eta_a = eta_a + (llo[c] + s_a * dlo_a[c]) * (nl[c] + s_a * du_a[c]);
+            }
+        } else {
+            eta_a = eta_a + (lb + s_a * dlb_a) * (nb - s_a * two * udu_a);
+        }
+        let ratio = (eta_a / eta).max(zero).min(one);
+        let centring = ratio * ratio * ratio;
+        let it = centring * eta / ncon;
+        // --- corrector: rho_i = (1/t + kappa_i) / (-f_i), kappa_i = dlam_aff a_i'dz_aff ---
+        let mut gu = [zero; NU];
+        let mut gs = one;
+        for j in 0..l {
+            let ks = ws.dlam_s[j] * (ws.lin[j] - ds_a);
+            let rs = (it + ks) * ws.ifs[j];
+            ws.rho_s[j] = rs;
+            gs = gs - rs;
+            let mut rw = rs;
+            if dims.capped {
+                let kc = ws.dlam_c[j] * ws.lin[j];
+                let rc = (it + kc) * ws.ifc[j];
+                ws.rho_c[j] = rc;
+                rw = rw + rc;
+            }
+            for c in 0..m {
+                gu[c] = gu[c] + rw * ws.w[j][c];
+            }
+        }
+        let (mut rhi, mut rlo) = ([zero; NU], [zero; NU]);
+        let mut rb = zero;
+        if is_box {
+            for c in 0..m {
+                rhi[c] = (it + dhi_a[c] * du_a[c]) / nh[c];
+                rlo[c] = (it - dlo_a[c] * du_a[c]) / nl[c];
+                gu[c] = gu[c] + rhi[c] - rlo[c];
+            }
+        } else {
+            rb = (it + dlb_a * two * udu_a) / nb;
+            for c in 0..m {
+                gu[c] = gu[c] + two * u[c] * rb;
+            }
+        }
+        let (du, ds_) = solve(&gu, gs);
+        if !ds_.is_finite() || du[..m].iter().any(|v| !v.is_finite()) {
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        // --- dual direction and the largest step keeping lambda >= 0 ---
+        let mut smax = one;
+        for j in 0..l {
+            let mut lin = zero;
+            let mut quad = zero;
+            for c in 0..m {
+                let mut v = zero;
+                for c2 in 0..m {
+                    v = v + ws.q[j][c][c2] * du[c2];
+                }
+                lin = lin + ws.w[j][c] * du[c];
+                quad = quad + du[c] * v;
+            }
+            ws.lin[j] = lin;
+            ws.quad[j] = quad;
+            let dl = -ws.lam_s[j] + ws.rho_s[j] + ws.lam_s[j] * ws.ifs[j] * (lin - ds_);
+            ws.dlam_s[j] = dl;
+            if dl < zero {
+                smax = smax.min(-ws.lam_s[j] / dl);
+            }
+            if dims.capped {
+                let dl = -ws.lam_c[j] + ws.rho_c[j] + ws.lam_c[j] * ws.ifc[j] * lin;
+                ws.dlam_c[j] = dl;
+                if dl < zero {
+                    smax = smax.min(-ws.lam_c[j] / dl);
+                }
+            }
+        }
+        let (mut dhi, mut dlo) = ([zero; NU], [zero; NU]);
+        let mut dlb = zero;
+        if is_box {
+            for c in 0..m {
+                dhi[c] = -lhi[c] + rhi[c] + lhi[c] / nh[c] * du[c];
+                dlo[c] = -llo[c] + rlo[c] - llo[c] / nl[c] * du[c];
+                if dhi[c] < zero {
+                    smax = smax.min(-lhi[c] / dhi[c]);
+                }
+                if dlo[c] < zero {
+                    smax = smax.min(-llo[c] / dlo[c]);
+                }
+            }
+        } else {
+            dlb = -lb + rb + lb / nb * two * linalg::dot(&u, &du, m);
+            if dlb < zero {
+                smax = smax.min(-lb / dlb);
+            }
+        }
+        // --- backtracking on strict feasibility of the caps and U; sigma is then lifted
+        // to keep every SOC row strictly feasible (sigma is an epigraph variable, so a
+        // larger sigma is always feasible): the curvature of q_j cannot block the step ---
+        let mut s = T::from(0.99).unwrap_or(one) * smax;
+        let mut accepted = false;
+        let mut min_slack = T::infinity();
+        for j in 0..l {
+            min_slack = min_slack.min(-ws.fs[j]);
+        }
+        let mut sigma_new = sigma;
+        for _ in 0..40 {
+            if trial_ok(ws, dims, &ub, r2, is_box, &u, &du, ds_, s, false) {
+                let mut qn = T::neg_infinity();
+                for j in 0..l {
+                    qn = qn.max(ws.fs[j] + sigma + s * ws.lin[j] + s * s * ws.quad[j]);
+                }
+                let floor =
+                    qn + min_slack * T::from(0.01).unwrap_or(zero) + qn.abs() * T::epsilon();
+                sigma_new = (sigma + s * ds_).max(floor);
+                accepted = true;
+                break;
+            }
+            s = s * half;
+        }
+        if !accepted || !(s > T::epsilon()) {
+            // stalled (round-off): accept the current point if already accurate enough
+            if eta <= st.tol_abs.max(st.stall_tol_rel * sigma)
+                && rdual2 <= st.stall_tol_rel * st.stall_tol_rel
+            {
+                return Ok((u, iters));
+            }
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        for c in 0..m {
+            u[c] = u[c] + s * du[c];
+        }
+        sigma = sigma_new;
+        for j in 0..l {
+            ws.lam_s[j] = ws.lam_s[j] + s * ws.dlam_s[j];
+            if dims.capped {
+                ws.lam_c[j] = ws.lam_c[j] + s * ws.dlam_c[j];
+            }
+        }
+        if is_box {
+            for c in 0..m {
+                lhi[c] = lhi[c] + s * dhi[c];
+                llo[c] = llo[c] + s * dlo[c];
+            }
+        } else {
+            lb = lb + s * dlb;
+        }
+        eval_f(ws, dims, &u, sigma);
+    }
+}

@@ -1,0 +1,279 @@
+//! The safeguard iteration: plain primal-dual interior point with a residual-norm line
+//! search, run with the remaining budget when the Mehrotra iteration fails.
+// Dense kernels index several arrays over runtime dimensions, and `!(a <= b)` is used on
+// purpose so that NaN counts as a failure.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+use super::*;
+use crate::linalg;
+use num_traits::Float;
+
+use super::kernels::*;
+
+/// Safeguard: the plain primal-dual interior-point iteration (Boyd & Vandenberghe,
+/// Algorithm 11.2, residual-norm line search), run when the Mehrotra iteration fails.
+/// Same problem on the QCQP
+/// `min sigma` s.t. `f_i(z) <= 0`, `z = (u, sigma)`, from the strictly feasible `u`.
+/// Returns the final `u` and the iteration count, or the failure status.
+pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    input: &InputBound<T, NU>,
+    dims: Dims,
+    st: &SocpSettings<T>,
+    u0: [T; NU],
+) -> Result<([T; NU], u32), (SocpStatus, u32)> {
+    let (m, l) = (dims.m, dims.l);
+    let zero = T::zero();
+    let one = T::one();
+    let two = one + one;
+    let is_box = matches!(input, InputBound::Box { .. });
+    let (ub, r2) = match input {
+        InputBound::Box { u_max } => (*u_max, zero),
+        InputBound::Ball { radius } => ([zero; NU], *radius * *radius),
+    };
+    let ncon = T::from(l + if dims.capped { l } else { 0 } + if is_box { 2 * m } else { 1 })
+        .unwrap_or(one);
+    let mut u = u0;
+    let mut qmax = zero;
+    for j in 0..l {
+        qmax = qmax.max(qval(ws, j, m, &u));
+    }
+    let tiny = T::min_positive_value().sqrt().max(st.tol_abs);
+    let mut sigma = qmax + st.start_margin * qmax + tiny;
+    // central-path start lambda_i = 1 / (t0 (-f_i)), with t0 = sum_j 1/(-f_soc,j) so that
+    // sum_j lambda_soc,j = 1 (the sigma row of the dual residual vanishes)
+    let (mut lhi, mut llo) = ([zero; NU], [zero; NU]);
+    let mut lb = zero;
+    eval_f(ws, dims, &u, sigma);
+    let mut t0 = zero;
+    for j in 0..l {
+        t0 = t0 + one / -ws.fs[j];
+    }
+    for j in 0..l {
+        ws.lam_s[j] = one / (t0 * -ws.fs[j]);
+        ws.lam_c[j] = if dims.capped {
+            one / (t0 * -ws.fc[j])
+        } else {
+            zero
+        };
+    }
+    if is_box {
+        for c in 0..m {
+            lhi[c] = one / (t0 * (ub[c] - u[c]));
+            llo[c] = one / (t0 * (ub[c] + u[c]));
+        }
+    } else {
+        lb = one / (t0 * (r2 - linalg::dot(&u, &u, m)));
+    }
+    let half = T::from(0.5).unwrap_or(one);
+    let ls_alpha = T::from(0.01).unwrap_or(zero);
+    let mut iters = 0u32;
+    loop {
+        // --- residuals at the current point ---
+        let mut eta = zero;
+        let mut rd = [zero; NU];
+        let mut rds = one;
+        for j in 0..l {
+            eta = eta - ws.lam_s[j] * ws.fs[j];
+            rds = rds - ws.lam_s[j];
+            let lsum = ws.lam_s[j] + ws.lam_c[j];
+            if dims.capped {
+                eta = eta - ws.lam_c[j] * ws.fc[j];
+            }
+            for c in 0..m {
+                rd[c] = rd[c] + lsum * ws.w[j][c];
+            }
+        }
+        let uu = linalg::dot(&u, &u, m);
+        if is_box {
+            for c in 0..m {
+                rd[c] = rd[c] + lhi[c] - llo[c];
+                eta = eta + lhi[c] * (ub[c] - u[c]) + llo[c] * (ub[c] + u[c]);
+            }
+        } else {
+            for c in 0..m {
+                rd[c] = rd[c] + two * lb * u[c];
+            }
+            eta = eta + lb * (r2 - uu);
+        }
+        let rdual2 = linalg::dot(&rd, &rd, m) + rds * rds;
+        let gap_tol = st.tol_abs.max(st.tol_rel * sigma);
+        if eta <= gap_tol && rdual2 <= st.tol_feas * st.tol_feas {
+            return Ok((u, iters));
+        }
+        if iters >= st.max_iter {
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        iters += 1;
+        let t = st.mu * ncon / eta;
+        let it = one / t;
+        // --- Newton system (reduced): H dz = -g ---
+        let mut huu = [[zero; NU]; NU];
+        let mut hus = [zero; NU];
+        let mut hss = zero;
+        let mut g = [zero; NU];
+        let mut gs = one;
+        let mut rcent2 = zero;
+        for j in 0..l {
+            let ns = -ws.fs[j];
+            let ds = ws.lam_s[j] / ns;
+            let rc = ws.lam_s[j] * ns - it;
+            rcent2 = rcent2 + rc * rc;
+            let mut dww = ds;
+            let mut gw = it / ns;
+            let mut lq = ws.lam_s[j];
+            gs = gs - it / ns;
+            hss = hss + ds;
+            if dims.capped {
+                let nc = -ws.fc[j];
+                let dc = ws.lam_c[j] / nc;
+                let rc = ws.lam_c[j] * nc - it;
+                rcent2 = rcent2 + rc * rc;
+                dww = dww + dc;
+                gw = gw + it / nc;
+                lq = lq + ws.lam_c[j];
+            }
+            for c in 0..m {
+                let wc = ws.w[j][c];
+                hus[c] = hus[c] - ds * wc;
+                g[c] = g[c] + gw * wc;
+                for c2 in c..m {
+                    huu[c][c2] = huu[c][c2] + dww * wc * ws.w[j][c2] + two * lq * ws.q[j][c][c2];
+                }
+            }
+        }
+        if is_box {
+            for c in 0..m {
+                let (nh, nl) = (ub[c] - u[c], ub[c] + u[c]);
+                huu[c][c] = huu[c][c] + lhi[c] / nh + llo[c] / nl;
+                g[c] = g[c] + it / nh - it / nl;
+                let (r1, r2c) = (lhi[c] * nh - it, llo[c] * nl - it);
+                rcent2 = rcent2 + r1 * r1 + r2c * r2c;
+            }
+        } else {
+            let nb = r2 - uu;
+            let db = lb / nb;
+            for c in 0..m {
+                g[c] = g[c] + two * u[c] * it / nb;
+                for c2 in c..m {
+                    huu[c][c2] = huu[c][c2] + (two * two) * db * u[c] * u[c2];
+                }
+                huu[c][c] = huu[c][c] + two * lb;
+            }
+            let rc = lb * nb - it;
+            rcent2 = rcent2 + rc * rc;
+        }
+        let ihss = one / hss;
+        let mut sch = [[zero; NU]; NU];
+        let mut du = [zero; NU];
+        for c in 0..m {
+            for c2 in c..m {
+                let v = huu[c][c2] - hus[c] * hus[c2] * ihss;
+                sch[c][c2] = v;
+                sch[c2][c] = v;
+            }
+            du[c] = -g[c] + hus[c] * gs * ihss;
+        }
+        if linalg::spd_solve_in_place(&mut sch, m, &mut du).is_err() {
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        let ds_ = (-gs - linalg::dot(&hus, &du, m)) * ihss;
+        if !ds_.is_finite() {
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        // --- dual direction and the largest step keeping lambda >= 0 ---
+        let mut smax = one;
+        for j in 0..l {
+            let mut lin = zero;
+            let mut quad = zero;
+            for c in 0..m {
+                let mut v = zero;
+                for c2 in 0..m {
+                    v = v + ws.q[j][c][c2] * du[c2];
+                }
+                ws.v[j][c] = v;
+                lin = lin + ws.w[j][c] * du[c];
+                quad = quad + du[c] * v;
+            }
+            ws.lin[j] = lin;
+            ws.quad[j] = quad;
+            let ns = -ws.fs[j];
+            let dl = -ws.lam_s[j] + it / ns + ws.lam_s[j] / ns * (lin - ds_);
+            ws.dlam_s[j] = dl;
+            if dl < zero {
+                smax = smax.min(-ws.lam_s[j] / dl);
+            }
+            if dims.capped {
+                let nc = -ws.fc[j];
+                let dl = -ws.lam_c[j] + it / nc + ws.lam_c[j] / nc * lin;
+                ws.dlam_c[j] = dl;
+                if dl < zero {
+                    smax = smax.min(-ws.lam_c[j] / dl);
+                }
+            }
+        }
+        let (mut dhi, mut dlo) = ([zero; NU], [zero; NU]);
+        let mut dlb = zero;
+        if is_box {
+            for c in 0..m {
+                let (nh, nl) = (ub[c] - u[c], ub[c] + u[c]);
+                dhi[c] = -lhi[c] + it / nh + lhi[c] / nh * du[c];
+                dlo[c] = -llo[c] + it / nl - llo[c] / nl * du[c];
+                if dhi[c] < zero {
+                    smax = smax.min(-lhi[c] / dhi[c]);
+                }
+                if dlo[c] < zero {
+                    smax = smax.min(-llo[c] / dlo[c]);
+                }
+            }
+        } else {
+            let nb = r2 - uu;
+            dlb = -lb + it / nb + lb / nb * two * linalg::dot(&u, &du, m);
+            if dlb < zero {
+                smax = smax.min(-lb / dlb);
+            }
+        }
+        // --- backtracking: strict feasibility, then residual decrease ---
+        let r0 = (rdual2 + rcent2).sqrt();
+        let mut s = T::from(0.99).unwrap_or(one) * smax;
+        let mut accepted = false;
+        for _ in 0..40 {
+            if trial_ok(ws, dims, &ub, r2, is_box, &u, &du, ds_, s, true)
+                && trial_residual(
+                    ws, dims, &ub, r2, is_box, &u, &du, s, it, &lhi, &llo, lb, &dhi, &dlo, dlb,
+                ) <= (one - ls_alpha * s) * r0
+            {
+                accepted = true;
+                break;
+            }
+            s = s * half;
+        }
+        if !accepted {
+            // stalled (round-off): accept the current point if already accurate enough
+            if eta <= st.tol_abs.max(st.stall_tol_rel * sigma)
+                && rdual2 <= st.stall_tol_rel * st.stall_tol_rel
+            {
+                return Ok((u, iters));
+            }
+            return Err((SocpStatus::MaxIter, iters));
+        }
+        for c in 0..m {
+            u[c] = u[c] + s * du[c];
+        }
+        sigma = sigma + s * ds_;
+        for j in 0..l {
+            ws.lam_s[j] = ws.lam_s[j] + s * ws.dlam_s[j];
+            if dims.capped {
+                ws.lam_c[j] = ws.lam_c[j] + s * ws.dlam_c[j];
+            }
+        }
+        if is_box {
+            for c in 0..m {
+                lhi[c] = lhi[c] + s * dhi[c];
+                llo[c] = llo[c] + s * dlo[c];
+            }
+        } else {
+            lb = lb + s * dlb;
+        }
+        eval_f(ws, dims, &u, sigma);
+    }
+}

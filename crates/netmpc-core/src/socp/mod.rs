@@ -1,0 +1,704 @@
+//! The online problem, paper (25)-(27) in the well-posed form of THEORY-NOTES section 4.
+//!
+//! For a target set `T_k` (`k = i(t) - 1`, or `T_sup` in step 1.2.1.1):
+//!
+//! ```text
+//! min s  s.t.  ||L_k'(Phi_j x + G_j u)|| <= s,   ||L_k'(Phi_j x + G_j u)|| <= c_j  (j = 1..l),
+//!              u in U (box or ball)
+//! ```
+//!
+//! with `c_j = 1 - r_{k,j}` ([`Tightening::Design`]), `c_j = 1 - r_{k,j} a/h_d`
+//! ([`Tightening::AgeScaled`], step 1.2.1.1), or no `c_j` rows
+//! ([`Tightening::Unconstrained`]: always feasible, the result is uncertified). The optimal
+//! `s^2` is the paper's `J` of (25).
+//!
+//! # Method
+//!
+//! With `a_j = L_k' Phi_j x`, `M_j = L_k' G_j` (formed per call, `O(l n^2 m)`), each
+//! constraint is the convex quadratic `q_j(u) = ||a_j + M_j u||^2 = alpha_j + 2 beta_j'u +
+//! u'Q_j u`, so the problem is the QCQP `min sigma` s.t. `q_j(u) <= sigma`, `q_j(u) <= c_j^2`,
+//! `u in U` in `m + 1` variables with `sigma = s^2 = J`. After the `O(l n m^2)` reduction,
+//! every Newton step costs `O(l m^2)`, independent of `n`.
+//!
+//! It is solved by a dense primal-dual interior-point method (Boyd & Vandenberghe,
+//! Algorithm 11.2) with Mehrotra's predictor-corrector: each iteration forms the
+//! `(m+1)`-square Newton matrix, reduces it by eliminating `sigma` (Schur complement, SPD
+//! `m x m`, Cholesky, factored once for the predictor and the corrector solve), takes 0.99
+//! of the largest step keeping the multipliers positive, backtracks on the radius rows and
+//! U, and then lifts `sigma` so that every epigraph row `q_j <= sigma` stays strictly
+//! feasible (curvature of `q_j` therefore cannot stall the step). It stops when the
+//! surrogate gap `eta = -f'lambda <= max(tol_abs, tol_rel sigma)` and the dual residual is
+//! below `tol_feas`. If it fails within half the iteration budget, the plain primal-dual
+//! iteration with a residual-norm line search (monotone, slower) runs with the rest.
+//!
+//! # Always admissible
+//!
+//! The warm start is the design's fallback `K_{k+1} x` ([`FallbackLaw::NextGain`]), which is
+//! feasible by construction when `x in T_{k+1}` (Proposition 1). If that start is not
+//! strictly feasible, if the iteration cap is reached, or if the final check of the optimum
+//! in the original form `||L_k'(Phi_j x + G_j u)|| <= c_j` fails (f32 round-off), the
+//! solver returns the fallback projected into U, and the status says which.
+// Dense kernels index several arrays over runtime dimensions, and `!(a <= b)` is used on
+// purpose so that NaN counts as a failure.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+use crate::design::{CoreDesign, Family, InputBound, SetRef};
+use crate::linalg;
+use num_traits::Float;
+
+mod kernels;
+mod mehrotra;
+mod merit;
+use kernels::{evaluate_ws, strictly_capped, strictly_in_u};
+use mehrotra::pd_solve;
+use merit::pd_solve_merit;
+
+/// Solver settings (builder). Defaults, for scalar precision `eps = T::epsilon()`:
+/// * `tol_rel = max(1e-10, 1000 eps)` (f64: 1e-10, f32: 1.2e-4): relative bound on the
+///   surrogate duality gap `eta = -f'lambda` against `J = s^2`;
+/// * `tol_abs = max(1e-14, 1e4 eps^2)` (f64: 1e-14, f32: 1.4e-10): absolute gap bound;
+/// * `tol_feas = max(1e-9, 1000 eps)` (f64: 1e-9, f32: 1.2e-4): dual residual norm;
+/// * `max_iter = 100`: fixed cap on primal-dual iterations over the whole solve (the
+///   Mehrotra iteration gets half, the merit-function safeguard the rest);
+/// * `mu = 10`: centring parameter of the safeguard iteration (`t = mu * #constraints / eta`;
+///   Mehrotra chooses its own);
+/// * `start_margin = 0.1`: relative slack of the initial `sigma` above `max_j q_j`;
+/// * `stall_tol_rel = max(1e-8, 1e4 eps)` (f64: 1e-8, f32: 1.2e-3): if the line search
+///   stalls (round-off, typically f32) at a point whose gap and dual residual are below
+///   this (relative) tolerance, that point is returned as `Solved`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SocpSettings<T> {
+    pub tol_rel: T,
+    pub tol_abs: T,
+    pub tol_feas: T,
+    pub max_iter: u32,
+    pub mu: T,
+    pub start_margin: T,
+    pub stall_tol_rel: T,
+}
+
+impl<T: Float> Default for SocpSettings<T> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<T: Float> SocpSettings<T> {
+    /// The documented defaults.
+    pub fn new() -> Self {
+        let eps = T::epsilon();
+        let c = |v: f64| T::from(v).unwrap_or_else(T::zero);
+        SocpSettings {
+            tol_rel: c(1e-10).max(c(1000.0) * eps),
+            tol_abs: c(1e-14).max(c(1e4) * eps * eps),
+            tol_feas: c(1e-9).max(c(1000.0) * eps),
+            max_iter: 100,
+            mu: c(10.0),
+            start_margin: c(0.1),
+            stall_tol_rel: c(1e-8).max(c(1e4) * eps),
+        }
+    }
+    pub fn tol_rel(mut self, v: T) -> Self {
+        self.tol_rel = v;
+        self
+    }
+    pub fn tol_abs(mut self, v: T) -> Self {
+        self.tol_abs = v;
+        self
+    }
+    pub fn max_iter(mut self, v: u32) -> Self {
+        self.max_iter = v;
+        self
+    }
+    pub fn mu(mut self, v: T) -> Self {
+        self.mu = v;
+        self
+    }
+    pub fn tol_feas(mut self, v: T) -> Self {
+        self.tol_feas = v;
+        self
+    }
+    pub fn start_margin(mut self, v: T) -> Self {
+        self.start_margin = v;
+        self
+    }
+    pub fn stall_tol_rel(mut self, v: T) -> Self {
+        self.stall_tol_rel = v;
+        self
+    }
+}
+
+/// Which target radii `c_j` to impose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Tightening<T> {
+    /// `c_j = 1 - r_{k,j}` (paper (27), THEORY-NOTES section 3-4).
+    Design,
+    /// Age-aware, step 1.2.1.1: `c_j = 1 - r_{k,j} * scale` with `scale = a / h_d`.
+    AgeScaled(T),
+    /// No `c_j` rows (state outside every set): always feasible, uncertified.
+    Unconstrained,
+}
+
+/// The input returned when the optimum is not available (and used as warm start).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FallbackLaw<T, const NU: usize> {
+    /// `K_{k+1} x` of the target's family (`K_k x` if `k` is the last set).
+    NextGain,
+    /// `K_i x` of the given set.
+    Gain(SetRef),
+    /// A given input (e.g. zero).
+    Input([T; NU]),
+}
+
+/// One instance of the online problem.
+#[derive(Clone, Copy, Debug)]
+pub struct OnlineProblem<'a, T, const NU: usize> {
+    /// Family of the target set.
+    pub family: Family,
+    /// Target index `k` (`i(t) - 1`).
+    pub target: usize,
+    /// The (measured) state, at least `n` entries.
+    pub x: &'a [T],
+    pub tightening: Tightening<T>,
+    pub fallback: FallbackLaw<T, NU>,
+}
+
+impl<'a, T: Float, const NU: usize> OnlineProblem<'a, T, NU> {
+    /// Target `T_k^family`, design radii, fallback `K_{k+1} x`.
+    pub fn new(family: Family, target: usize, x: &'a [T]) -> Self {
+        OnlineProblem {
+            family,
+            target,
+            x,
+            tightening: Tightening::Design,
+            fallback: FallbackLaw::NextGain,
+        }
+    }
+    pub fn with_tightening(mut self, t: Tightening<T>) -> Self {
+        self.tightening = t;
+        self
+    }
+    pub fn with_fallback(mut self, f: FallbackLaw<T, NU>) -> Self {
+        self.fallback = f;
+        self
+    }
+}
+
+/// How a solve ended. Every status comes with an admissible `u`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SocpStatus {
+    /// Optimal to tolerance; constraints re-checked in the original form.
+    Solved,
+    /// Iteration cap reached; `u` is the fallback.
+    MaxIter,
+    /// Converged, but the optimum failed the final constraint check (round-off); `u` is
+    /// the fallback.
+    Fallback,
+    /// No strictly feasible start (the fallback violates a `c_j` row, or `c_j <= 0`); `u`
+    /// is the fallback (projected into U).
+    NotStrictlyFeasible,
+    /// Target index out of range, `x` too short or not finite, bad scale: `u` is the
+    /// fallback if it can be formed, else zero.
+    InvalidInput,
+}
+
+impl SocpStatus {
+    /// `u` is the minimiser of (26)-(27).
+    pub fn is_optimal(self) -> bool {
+        self == SocpStatus::Solved
+    }
+    /// `u` is the fallback law, not the minimiser.
+    pub fn used_fallback(self) -> bool {
+        self != SocpStatus::Solved
+    }
+}
+
+/// Result of one solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SocpSolution<T, const NU: usize> {
+    /// The command (first `m` entries), always in U.
+    pub u: [T; NU],
+    /// `max_j ||L_k'(Phi_j x + G_j u)||` at the returned `u`; `s^2` is `J` of (25).
+    pub s: T,
+    /// `min_j (c_j - ||L_k'(Phi_j x + G_j u)||)` at the returned `u` (>= 0: (27) holds);
+    /// `+inf` for [`Tightening::Unconstrained`].
+    pub min_slack: T,
+    pub status: SocpStatus,
+    /// Newton steps taken.
+    pub iterations: u32,
+}
+
+impl<T: Float, const NU: usize> SocpSolution<T, NU> {
+    /// `J = s^2` (paper (25)).
+    pub fn objective(&self) -> T {
+        self.s * self.s
+    }
+}
+
+/// Preallocated per-solve data (no allocation per solve): for each vertex `a_j`, `M_j`,
+/// the quadratic `q_j` and the bound `c_j^2`.
+#[derive(Clone, Debug)]
+pub struct SocpWorkspace<T, const NX: usize, const NU: usize, const NV: usize> {
+    a: [[T; NX]; NV],
+    mm: [[[T; NU]; NX]; NV],
+    alpha: [T; NV],
+    beta: [[T; NU]; NV],
+    q: [[[T; NU]; NU]; NV],
+    c2: [T; NV],
+    // per Newton step
+    w: [[T; NU]; NV],
+    // primal-dual state
+    fs: [T; NV],
+    fc: [T; NV],
+    lam_s: [T; NV],
+    lam_c: [T; NV],
+    dlam_s: [T; NV],
+    dlam_c: [T; NV],
+    lin: [T; NV],
+    quad: [T; NV],
+    rho_s: [T; NV],
+    rho_c: [T; NV],
+    ifs: [T; NV],
+    ifc: [T; NV],
+    v: [[T; NU]; NV],
+    dsig: T,
+}
+
+impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Default
+    for SocpWorkspace<T, NX, NU, NV>
+{
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<T: Float, const NX: usize, const NU: usize, const NV: usize> SocpWorkspace<T, NX, NU, NV> {
+    pub fn new() -> Self {
+        let z = T::zero();
+        SocpWorkspace {
+            a: [[z; NX]; NV],
+            mm: [[[z; NU]; NX]; NV],
+            alpha: [z; NV],
+            beta: [[z; NU]; NV],
+            q: [[[z; NU]; NU]; NV],
+            c2: [z; NV],
+            w: [[z; NU]; NV],
+            fs: [z; NV],
+            fc: [z; NV],
+            lam_s: [z; NV],
+            lam_c: [z; NV],
+            dlam_s: [z; NV],
+            dlam_c: [z; NV],
+            lin: [z; NV],
+            quad: [z; NV],
+            rho_s: [z; NV],
+            rho_c: [z; NV],
+            ifs: [z; NV],
+            ifc: [z; NV],
+            v: [[z; NU]; NV],
+            dsig: z,
+        }
+    }
+}
+
+/// Settings + workspace: the dedicated dense solver of the online problem.
+#[derive(Clone, Debug)]
+pub struct OnlineSolver<T, const NX: usize, const NU: usize, const NV: usize> {
+    pub settings: SocpSettings<T>,
+    ws: SocpWorkspace<T, NX, NU, NV>,
+}
+
+impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Default
+    for OnlineSolver<T, NX, NU, NV>
+{
+    fn default() -> Self {
+        Self::new(SocpSettings::new())
+    }
+}
+
+/// Problem dimensions of one solve.
+#[derive(Clone, Copy)]
+struct Dims {
+    m: usize,
+    l: usize,
+    capped: bool,
+}
+
+impl<T: Float, const NX: usize, const NU: usize, const NV: usize> OnlineSolver<T, NX, NU, NV> {
+    pub fn new(settings: SocpSettings<T>) -> Self {
+        OnlineSolver {
+            settings,
+            ws: SocpWorkspace::new(),
+        }
+    }
+
+    /// Solve one instance of (25)-(27) for `design`. Never panics on bad input; the
+    /// returned `u` is always in U (see the module docs).
+    pub fn solve<const NS: usize>(
+        &mut self,
+        d: &CoreDesign<T, NX, NU, NV, NS>,
+        p: &OnlineProblem<'_, T, NU>,
+    ) -> SocpSolution<T, NU> {
+        let (n, m, l) = (d.n(), d.m(), d.l());
+        let fam = d.family(p.family);
+        let x_ok = p.x.len() >= n && p.x[..n].iter().all(|v| v.is_finite());
+        // Fallback input (projected into U).
+        let mut u_fb = [T::zero(); NU];
+        if x_ok {
+            u_fb = match p.fallback {
+                FallbackLaw::NextGain => {
+                    let i = if p.target + 1 < fam.len() {
+                        p.target + 1
+                    } else {
+                        p.target
+                    };
+                    d.gain_input(p.family, i, p.x)
+                }
+                FallbackLaw::Gain(r) => d.gain_input(r.family, r.index, p.x),
+                FallbackLaw::Input(u) => u,
+            };
+        }
+        d.project_input(&mut u_fb);
+        let scale = match p.tightening {
+            Tightening::Design => Some(T::one()),
+            Tightening::AgeScaled(s) => Some(s),
+            Tightening::Unconstrained => None,
+        };
+        let bad_scale = matches!(scale, Some(s) if !(s >= T::zero()) || !s.is_finite());
+        if !x_ok || p.target >= fam.len() || bad_scale {
+            return SocpSolution {
+                u: u_fb,
+                s: T::nan(),
+                min_slack: T::nan(),
+                status: SocpStatus::InvalidInput,
+                iterations: 0,
+            };
+        }
+        let k = p.target;
+        let dims = Dims {
+            m,
+            l,
+            capped: scale.is_some(),
+        };
+        // --- per-call reduction: a_j = L_k' Phi_j x, M_j = L_k' G_j, q_j(u) ---
+        let lt = fam.lt(k);
+        let radii = fam.radii(k);
+        let ws = &mut self.ws;
+        let mut any_bad_cap = false;
+        for j in 0..l {
+            let mut v = [T::zero(); NX];
+            linalg::mat_vec(d.phi(j), n, n, p.x, &mut v);
+            linalg::upper_mat_vec(lt, n, &v, &mut ws.a[j]);
+            let g = d.g(j);
+            for r in 0..n {
+                for c in 0..m {
+                    let mut s = T::zero();
+                    for t in r..n {
+                        s = s + lt[r][t] * g[t][c];
+                    }
+                    ws.mm[j][r][c] = s;
+                }
+            }
+            ws.alpha[j] = linalg::dot(&ws.a[j], &ws.a[j], n);
+            for c in 0..m {
+                let mut b = T::zero();
+                for r in 0..n {
+                    b = b + ws.mm[j][r][c] * ws.a[j][r];
+                }
+                ws.beta[j][c] = b;
+                for c2 in c..m {
+                    let mut s = T::zero();
+                    for r in 0..n {
+                        s = s + ws.mm[j][r][c] * ws.mm[j][r][c2];
+                    }
+                    ws.q[j][c][c2] = s;
+                    ws.q[j][c2][c] = s;
+                }
+            }
+            if let Some(sc) = scale {
+                let cj = T::one() - radii[j] * sc;
+                if !(cj > T::zero()) {
+                    any_bad_cap = true;
+                }
+                ws.c2[j] = cj * cj;
+            }
+        }
+        let fallback = |ws: &SocpWorkspace<T, NX, NU, NV>, status, iterations| {
+            let (s, slack) = evaluate_ws(ws, n, dims, &u_fb);
+            SocpSolution {
+                u: u_fb,
+                s,
+                min_slack: slack,
+                status,
+                iterations,
+            }
+        };
+        if any_bad_cap {
+            return fallback(ws, SocpStatus::NotStrictlyFeasible, 0);
+        }
+        // --- strictly feasible start: the fallback, slightly shrunk towards 0 if needed ---
+        let mut u = [T::zero(); NU];
+        let mut found = false;
+        let shrink = [
+            T::one(),
+            T::from(0.999).unwrap(),
+            T::from(0.9).unwrap(),
+            T::zero(),
+        ];
+        for th in shrink {
+            for c in 0..m {
+                u[c] = u_fb[c] * th;
+            }
+            if strictly_in_u(d.input(), m, &u) && strictly_capped(ws, dims, &u) {
+                found = true;
+                break;
+            }
+        }
+        if !found {
+            return fallback(ws, SocpStatus::NotStrictlyFeasible, 0);
+        }
+        let st = self.settings;
+        // Mehrotra predictor-corrector with half the iteration budget; if it fails (rare),
+        // the monotone merit-function variant with the rest of the budget.
+        let st1 = SocpSettings {
+            max_iter: st.max_iter / 2,
+            ..st
+        };
+        let u = match pd_solve(ws, d.input(), dims, &st1, u) {
+            Ok((u, iters)) => (u, iters),
+            Err((_, it1)) => {
+                let st2 = SocpSettings {
+                    max_iter: st.max_iter.saturating_sub(it1),
+                    ..st
+                };
+                match pd_solve_merit(ws, d.input(), dims, &st2, u) {
+                    Ok((u, it2)) => (u, it1 + it2),
+                    Err((status, it2)) => return fallback(ws, status, it1 + it2),
+                }
+            }
+        };
+        let (mut u, iters) = u;
+        // --- final check in the original form, project into U ---
+        d.project_input(&mut u);
+        let (s, slack) = evaluate_ws(ws, n, dims, &u);
+        if (dims.capped && !(slack >= T::zero())) || !s.is_finite() {
+            return fallback(ws, SocpStatus::Fallback, iters);
+        }
+        SocpSolution {
+            u,
+            s,
+            min_slack: slack,
+            status: SocpStatus::Solved,
+            iterations: iters,
+        }
+    }
+}
+
+/// `(s, min_slack)` of a given `u` for target `T_k^family` with tightening `tightening`,
+/// evaluated directly as `||L_k'(Phi_j x + G_j u)||` (for tests and bookkeeping). `None`
+/// for out-of-range `k` or short `x`.
+pub fn evaluate<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
+    d: &CoreDesign<T, NX, NU, NV, NS>,
+    family: Family,
+    k: usize,
+    tightening: Tightening<T>,
+    x: &[T],
+    u: &[T],
+) -> Option<(T, T)> {
+    let (n, m, l) = (d.n(), d.m(), d.l());
+    let fam = d.family(family);
+    if k >= fam.len() || x.len() < n || u.len() < m {
+        return None;
+    }
+    let mut smax = T::zero();
+    let mut slack = T::infinity();
+    for j in 0..l {
+        let mut v = [T::zero(); NX];
+        let mut gu = [T::zero(); NX];
+        linalg::mat_vec(d.phi(j), n, n, x, &mut v);
+        linalg::mat_vec(d.g(j), n, m, u, &mut gu);
+        for r in 0..n {
+            v[r] = v[r] + gu[r];
+        }
+        let mut y = [T::zero(); NX];
+        linalg::upper_mat_vec(fam.lt(k), n, &v, &mut y);
+        let nrm = linalg::dot(&y, &y, n).sqrt();
+        smax = smax.max(nrm);
+        let c = match tightening {
+            Tightening::Design => Some(T::one() - fam.radii(k)[j]),
+            Tightening::AgeScaled(sc) => Some(T::one() - fam.radii(k)[j] * sc),
+            Tightening::Unconstrained => None,
+        };
+        if let Some(c) = c {
+            slack = slack.min(c - nrm);
+        }
+    }
+    Some((smax, slack))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::design::{CoreDesign, InputBound};
+
+    type D<T> = CoreDesign<T, 4, 2, 4, 4>;
+
+    fn c<T: Float>(v: f64) -> T {
+        T::from(v).unwrap()
+    }
+
+    /// n = m = 1: vertices `y_j = phi_j x + g_j u`, `P_k = p`, radii zero.
+    fn scalar_design<T: Float>(vs: &[(f64, f64)], p: f64, ub: f64) -> D<T> {
+        let mut u_max = [T::zero(); 2];
+        u_max[0] = c(ub);
+        let mut d = D::<T>::new(1, 1, vs.len(), InputBound::Box { u_max }).unwrap();
+        for (j, (phi, g)) in vs.iter().enumerate() {
+            d.set_vertex(j, &[c(*phi)], &[c(*g)]).unwrap();
+        }
+        let r = [T::zero(); 4];
+        d.push_set(Family::Dd, &[c(p)], &[T::zero()], &r[..vs.len()])
+            .unwrap();
+        d.push_set(Family::Dd, &[c(p * 0.5)], &[T::zero()], &r[..vs.len()])
+            .unwrap();
+        d
+    }
+
+    fn check_scalar_cases<T: Float + core::fmt::Debug>(tol: f64) {
+        // s* = 0 is degenerate (the cone apex): linear convergence, more iterations
+        let mut solver = OnlineSolver::<T, 4, 2, 4>::new(SocpSettings::new().max_iter(200));
+        // one vertex, G invertible, unconstrained minimiser in U: s = 0
+        let d = scalar_design::<T>(&[(0.9, 0.5)], 1.0, 10.0);
+        let x = [c::<T>(0.8)];
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
+        assert_eq!(sol.status, SocpStatus::Solved, "{sol:?}");
+        assert!(sol.s.to_f64().unwrap() < tol, "{:?}", sol);
+        assert!((sol.u[0].to_f64().unwrap() + 0.9 * 0.8 / 0.5).abs() < tol.sqrt());
+        // box active: s = |phi x| - g ub
+        let d = scalar_design::<T>(&[(0.9, 0.5)], 1.0, 0.4);
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
+        assert_eq!(sol.status, SocpStatus::Solved);
+        let s_star = 0.9 * 0.8 - 0.5 * 0.4;
+        assert!((sol.s.to_f64().unwrap() - s_star).abs() < tol, "{:?}", sol);
+        // two vertices: min max(|x+u|, |2x+u|) = x/2 at u = -1.5x (P = 4 scales by 2)
+        let d = scalar_design::<T>(&[(1.0, 1.0), (2.0, 1.0)], 4.0, 10.0);
+        let x = [c::<T>(0.2)];
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
+        assert_eq!(sol.status, SocpStatus::Solved);
+        assert!(
+            (sol.s.to_f64().unwrap() - 2.0 * 0.1).abs() < tol,
+            "{:?}",
+            sol
+        );
+        assert!((sol.u[0].to_f64().unwrap() + 0.3).abs() < tol.sqrt());
+        assert!(sol.min_slack.to_f64().unwrap() >= 0.0);
+    }
+
+    #[test]
+    fn closed_form_scalar_cases_f64() {
+        check_scalar_cases::<f64>(1e-7);
+    }
+
+    #[test]
+    fn closed_form_scalar_cases_f32() {
+        check_scalar_cases::<f32>(2e-3);
+    }
+
+    /// n = m = 2, G = I, P = I, ball of radius r: `min ||Phi x + u||` over `||u|| <= r` is
+    /// `max(0, ||Phi x|| - r)`.
+    fn check_ball<T: Float + core::fmt::Debug>(tol: f64) {
+        let mut d = D::<T>::new(2, 2, 1, InputBound::Ball { radius: c(0.5) }).unwrap();
+        d.set_vertex(
+            0,
+            &[c(1.0), c(0.2), c(0.0), c(0.9)],
+            &[c(1.0), c(0.0), c(0.0), c(1.0)],
+        )
+        .unwrap();
+        let eye = [c(1.0), c(0.0), c(0.0), c(1.0)];
+        d.push_set(Family::Iod, &eye, &[T::zero(); 4], &[T::zero()])
+            .unwrap();
+        let x = [c::<T>(0.6), c::<T>(-0.5)];
+        let px = [0.6 + 0.2 * -0.5, 0.9 * -0.5];
+        let s_star = (px[0] * px[0] + px[1] * px[1]).sqrt() - 0.5;
+        let mut solver = OnlineSolver::<T, 4, 2, 4>::default();
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Iod, 0, &x));
+        assert_eq!(sol.status, SocpStatus::Solved);
+        assert!(
+            (sol.s.to_f64().unwrap() - s_star).abs() < tol,
+            "{:?} vs {s_star}",
+            sol
+        );
+        assert!(d.input_ratio(&sol.u).to_f64().unwrap() <= 1.0);
+    }
+
+    #[test]
+    fn ball_input_closed_form_f64() {
+        check_ball::<f64>(1e-8);
+    }
+
+    #[test]
+    fn ball_input_closed_form_f32() {
+        check_ball::<f32>(1e-4);
+    }
+
+    #[test]
+    fn infeasible_caps_fall_back_to_gain() {
+        // target radius 1 - 0.9 = 0.1 is unreachable from x: fallback K_1 x, projected
+        let mut u_max = [0.0f64; 2];
+        u_max[0] = 0.1;
+        let mut d = D::<f64>::new(1, 1, 1, InputBound::Box { u_max }).unwrap();
+        d.set_vertex(0, &[1.0], &[1.0]).unwrap();
+        d.push_set(Family::Dd, &[1.0], &[0.0], &[0.9]).unwrap();
+        d.push_set(Family::Dd, &[0.25], &[-5.0], &[0.0]).unwrap();
+        let x = [1.5];
+        let mut solver = OnlineSolver::<f64, 4, 2, 4>::default();
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
+        assert_eq!(sol.status, SocpStatus::NotStrictlyFeasible);
+        assert_eq!(sol.u[0], -0.1); // K_1 x = -7.5 clipped into U
+        assert!(sol.min_slack < 0.0);
+        // the unconstrained variant is always solvable: s = 1.5 - 0.1
+        let p = OnlineProblem::new(Family::Dd, 0, &x).with_tightening(Tightening::Unconstrained);
+        let sol = solver.solve(&d, &p);
+        assert_eq!(sol.status, SocpStatus::Solved);
+        assert!((sol.s - 1.4).abs() < 1e-8);
+        // age-aware radii: at x = 0.25 the design radius (c = 0.1) is unreachable
+        // (s >= 0.15), scale 0 removes the tightening (c = 1)
+        let x = [0.25];
+        let p = OnlineProblem::new(Family::Dd, 0, &x);
+        assert_eq!(solver.solve(&d, &p).status, SocpStatus::NotStrictlyFeasible);
+        let p = p.with_tightening(Tightening::AgeScaled(0.0));
+        let sol = solver.solve(&d, &p);
+        assert_eq!(sol.status, SocpStatus::Solved);
+        assert!((sol.s - 0.15).abs() < 1e-8, "{sol:?}");
+        // the same state with full radius: c = 0.1, reachable (s = 0.05 <= 0.1)
+        let p = OnlineProblem::new(Family::Dd, 0, &[0.15]);
+        let sol = solver.solve(&d, &p);
+        assert_eq!(sol.status, SocpStatus::Solved, "{sol:?}");
+        assert!((sol.s - 0.05).abs() < 1e-8, "{sol:?}");
+    }
+
+    #[test]
+    fn max_iter_cap_returns_fallback() {
+        let d = scalar_design::<f64>(&[(1.0, 1.0), (2.0, 1.0)], 4.0, 10.0);
+        let x = [0.2];
+        let mut solver = OnlineSolver::<f64, 4, 2, 4>::new(SocpSettings::new().max_iter(2));
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
+        assert_eq!(sol.status, SocpStatus::MaxIter);
+        assert_eq!(sol.u[0], 0.0); // K_1 = 0
+        assert!(sol.iterations <= 2);
+    }
+
+    #[test]
+    fn bad_input_is_reported_not_panicking() {
+        let d = scalar_design::<f64>(&[(1.0, 1.0)], 1.0, 1.0);
+        let mut solver = OnlineSolver::<f64, 4, 2, 4>::default();
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 7, &[0.1]));
+        assert_eq!(sol.status, SocpStatus::InvalidInput);
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &[f64::NAN]));
+        assert_eq!(sol.status, SocpStatus::InvalidInput);
+        assert_eq!(sol.u[0], 0.0);
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Iod, 0, &[0.1]));
+        assert_eq!(sol.status, SocpStatus::InvalidInput);
+        let p = OnlineProblem::new(Family::Dd, 0, &[0.1])
+            .with_tightening(Tightening::AgeScaled(f64::NAN));
+        assert_eq!(solver.solve(&d, &p).status, SocpStatus::InvalidInput);
+    }
+}
