@@ -214,3 +214,111 @@ pub(super) fn evaluate_ws<T: Float, const NX: usize, const NU: usize, const NV: 
     }
     (smax, slack)
 }
+
+/// The input rows of the QCQP: the box bounds `ub` (`is_box`) or the squared ball radius `r2`.
+pub(super) struct InputRows<T, const NU: usize> {
+    pub is_box: bool,
+    pub ub: [T; NU],
+    pub r2: T,
+}
+
+/// Central-path start shared by both iterations, from the strictly feasible `u`:
+/// `sigma = (1 + start_margin) max_j q_j(u) + tiny`, and `lambda_i = 1 / (t0 (-f_i))` with
+/// `t0 = sum_j 1/(-f_soc,j)`, so that `sum_j lambda_soc,j = 1` (the sigma row of the dual
+/// residual vanishes). Fills `ws.lam_s`, `ws.lam_c` and the constraint values `ws.f*`;
+/// returns `(sigma, lambda_hi, lambda_lo, lambda_ball)` of the input rows.
+pub(super) fn central_start<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims,
+    st: &SocpSettings<T>,
+    rows: &InputRows<T, NU>,
+    u: &[T; NU],
+) -> (T, [T; NU], [T; NU], T) {
+    let (m, l) = (dims.m, dims.l);
+    let (zero, one) = (T::zero(), T::one());
+    let (is_box, ub, r2) = (rows.is_box, rows.ub, rows.r2);
+    let mut qmax = zero;
+    for j in 0..l {
+        qmax = qmax.max(qval(ws, j, m, u));
+    }
+    let tiny = T::min_positive_value().sqrt().max(st.tol_abs);
+    let sigma = qmax + st.start_margin * qmax + tiny;
+    let (mut lhi, mut llo) = ([zero; NU], [zero; NU]);
+    let mut lb = zero;
+    eval_f(ws, dims, u, sigma);
+    let mut t0 = zero;
+    for j in 0..l {
+        t0 = t0 + one / -ws.fs[j];
+    }
+    for j in 0..l {
+        ws.lam_s[j] = one / (t0 * -ws.fs[j]);
+        ws.lam_c[j] = if dims.capped {
+            one / (t0 * -ws.fc[j])
+        } else {
+            zero
+        };
+    }
+    if is_box {
+        for c in 0..m {
+            lhi[c] = one / (t0 * (ub[c] - u[c]));
+            llo[c] = one / (t0 * (ub[c] + u[c]));
+        }
+    } else {
+        lb = one / (t0 * (r2 - linalg::dot(u, u, m)));
+    }
+    (sigma, lhi, llo, lb)
+}
+
+/// Residuals at the current primal-dual point, shared by both iterations.
+pub(super) struct Residuals<T> {
+    /// Surrogate duality gap `eta = -f'lambda`.
+    pub eta: T,
+    /// `u'u`.
+    pub uu: T,
+    /// Squared norm of the dual residual (`u` rows and `sigma` row).
+    pub rdual2: T,
+}
+
+/// Surrogate gap and dual residual at `(u, lambda)` (current `f` and `w` in the workspace).
+pub(super) fn residuals<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims,
+    rows: &InputRows<T, NU>,
+    u: &[T; NU],
+    lhi: &[T; NU],
+    llo: &[T; NU],
+    lb: T,
+) -> Residuals<T> {
+    let (m, l) = (dims.m, dims.l);
+    let (zero, one) = (T::zero(), T::one());
+    let two = one + one;
+    let (ub, r2) = (rows.ub, rows.r2);
+    let mut eta = zero;
+    let mut rd = [zero; NU];
+    let mut rds = one;
+    for j in 0..l {
+        eta = eta - ws.lam_s[j] * ws.fs[j];
+        rds = rds - ws.lam_s[j];
+        let lsum = ws.lam_s[j] + ws.lam_c[j];
+        if dims.capped {
+            eta = eta - ws.lam_c[j] * ws.fc[j];
+        }
+        for c in 0..m {
+            rd[c] = rd[c] + lsum * ws.w[j][c];
+        }
+    }
+    let uu = linalg::dot(u, u, m);
+    if rows.is_box {
+        for c in 0..m {
+            rd[c] = rd[c] + lhi[c] - llo[c];
+            eta = eta + lhi[c] * (ub[c] - u[c]) + llo[c] * (ub[c] + u[c]);
+        }
+    } else {
+        for c in 0..m {
+            rd[c] = rd[c] + two * lb * u[c];
+        }
+        eta = eta + lb * (r2 - uu);
+    }
+    let rdual2 = linalg::dot(&rd, &rd, m) + rds * rds;
+    Residuals { eta, uu, rdual2 }
+}

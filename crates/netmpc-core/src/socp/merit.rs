@@ -33,69 +33,14 @@ pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const N
     let ncon = T::from(l + if dims.capped { l } else { 0 } + if is_box { 2 * m } else { 1 })
         .unwrap_or(one);
     let mut u = u0;
-    let mut qmax = zero;
-    for j in 0..l {
-        qmax = qmax.max(qval(ws, j, m, &u));
-    }
-    let tiny = T::min_positive_value().sqrt().max(st.tol_abs);
-    let mut sigma = qmax + st.start_margin * qmax + tiny;
-    // central-path start lambda_i = 1 / (t0 (-f_i)), with t0 = sum_j 1/(-f_soc,j) so that
-    // sum_j lambda_soc,j = 1 (the sigma row of the dual residual vanishes)
-    let (mut lhi, mut llo) = ([zero; NU], [zero; NU]);
-    let mut lb = zero;
-    eval_f(ws, dims, &u, sigma);
-    let mut t0 = zero;
-    for j in 0..l {
-        t0 = t0 + one / -ws.fs[j];
-    }
-    for j in 0..l {
-        ws.lam_s[j] = one / (t0 * -ws.fs[j]);
-        ws.lam_c[j] = if dims.capped {
-            one / (t0 * -ws.fc[j])
-        } else {
-            zero
-        };
-    }
-    if is_box {
-        for c in 0..m {
-            lhi[c] = one / (t0 * (ub[c] - u[c]));
-            llo[c] = one / (t0 * (ub[c] + u[c]));
-        }
-    } else {
-        lb = one / (t0 * (r2 - linalg::dot(&u, &u, m)));
-    }
+    let rows = InputRows { is_box, ub, r2 };
+    let (mut sigma, mut lhi, mut llo, mut lb) = central_start(ws, dims, st, &rows, &u);
     let half = T::from(0.5).unwrap_or(one);
     let ls_alpha = T::from(0.01).unwrap_or(zero);
     let mut iters = 0u32;
     loop {
         // --- residuals at the current point ---
-        let mut eta = zero;
-        let mut rd = [zero; NU];
-        let mut rds = one;
-        for j in 0..l {
-            eta = eta - ws.lam_s[j] * ws.fs[j];
-            rds = rds - ws.lam_s[j];
-            let lsum = ws.lam_s[j] + ws.lam_c[j];
-            if dims.capped {
-                eta = eta - ws.lam_c[j] * ws.fc[j];
-            }
-            for c in 0..m {
-                rd[c] = rd[c] + lsum * ws.w[j][c];
-            }
-        }
-        let uu = linalg::dot(&u, &u, m);
-        if is_box {
-            for c in 0..m {
-                rd[c] = rd[c] + lhi[c] - llo[c];
-                eta = eta + lhi[c] * (ub[c] - u[c]) + llo[c] * (ub[c] + u[c]);
-            }
-        } else {
-            for c in 0..m {
-                rd[c] = rd[c] + two * lb * u[c];
-            }
-            eta = eta + lb * (r2 - uu);
-        }
-        let rdual2 = linalg::dot(&rd, &rd, m) + rds * rds;
+        let Residuals { eta, uu, rdual2 } = residuals(ws, dims, &rows, &u, &lhi, &llo, lb);
         let gap_tol = st.tol_abs.max(st.tol_rel * sigma);
         if eta <= gap_tol && rdual2 <= st.tol_feas * st.tol_feas {
             return Ok((u, iters));
