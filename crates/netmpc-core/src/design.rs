@@ -192,6 +192,15 @@ pub struct FamilySets<T, const NX: usize, const NU: usize, const NV: usize, cons
     pub delay_bound: u32,
     /// The delay `h_d` actually charged by the construction (THEORY-NOTES section 3).
     pub certified_delay_margin: u32,
+    /// `rho_{i,j}`: prediction-error tightening per unit of prediction age when `T_i` is
+    /// the target (`docs/theory.md`, "Delay compensation"): `||L_i' Phi_j D_p^{1/2}|| +
+    /// ||L_i' D_p^{1/2}||`. All zero when the design carries no prediction bound.
+    pred_radii: [[T; NV]; NS],
+    /// Whether [`FamilySets::pred_radii`] holds a prediction bound of the design.
+    pub has_prediction_bound: bool,
+    /// The largest prediction age `a` for which every stored one-step certificate of the
+    /// family still holds with the tightening `a rho_{i,j}` (0: only exact states).
+    pub certified_predictive_margin: u32,
 }
 
 impl<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usize>
@@ -206,6 +215,9 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usiz
             radii: [[T::zero(); NV]; NS],
             delay_bound: 0,
             certified_delay_margin: 0,
+            pred_radii: [[T::zero(); NV]; NS],
+            has_prediction_bound: false,
+            certified_predictive_margin: 0,
         }
     }
     /// Number of stored sets, `N+1`.
@@ -230,6 +242,10 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usiz
     /// `r_{i,j}` for every vertex (first `l` entries used).
     pub fn radii(&self, i: usize) -> &[T; NV] {
         &self.radii[i]
+    }
+    /// `rho_{i,j}` for every vertex (first `l` entries used; zero without a bound).
+    pub fn pred_radii(&self, i: usize) -> &[T; NV] {
+        &self.pred_radii[i]
     }
 }
 
@@ -395,6 +411,30 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usiz
         }
         fam.len = i + 1;
         Ok(i)
+    }
+
+    /// Store the prediction-error radii `rho_{i,j}` (`l` finite entries, `>= 0`) of the
+    /// already pushed set `T_i` of `family`, and mark the family as carrying a prediction
+    /// bound (`docs/theory.md`, "Delay compensation").
+    pub fn set_pred_radii(
+        &mut self,
+        family: Family,
+        i: usize,
+        rho: &[T],
+    ) -> Result<(), DesignError> {
+        let l = self.l;
+        check_len("prediction radii", rho, l)?;
+        check_finite("prediction radii", rho)?;
+        let fam = self.family_mut(family);
+        if i >= fam.len {
+            return Err(DesignError::BadRadius { family, index: i });
+        }
+        if rho.iter().any(|r| *r < T::zero()) {
+            return Err(DesignError::BadRadius { family, index: i });
+        }
+        fam.pred_radii[i][..l].copy_from_slice(rho);
+        fam.has_prediction_bound = true;
+        Ok(())
     }
 
     /// Number of states `n`.
