@@ -271,10 +271,19 @@ pub enum PacketError {
 }
 
 /// A state measurement `(x_p, t_x)` (SENSOR SIDE 1.1), capacity `NX`, `n` values used.
+///
+/// `applied` is the *applied-input report* of delay compensation (`docs/theory.md`,
+/// "Delay compensation"): the issue time (header sequence) of the command the actuator
+/// applied in the sample before `t_x`, i.e. the last input that acted on `x(t_x)`.
+/// On the wire it travels in the header's sequence field (32 bits, sensor to
+/// controller); `None` when the actuator applied no command yet or the sensor does not
+/// report it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Measurement<T, const NX: usize> {
     /// Sample index at which the state was measured (`t_x`).
     pub stamp: u32,
+    /// Issue time of the command applied just before `t_x` (see above).
+    pub applied: Option<u32>,
     x: [T; NX],
     n: usize,
 }
@@ -285,9 +294,15 @@ impl<T: Float, const NX: usize> Measurement<T, NX> {
         let buf = fill::<T, NX>(x)?;
         Ok(Measurement {
             stamp,
+            applied: None,
             x: buf,
             n: x.len(),
         })
+    }
+    /// The same measurement with the applied-input report `applied`.
+    pub fn with_applied(mut self, applied: Option<u32>) -> Self {
+        self.applied = applied;
+        self
     }
     /// The state (length `n`).
     pub fn x(&self) -> &[T] {
@@ -480,7 +495,12 @@ pub fn encode_measurement<T: Float, const NX: usize, A: Authenticator + ?Sized>(
     auth: &A,
     out: &mut [u8],
 ) -> Result<usize, EncodeError> {
-    encode_values(Kind::Measurement, meas.stamp, meas.x(), opts, auth, out)
+    // The applied-input report travels in the header sequence field.
+    let opts = match meas.applied {
+        Some(a) => opts.seq(Some(a)),
+        None => *opts,
+    };
+    encode_values(Kind::Measurement, meas.stamp, meas.x(), &opts, auth, out)
 }
 
 /// Encode a command into `out`; returns the packet length.
@@ -527,10 +547,18 @@ fn encode_values<T: Float, A: Authenticator + ?Sized>(
     let mut at = header.write(out)?;
     out[at..at + STAMP_LEN].copy_from_slice(&stamp.to_le_bytes());
     at += STAMP_LEN;
+    // Commands are rounded toward zero, so that a command inside U (a box or a ball
+    // centred at the origin) stays inside U after the narrowing to f32.
+    let inward = kind == Kind::Command;
     for v in values {
         match opts.width {
             ScalarWidth::F32 => {
-                let w = v.to_f32().filter(|w| w.is_finite());
+                let w = if inward {
+                    v.to_f64().map(f32_toward_zero)
+                } else {
+                    v.to_f32()
+                };
+                let w = w.filter(|w| w.is_finite());
                 let w = w.ok_or(EncodeError::NonFinite)?;
                 out[at..at + 4].copy_from_slice(&w.to_le_bytes());
                 at += 4;
@@ -546,6 +574,21 @@ fn encode_values<T: Float, A: Authenticator + ?Sized>(
     let (msg, tag) = out[..total].split_at_mut(at);
     auth.sign(msg, tag);
     Ok(total)
+}
+
+/// The f32 nearest to `v` whose magnitude does not exceed `|v|` (round toward zero).
+///
+/// Every component of the result has a magnitude at most that of `v`, so a box
+/// `|u_k| <= ubar_k` and a ball `||u|| <= r` centred at the origin keep a command inside.
+pub fn f32_toward_zero(v: f64) -> f32 {
+    let w = v as f32;
+    if w.is_finite() && w != 0.0 && f64::from(w).abs() > v.abs() {
+        // One ulp toward zero: for a finite non-zero f32, decrementing the magnitude
+        // bits moves it toward zero.
+        f32::from_bits(w.to_bits() - 1)
+    } else {
+        w
+    }
 }
 
 /// Decode one packet, discarding the header.
@@ -605,6 +648,7 @@ pub fn decode_full<T: Float, const NX: usize, const NU: usize, A: Authenticator 
     let packet = match h.kind {
         Kind::Measurement => Packet::Measurement(Measurement {
             stamp,
+            applied: h.seq,
             x: read_values::<T, NX>(values, h.width, dim)?,
             n: dim,
         }),
@@ -700,6 +744,29 @@ mod tests {
     }
 
     #[test]
+    fn toward_zero_never_grows_the_magnitude() {
+        for v in [
+            0.3,
+            -0.3,
+            1.0 / 3.0,
+            -2.0 / 3.0,
+            1e-40,
+            -1e-40,
+            0.0,
+            0.5,
+            1e30,
+        ] {
+            let w = f32_toward_zero(v);
+            assert!(f64::from(w).abs() <= v.abs(), "{v} -> {w}");
+            // ... and is the nearest such f32.
+            let up = f32::from_bits(w.abs().to_bits() + 1);
+            assert!(f64::from(up) > v.abs() || v == 0.0, "{v} -> {w}");
+        }
+        // Measurements keep round-to-nearest: 0.3 rounds up in f32.
+        assert!(f64::from(0.3f32) > 0.3 && f64::from(f32_toward_zero(0.3)) < 0.3);
+    }
+
+    #[test]
     fn optional_header_fields() {
         let m = Measurement::<f64, 5>::new(9, &[1.0, 2.0, 3.0]).unwrap();
         let opts = EncodeOptions::default()
@@ -713,7 +780,21 @@ mod tests {
             decode_full(&out[..len], &Expect::measurement(3), &NoAuth).unwrap();
         assert_eq!(h.key_id, Some(3));
         assert_eq!(h.seq, Some(0xDEAD_BEEF));
-        assert_eq!(p, Packet::Measurement(m));
+        // A measurement's header sequence is its applied-input report.
+        assert_eq!(p, Packet::Measurement(m.with_applied(Some(0xDEAD_BEEF))));
+        let mut out2 = [0u8; 64];
+        let len2 = encode_measurement(
+            &m.with_applied(Some(5)),
+            &EncodeOptions::default(),
+            &NoAuth,
+            &mut out2,
+        )
+        .unwrap();
+        let p: Packet<f64, 5, 2> = decode(&out2[..len2], &Expect::measurement(3), &NoAuth).unwrap();
+        match p {
+            Packet::Measurement(q) => assert_eq!(q.applied, Some(5)),
+            _ => panic!("wrong kind"),
+        }
         // Wrong expectations are precise rejections.
         let e = decode::<f64, 5, 2, _>(&out[..len], &Expect::measurement(2), &NoAuth);
         assert_eq!(e, Err(DecodeError::DimensionMismatch));

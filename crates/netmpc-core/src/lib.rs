@@ -19,4 +19,5 @@ pub mod auth;
 pub mod codec;
 pub mod controller;
 pub mod outcome;
+pub mod predict;
 pub mod sensor;

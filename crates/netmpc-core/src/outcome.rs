@@ -35,11 +35,20 @@ pub enum Branch {
     /// 1.2 before any measurement was ever used: nothing to send (the paper is silent;
     /// the actuator applies zero until its first command).
     S1_2_Idle,
+    /// Predictive mode (`docs/theory.md`, "Delay compensation"), a newer measurement
+    /// arrived: `x_hat` predicted from it with the applied inputs, then the set lookup
+    /// and the SOCP (26)-(27) on `x_hat`.
+    P_Fresh,
+    /// Predictive mode, data loss: `x_hat` predicted further from the newest measurement.
+    P_Predict,
+    /// Predictive mode, the prediction age exceeds the horizon the command record covers:
+    /// `u_{-1}^C` is resent (uncertified).
+    P_Hold,
 }
 
 impl Branch {
     /// Number of variants (size of per-branch counters).
-    pub const COUNT: usize = 8;
+    pub const COUNT: usize = 11;
     /// Every variant, in declaration order.
     pub const ALL: [Branch; Branch::COUNT] = [
         Branch::S1_1_3_1a,
@@ -50,6 +59,9 @@ impl Branch {
         Branch::S1_2_1_1,
         Branch::S1_2_2,
         Branch::S1_2_Idle,
+        Branch::P_Fresh,
+        Branch::P_Predict,
+        Branch::P_Hold,
     ];
     /// Position in [`Branch::ALL`].
     pub const fn index(self) -> usize {
@@ -67,6 +79,9 @@ impl Branch {
             Branch::S1_2_1_1 => "1.2.1.1",
             Branch::S1_2_2 => "1.2.2",
             Branch::S1_2_Idle => "1.2.idle",
+            Branch::P_Fresh => "p.fresh",
+            Branch::P_Predict => "p.predict",
+            Branch::P_Hold => "p.hold",
         }
     }
     /// Whether the branch computed from a fresh measurement (step 1.1.3).
@@ -78,6 +93,7 @@ impl Branch {
                 | Branch::S1_1_3_2a
                 | Branch::S1_1_3_2b
                 | Branch::S1_1_3_Outside
+                | Branch::P_Fresh
         )
     }
 }
@@ -121,11 +137,25 @@ pub enum Reason {
     /// differ from the design given to `Controller::new`, a family is empty, or `T_sup`
     /// is not stored): nothing is computed or sent.
     DesignMismatch = 8,
+    /// Predictive command with a positive prediction age, but the design carries no
+    /// prediction-error bound.
+    NoPredictionBound = 9,
+    /// Predictive command with a positive prediction age, but the controller cannot know
+    /// the applied inputs exactly (no fixed playback at the actuator).
+    AppliedInputsUnknown = 10,
+    /// Predictive command whose nominal model is not the one the design's
+    /// prediction-error bound was computed for (the vertex mean).
+    PredictionModelUncertified = 11,
+    /// Predictive command that violates the one-step condition tightened for its
+    /// prediction age: `||L_k'(Phi_j x_hat + G_j u)|| + a rho_{k,j} > 1` for some `j`.
+    PredictionTightening = 12,
+    /// The prediction age exceeds the design's bound (`a_max`) or the command record.
+    PredictionBeyondHorizon = 13,
 }
 
 impl Reason {
     /// Number of reasons.
-    pub const COUNT: usize = 9;
+    pub const COUNT: usize = 14;
     /// Every reason, in declaration order.
     pub const ALL: [Reason; Reason::COUNT] = [
         Reason::AgeBeyondMargin,
@@ -137,6 +167,11 @@ impl Reason {
         Reason::NoCommand,
         Reason::NoTighteningScale,
         Reason::DesignMismatch,
+        Reason::NoPredictionBound,
+        Reason::AppliedInputsUnknown,
+        Reason::PredictionModelUncertified,
+        Reason::PredictionTightening,
+        Reason::PredictionBeyondHorizon,
     ];
     /// Position in [`Reason::ALL`].
     pub const fn index(self) -> usize {
@@ -154,6 +189,11 @@ impl Reason {
             Reason::NoCommand => "no_command",
             Reason::NoTighteningScale => "no_tightening_scale",
             Reason::DesignMismatch => "design_mismatch",
+            Reason::NoPredictionBound => "no_prediction_bound",
+            Reason::AppliedInputsUnknown => "applied_inputs_unknown",
+            Reason::PredictionModelUncertified => "prediction_model_uncertified",
+            Reason::PredictionTightening => "prediction_tightening",
+            Reason::PredictionBeyondHorizon => "prediction_beyond_horizon",
         }
     }
 }
@@ -382,6 +422,12 @@ pub struct ActuatorOutcome {
     pub stored: bool,
     /// Stamp of the command applied (`None`: zero before the first command).
     pub applied_stamp: Option<u32>,
+    /// Header sequence (the controller's issue time) of the command applied, if it
+    /// carried one: the applied-input report the sensor sends back.
+    pub applied_seq: Option<u32>,
+    /// Fixed playback only: commands that arrived after their application time, or
+    /// without a sequence (discarded).
+    pub late: u32,
     /// `t - t_u` of the applied command (information age at the actuator).
     pub applied_age: Option<u32>,
     /// The applied arrival is older than `u_{-1}^R` (only with the paper's apply policy).
@@ -426,6 +472,8 @@ pub struct ActuatorCounters {
     pub superseded: u64,
     pub duplicates: u64,
     pub older_than_stored: u64,
+    /// Fixed playback: commands discarded because they arrived after their slot.
+    pub late: u64,
     pub future: u64,
     pub bad_dimension: u64,
     /// Per [`DecodeError::ALL`] (byte-level API only).

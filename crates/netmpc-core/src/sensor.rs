@@ -60,10 +60,26 @@ impl<T: Float, const NX: usize> Sensor<T, NX> {
         auth: &A,
         out: &mut [u8],
     ) -> Result<usize, SensorError> {
+        self.measure_applied_into(t, x, None, auth, out)
+    }
+
+    /// [`Sensor::measure_into`] with the applied-input report of delay compensation: the
+    /// issue time of the command the actuator applied in the previous sample
+    /// ([`Measurement::applied`]; 32 bits in the header).
+    pub fn measure_applied_into<A: Authenticator + ?Sized>(
+        &mut self,
+        t: u32,
+        x: &[T],
+        applied: Option<u32>,
+        auth: &A,
+        out: &mut [u8],
+    ) -> Result<usize, SensorError> {
         if x.len() != self.n {
             return Err(SensorError::Packet(PacketError::DimensionOutOfRange));
         }
-        let m = Measurement::<T, NX>::new(t, x).map_err(SensorError::Packet)?;
+        let m = Measurement::<T, NX>::new(t, x)
+            .map_err(SensorError::Packet)?
+            .with_applied(applied);
         let len = encode_measurement(&m, &self.opts, auth, out).map_err(SensorError::Encode)?;
         self.sent += 1;
         Ok(len)

@@ -304,3 +304,59 @@ fn unauthenticated_packet_is_rejected_by_keyed_receiver() {
         Err(DecodeError::BadTag)
     );
 }
+
+/// Decode an f32-wire command of `u` (encoded from f64).
+fn f32_wire_command(u: &[f64]) -> Vec<f64> {
+    let c = Command::<f64, NU>::new(3, u).unwrap();
+    let mut out = vec![0u8; 128];
+    let opts = EncodeOptions::default().width(ScalarWidth::F32);
+    let len = netmpc_core::codec::encode_command(&c, &opts, &NoAuth, &mut out).unwrap();
+    match decode::<f64, NX, NU, _>(&out[..len], &Expect::command(u.len()), &NoAuth).unwrap() {
+        Packet::Command(d) => d.u().to_vec(),
+        _ => unreachable!("expected a command"),
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    /// A command on the boundary of a box U stays inside U after the f32 wire
+    /// (bounds drawn so that f32 cannot represent them exactly).
+    #[test]
+    fn f32_commands_stay_inside_a_box(
+        bounds in proptest::collection::vec(1e-3f64..1e3, 1..=NU),
+        signs in proptest::collection::vec(any::<bool>(), NU),
+        frac in proptest::collection::vec(0.0f64..=1.0, NU),
+        on_face in 0usize..NU,
+    ) {
+        let u: Vec<f64> = bounds
+            .iter()
+            .enumerate()
+            .map(|(k, b)| {
+                let mag = if k == on_face % bounds.len() { *b } else { b * frac[k] };
+                if signs[k] { mag } else { -mag }
+            })
+            .collect();
+        let d = f32_wire_command(&u);
+        for (k, (v, b)) in d.iter().zip(&bounds).enumerate() {
+            prop_assert!(v.abs() <= *b, "component {k}: |{v}| > {b}");
+        }
+    }
+
+    /// A command on the sphere `||u|| = r` stays inside the ball after the f32 wire.
+    #[test]
+    fn f32_commands_stay_inside_a_ball(
+        r in 1e-3f64..1e3,
+        dir in proptest::collection::vec(-1.0f64..1.0, 1..=NU),
+    ) {
+        let nd = dir.iter().map(|v| v * v).sum::<f64>().sqrt();
+        prop_assume!(nd > 1e-6);
+        let u: Vec<f64> = dir.iter().map(|v| v * r / nd).collect();
+        // Make sure the f64 command itself is inside (rounding of the scaling above).
+        let nu = u.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let u: Vec<f64> = if nu > r { u.iter().map(|v| v * (r / nu) * (1.0 - 1e-15)).collect() } else { u };
+        let d = f32_wire_command(&u);
+        let nd = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+        prop_assert!(nd <= r, "||u|| = {nd} > {r}");
+    }
+}

@@ -170,6 +170,7 @@ fn run_design(
         let tight32 = match tight {
             Tightening::Design => Tightening::Design,
             Tightening::AgeScaled(s) => Tightening::AgeScaled(s as f32),
+            Tightening::Predicted(a) => Tightening::Predicted(a as f32),
             Tightening::Unconstrained => Tightening::Unconstrained,
         };
         let p32 = OnlineProblem::new(f, k, &x32).with_tightening(tight32);

@@ -14,7 +14,7 @@ use netmpc_core::codec::Kind;
 use netmpc_design::artifact::DesignArtifact;
 use netmpc_sim::ncs_roles::{ncs_scheme, NcsOptions};
 use netmpc_sim::run::build_plant;
-use netmpc_sim::scenario::{Precision, Scenario};
+use netmpc_sim::scenario::Scenario;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -83,6 +83,10 @@ pub struct PlantOptions {
     pub hold_limit: Option<u64>,
     pub seed: Option<u64>,
     pub log: Option<PathBuf>,
+    /// The NCS-MPC options of the sensor and actuator (delay compensation: the applied-
+    /// input report and the playback delay must match the controller's); the precision
+    /// is the scenario's.
+    pub ncs: NcsOptions,
 }
 
 impl Default for PlantOptions {
@@ -95,6 +99,7 @@ impl Default for PlantOptions {
             hold_limit: None,
             seed: None,
             log: None,
+            ncs: NcsOptions::default(),
         }
     }
 }
@@ -124,7 +129,7 @@ pub fn plant_node(
     let (plant, _x0) = build_plant(a, sc, seed, false)?;
     let opts = NcsOptions {
         precision: sc.precision,
-        ..Default::default()
+        ..o.ncs
     };
     let scheme = ncs_scheme(a, opts)?;
     let (ctl, clk) = auth.authenticators();
@@ -166,25 +171,20 @@ pub fn plant_node(
         }),
         cfg,
         clk,
-    ))
+    )
+    .with_disturbance(netmpc_sim::run::disturbance_for(sc, seed), tc))
 }
 
 /// Build the controller node (binds `listen`).
 pub fn controller_node(
     a: &DesignArtifact,
-    precision: Precision,
+    opts: NcsOptions,
     listen: SocketAddr,
     plant: SocketAddr,
     auth: &AuthMode,
     cfg: ControllerNodeConfig,
 ) -> Result<ControllerNode, SetupError> {
-    let scheme = ncs_scheme(
-        a,
-        NcsOptions {
-            precision,
-            ..Default::default()
-        },
-    )?;
+    let scheme = ncs_scheme(a, opts)?;
     let (ctl, clk) = auth.authenticators();
     let filter = PacketFilter::new(filter_config(a, Kind::Measurement));
     let io = UdpTransport::bind(listen, plant, ctl.clone(), filter).map_err(|source| {

@@ -72,6 +72,9 @@ impl SensorRole for SignedSensor {
             sign(self.auth.as_ref(), out);
         }
     }
+    fn note_applied(&mut self, seq: Option<Tick>) {
+        self.inner.note_applied(seq);
+    }
 }
 
 fn verify_all(auth: &dyn Authenticator, arrived: &[Vec<u8>]) -> (Vec<Vec<u8>>, u32) {

@@ -42,6 +42,7 @@
 //!   tau_c_max` in [`EngineConfig`];
 //! - **feedback loss** at `t`: no command datagram delivered to the actuator at `t` (paper
 //!   Definition 3: `tau_c(t) >= 1`).
+use crate::disturbance::Disturbance;
 use crate::output::{Summary, SummaryBuilder};
 use crate::plant::Plant;
 use crate::roles::{
@@ -137,6 +138,7 @@ pub struct Engine {
     plant: Box<dyn Plant>,
     sc: Box<dyn SimTransport>,
     ca: Box<dyn SimTransport>,
+    disturbance: Option<Disturbance>,
 }
 
 /// `x'Px` for a dense `P`.
@@ -186,6 +188,7 @@ impl Engine {
             plant,
             sc,
             ca,
+            disturbance: None,
         })
     }
 
@@ -201,6 +204,12 @@ impl Engine {
 
     /// Run `cfg.steps` samples; `observer` sees every step. Never panics on network
     /// conditions: violations are counted in the summary.
+    /// Add plant disturbances (`x(t+1) = f(x, u) + w(t)`, the sensor sees `x + v(t)`).
+    pub fn with_disturbance(mut self, d: Option<Disturbance>) -> Self {
+        self.disturbance = d;
+        self
+    }
+
     pub fn run(&mut self, observer: &mut dyn FnMut(&StepRecord)) -> Summary {
         let n = self.plant.n();
         let m = self.plant.m();
@@ -214,10 +223,16 @@ impl Engine {
         let mut arrived_ca: Vec<Vec<u8>> = Vec::new();
         let mut newest_meas: Option<Tick> = None;
         let mut newest_cmd: Option<Tick> = None;
+        let mut y = vec![0.0; n];
+        let mut w = vec![0.0; n];
         for t in 0..self.cfg.steps {
             x.copy_from_slice(self.plant.state());
-            // 2. sensor
-            self.scheme.sensor.measure(t, &x, &mut sc_buf);
+            // 2. sensor (measurement noise, if any, on what it sees)
+            y.copy_from_slice(&x);
+            if let Some(d) = self.disturbance.as_mut() {
+                d.noise(&mut y);
+            }
+            self.scheme.sensor.measure(t, &y, &mut sc_buf);
             let sc_bits = 8 * sc_buf.len() as u64;
             self.sc.send(t, &sc_buf);
             // 3. controller
@@ -243,6 +258,7 @@ impl Engine {
             }
             u.iter_mut().for_each(|v| *v = 0.0);
             let a_report = self.scheme.actuator.step(t, &arrived_ca, &mut u);
+            self.scheme.sensor.note_applied(a_report.seq);
             // 5. record
             let tau_sc = newest_meas.map_or(-1, |s| (t - s) as i64);
             let tau_ca = newest_cmd.map_or(-1, |s| (t - s) as i64);
@@ -277,6 +293,11 @@ impl Engine {
             observer(&rec);
             self.plant.observe_controller(&c_report);
             self.plant.step(t, &u);
+            if let Some(d) = self.disturbance.as_mut() {
+                if d.process(t as f64 * tc, &mut w) {
+                    self.plant.disturb(&w);
+                }
+            }
         }
         let mut s = builder.finish();
         s.controller_state_bytes = self.scheme.controller.state_bytes() as u64;

@@ -13,6 +13,7 @@
 //! - [`simple_roles`]: a minimal linear state-feedback scheme (tests, example of roles).
 pub mod campaign;
 pub mod channel;
+pub mod disturbance;
 pub mod engine;
 pub mod ncs_roles;
 pub mod ndc;

@@ -25,6 +25,7 @@ use netmpc_core::codec::{EncodeOptions, ScalarWidth};
 use netmpc_core::controller::{Controller, ControllerSettings};
 use netmpc_core::design::{CoreDesign, DefaultDesign, Family, Float, RobotDesign};
 use netmpc_core::outcome::Branch;
+use netmpc_core::predict::{Compensation, Delivery, NominalModel, PredictionSettings};
 use netmpc_core::sensor::Sensor;
 use netmpc_design::artifact::DesignArtifact;
 use netmpc_design::to_core::{load_core, CoreLoadError};
@@ -34,11 +35,29 @@ use std::time::Instant;
 /// Largest datagram any role writes (header + stamp + 8 f64 + max tag).
 const MAX_DATAGRAM: usize = 160;
 
-/// Options of the NCS-MPC roles.
+/// How the delay-compensated controller learns when its commands act
+/// (`docs/theory.md`, "Delay compensation").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DeliveryOption {
+    /// Fixed playback at the actuator with delay `d` (`None`: 0).
+    Playback(Option<u32>),
+    /// The paper's actuator (apply the newest); the controller assumes the last C->A lag
+    /// the sensor reported.
+    LastSeen,
+}
+
+/// Options of the NCS-MPC roles. Default: f64 core, f32 wire, delay compensation by
+/// prediction with fixed playback at `d = 0` and the vertex-mean model (the
+/// paper's scheme as printed is `compensation: Compensation::None`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct NcsOptions {
     pub precision: Precision,
     pub wire: ScalarWidth,
+    pub compensation: Compensation,
+    pub delivery: DeliveryOption,
+    pub model: NominalModel,
+    /// Largest prediction age (past it the last command is resent); `None`: the record.
+    pub max_age: Option<u32>,
 }
 
 impl Default for NcsOptions {
@@ -46,7 +65,36 @@ impl Default for NcsOptions {
         Self {
             precision: Precision::F64,
             wire: ScalarWidth::F32,
+            compensation: Compensation::Predict,
+            delivery: DeliveryOption::Playback(None),
+            model: NominalModel::VertexMean,
+            max_age: None,
         }
+    }
+}
+
+impl NcsOptions {
+    /// The paper's NCS-MPC-Algorithm as printed (no compensation, the paper's actuator).
+    pub fn paper() -> Self {
+        Self {
+            compensation: Compensation::None,
+            ..Self::default()
+        }
+    }
+    /// The playback delay the actuator uses (`None`: the paper's actuator). Default
+    /// `d = 0`: a command acts in the sample it arrives in when the C->A delay is 0, so
+    /// that on an ideal network the prediction age is 0 and the predictive controller
+    /// computes exactly the paper's certified commands; later commands act on arrival and
+    /// the controller tracks the reported lag.
+    pub fn playback_delay(&self) -> Option<u32> {
+        match (self.compensation, self.delivery) {
+            (Compensation::Predict, DeliveryOption::Playback(d)) => Some(d.unwrap_or(0)),
+            _ => None,
+        }
+    }
+    /// Label for summaries: `"none"` or `"predict"`.
+    pub fn compensation_label(&self) -> &'static str {
+        self.compensation.as_str()
     }
 }
 
@@ -66,6 +114,9 @@ pub struct NcsSensor<T: Float, const NX: usize> {
     sensor: Sensor<T, NX>,
     x: [T; NX],
     buf: [u8; MAX_DATAGRAM],
+    /// Send the applied-input report (delay compensation).
+    report_applied: bool,
+    applied: Option<u32>,
     /// Samples whose state could not be encoded (non-finite, beyond the wire width).
     pub encode_failures: u64,
 }
@@ -77,13 +128,20 @@ impl<T: Float + Send, const NX: usize> SensorRole for NcsSensor<T, NX> {
         for (d, s) in self.x.iter_mut().zip(x).take(n) {
             *d = T::from(*s).unwrap_or_else(T::nan);
         }
-        match self
-            .sensor
-            .measure_into(t as u32, &self.x[..n], &NoAuth, &mut self.buf)
-        {
+        let applied = self.applied.filter(|_| self.report_applied);
+        match self.sensor.measure_applied_into(
+            t as u32,
+            &self.x[..n],
+            applied,
+            &NoAuth,
+            &mut self.buf,
+        ) {
             Ok(len) => out.extend_from_slice(&self.buf[..len]),
             Err(_) => self.encode_failures += 1,
         }
+    }
+    fn note_applied(&mut self, seq: Option<Tick>) {
+        self.applied = seq.map(|s| s as u32);
     }
 }
 
@@ -164,17 +222,22 @@ fn uncertified_key(r: &str) -> &'static str {
         "held_uncertified" => "uncertified:held_uncertified",
         "no_command" => "uncertified:no_command",
         "no_tightening_scale" => "uncertified:no_tightening_scale",
+        "no_prediction_bound" => "uncertified:no_prediction_bound",
+        "applied_inputs_unknown" => "uncertified:applied_inputs_unknown",
+        "prediction_model_uncertified" => "uncertified:prediction_model_uncertified",
+        "prediction_tightening" => "uncertified:prediction_tightening",
+        "prediction_beyond_horizon" => "uncertified:prediction_beyond_horizon",
         _ => "uncertified:other",
     }
 }
 
 /// NCS-MPC actuator role (ACTUATOR SIDE 1.1-1.2, paper (28)).
-pub struct NcsActuator<T: Float, const NU: usize> {
-    act: Actuator<T, NU>,
+pub struct NcsActuator<T: Float, const NU: usize, const NB: usize> {
+    act: Actuator<T, NU, NB>,
     u: [T; NU],
 }
 
-impl<T: Float + Send, const NU: usize> ActuatorRole for NcsActuator<T, NU> {
+impl<T: Float + Send, const NU: usize, const NB: usize> ActuatorRole for NcsActuator<T, NU, NB> {
     fn step(&mut self, t: Tick, arrived: &[Vec<u8>], u: &mut [f64]) -> ActuatorReport {
         let m = self.act.m();
         let o = self
@@ -190,6 +253,7 @@ impl<T: Float + Send, const NU: usize> ActuatorRole for NcsActuator<T, NU> {
             ("superseded", o.superseded),
             ("duplicates", o.duplicates),
             ("older_than_stored", o.older_than_stored),
+            ("late", o.late),
         ]
         .into_iter()
         .filter(|(_, k)| *k > 0)
@@ -197,36 +261,55 @@ impl<T: Float + Send, const NU: usize> ActuatorRole for NcsActuator<T, NU> {
         ActuatorReport {
             branch: o.branch.step_label(),
             stamp: o.applied_stamp.map(|s| s as Tick),
+            seq: o.applied_seq.map(|s| s as Tick),
             rejected,
         }
     }
     fn state_bytes(&self) -> usize {
-        Actuator::<T, NU>::state_bytes()
+        Actuator::<T, NU, NB>::state_bytes()
     }
 }
 
 fn build<T, const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
     a: &DesignArtifact,
-    wire: ScalarWidth,
+    opts: NcsOptions,
 ) -> Result<Scheme, NcsError>
 where
     T: Float + Send + Sync + 'static,
 {
+    let wire = opts.wire;
     let design: Arc<CoreDesign<T, NX, NU, NV, NS>> = Arc::from(load_core::<T, NX, NU, NV, NS>(a)?);
     let (n, m) = (design.n(), design.m());
-    let settings = ControllerSettings::<T>::default().wire(wire);
+    let playback = opts.playback_delay();
+    let delivery = match playback {
+        Some(d) => Delivery::Playback(d),
+        None => Delivery::LastSeen,
+    };
+    let prediction = PredictionSettings::default()
+        .model(opts.model)
+        .delivery(delivery)
+        .max_age(opts.max_age);
+    let settings = ControllerSettings::<T>::default()
+        .wire(wire)
+        .compensation(opts.compensation)
+        .prediction(prediction);
     let ctl =
         Controller::new(&*design, settings).map_err(|e| NcsError::Controller(e.to_string()))?;
     let sensor = Sensor::<T, NX>::new(n, EncodeOptions::default().width(wire))
         .map_err(|e| NcsError::Dimension(format!("sensor: {e:?}")))?;
-    let act = Actuator::<T, NU>::new(m, ActuatorSettings::default())
-        .map_err(|e| NcsError::Dimension(format!("actuator: {e:?}")))?;
+    let actuator = actuator_role::<T, NU>(m, playback)?;
+    let name = match opts.compensation {
+        Compensation::None => "ncs-mpc",
+        Compensation::Predict => "ncs-mpc-predictive",
+    };
     Ok(Scheme {
-        name: "ncs-mpc".into(),
+        name: name.into(),
         sensor: Box::new(NcsSensor {
             sensor,
             x: [T::zero(); NX],
             buf: [0; MAX_DATAGRAM],
+            report_applied: opts.compensation == Compensation::Predict,
+            applied: None,
             encode_failures: 0,
         }),
         controller: Box::new(NcsController {
@@ -234,11 +317,35 @@ where
             ctl,
             buf: [0; MAX_DATAGRAM],
         }),
-        actuator: Box::new(NcsActuator {
+        actuator,
+    })
+}
+
+/// The actuator role with the smallest pending capacity `NB >= d + 1` for playback
+/// delay `d` (1 without playback), so that its reported memory is what it needs.
+fn actuator_role<T: Float + Send + 'static, const NU: usize>(
+    m: usize,
+    playback: Option<u32>,
+) -> Result<Box<dyn ActuatorRole>, NcsError> {
+    fn make<T: Float + Send + 'static, const NU: usize, const NB: usize>(
+        m: usize,
+        playback: Option<u32>,
+    ) -> Result<Box<dyn ActuatorRole>, NcsError> {
+        let act = Actuator::<T, NU, NB>::new(m, ActuatorSettings::default().playback(playback))
+            .map_err(|e| NcsError::Dimension(format!("actuator: {e:?}")))?;
+        Ok(Box::new(NcsActuator {
             act,
             u: [T::zero(); NU],
-        }),
-    })
+        }))
+    }
+    match playback.map_or(1, |d| d as usize + 1) {
+        0..=1 => make::<T, NU, 1>(m, playback),
+        2 => make::<T, NU, 2>(m, playback),
+        3..=4 => make::<T, NU, 4>(m, playback),
+        5..=8 => make::<T, NU, 8>(m, playback),
+        9..=16 => make::<T, NU, 16>(m, playback),
+        _ => make::<T, NU, { netmpc_core::actuator::PLAYBACK_SLOTS }>(m, playback),
+    }
 }
 
 /// Whether the artifact fits the robot capacity (5, 2, 16, 51).
@@ -255,10 +362,10 @@ fn fits_robot(a: &DesignArtifact) -> bool {
 /// Build the NCS-MPC scheme (sensor, controller, actuator) for a design.
 pub fn ncs_scheme(a: &DesignArtifact, opts: NcsOptions) -> Result<Scheme, NcsError> {
     match (opts.precision, fits_robot(a)) {
-        (Precision::F64, true) => build::<f64, 5, 2, 16, 51>(a, opts.wire),
-        (Precision::F32, true) => build::<f32, 5, 2, 16, 51>(a, opts.wire),
-        (Precision::F64, false) => build::<f64, 8, 4, 16, 64>(a, opts.wire),
-        (Precision::F32, false) => build::<f32, 8, 4, 16, 64>(a, opts.wire),
+        (Precision::F64, true) => build::<f64, 5, 2, 16, 51>(a, opts),
+        (Precision::F32, true) => build::<f32, 5, 2, 16, 51>(a, opts),
+        (Precision::F64, false) => build::<f64, 8, 4, 16, 64>(a, opts),
+        (Precision::F32, false) => build::<f32, 8, 4, 16, 64>(a, opts),
     }
 }
 

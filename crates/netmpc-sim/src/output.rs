@@ -169,6 +169,16 @@ pub struct Summary {
     pub rejected: BTreeMap<String, u64>,
     pub controller_state_bytes: u64,
     pub actuator_state_bytes: u64,
+    /// NCS-MPC: `"none"` (the paper's scheme) or `"predict"` (delay compensation).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub compensation: Option<String>,
+    /// Chattering: total variation of the applied input, `sum_t ||u(t) - u(t-1)||_1`,
+    /// per second of simulated time.
+    #[serde(default)]
+    pub input_tv_per_s: f64,
+    /// Chattering: share of samples with an input on the boundary of U (ratio >= 1 - 1e-6).
+    #[serde(default)]
+    pub saturated_fraction: f64,
 }
 
 impl Summary {
@@ -193,6 +203,9 @@ pub struct SummaryBuilder {
     tx_bits: u64,
     sc_bits: u64,
     pldi: Option<u64>,
+    u_prev: Option<Vec<f64>>,
+    tv: f64,
+    saturated: u64,
 }
 
 impl SummaryBuilder {
@@ -212,6 +225,9 @@ impl SummaryBuilder {
             tx_bits: 0,
             sc_bits: 0,
             pldi: None,
+            u_prev: None,
+            tv: 0.0,
+            saturated: 0,
         }
     }
 
@@ -222,6 +238,14 @@ impl SummaryBuilder {
             s.input_violations += 1;
         }
         s.max_input_ratio = s.max_input_ratio.max(r.input_ratio);
+        self.saturated += (r.input_ratio >= 1.0 - 1e-6) as u64;
+        if let Some(p) = &self.u_prev {
+            self.tv += p.iter().zip(r.u).map(|(a, b)| (a - b).abs()).sum::<f64>();
+        }
+        match &mut self.u_prev {
+            Some(p) => p.copy_from_slice(r.u),
+            None => self.u_prev = Some(r.u.to_vec()),
+        }
         s.escapes += r.escaped as u64;
         s.uncertified_steps += (!r.controller.certified) as u64;
         s.data_loss_steps += r.data_loss as u64;
@@ -271,6 +295,8 @@ impl SummaryBuilder {
         if s.steps > 0 {
             s.bits_per_step = self.tx_bits as f64 / s.steps as f64;
             s.sc_bits_per_step = self.sc_bits as f64 / s.steps as f64;
+            s.input_tv_per_s = self.tv / (s.steps as f64 * self.tc);
+            s.saturated_fraction = self.saturated as f64 / s.steps as f64;
         }
         s.pldi_validity_violations = self.pldi;
         if let (Some(first), Some(last)) = (self.norms.first(), self.norms.last()) {

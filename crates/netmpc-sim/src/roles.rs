@@ -42,6 +42,9 @@ pub struct ActuatorReport {
     pub branch: &'static str,
     /// Stamp of the command in force, if any.
     pub stamp: Option<Tick>,
+    /// Issue time (header sequence) of the command in force, if it carried one: the
+    /// applied-input report a delay-compensating sensor sends back.
+    pub seq: Option<Tick>,
     /// Packets that were rejected, by reason.
     pub rejected: Vec<(&'static str, u32)>,
 }
@@ -50,6 +53,10 @@ pub struct ActuatorReport {
 pub trait SensorRole: Send {
     /// Encode the measurement `x` taken at `t` into `out` (cleared first).
     fn measure(&mut self, t: Tick, x: &[f64], out: &mut Vec<u8>);
+    /// The co-located actuator applied the command issued at `seq` (`None`: no command,
+    /// or zero) in the sample that just ended; a sensor that reports applied inputs
+    /// sends it with its next measurement. Default: ignored.
+    fn note_applied(&mut self, _seq: Option<Tick>) {}
 }
 
 /// Controller logic.

@@ -6,6 +6,7 @@
 //! sub-seeds for the plant (`alpha` draws, random initial state) and for each channel
 //! through [`sub_seed`], so changing one channel's model does not change the other's draws.
 use crate::channel::SimChannel;
+use crate::disturbance::Disturbance;
 use crate::engine::{Engine, EngineConfig, EngineError, Scheme, StepRecord};
 use crate::ncs_roles::{ncs_scheme, NcsError, NcsOptions};
 use crate::output::{Summary, TraceWriter};
@@ -59,6 +60,19 @@ pub enum RunError {
         duration: f64,
         tc: f64,
     },
+    #[error(
+        "scenario {file}: field `{field}` has {got} entries but the design has n = {n} states"
+    )]
+    DisturbanceDim {
+        file: String,
+        field: &'static str,
+        got: usize,
+        n: usize,
+    },
+    #[error(
+        "scenario {file}: field `disturbance.mismatch` applies to plant.kind = \"robot\" only"
+    )]
+    MismatchNotRobot { file: String },
     #[error("NCS-MPC roles: {0}")]
     Ncs(#[from] NcsError),
     #[error("engine: {0}")]
@@ -119,6 +133,19 @@ pub fn build_plant(
 ) -> Result<(Box<dyn Plant>, Vec<f64>), RunError> {
     let file = sc.file.clone();
     let n = a.model.vertices[0].phi.nrows();
+    for (field, got) in sc.disturbance.dims() {
+        if got != n {
+            return Err(RunError::DisturbanceDim {
+                file,
+                field,
+                got,
+                n,
+            });
+        }
+    }
+    if sc.disturbance.mismatch.is_some() && !matches!(sc.plant, PlantSpec::Robot { .. }) {
+        return Err(RunError::MismatchNotRobot { file });
+    }
     match &sc.plant {
         PlantSpec::Polytopic { alpha, initial } => {
             let x0 = match initial {
@@ -179,6 +206,10 @@ pub fn build_plant(
                 record_path,
             )
             .map_err(|source| RunError::Robot { file, source })?;
+            let p = match &sc.disturbance.mismatch {
+                Some(m) => p.with_mismatch(m),
+                None => p,
+            };
             Ok((Box::new(p), initial.clone()))
         }
     }
@@ -232,8 +263,17 @@ pub fn build_engine(
         data_loss_age: net.mati.saturating_sub(net.tau_c_max),
         seed,
     };
-    let e = Engine::new(cfg, scheme, plant, Box::new(sc_ch), Box::new(ca_ch))?;
+    let e = Engine::new(cfg, scheme, plant, Box::new(sc_ch), Box::new(ca_ch))?
+        .with_disturbance(disturbance_for(sc, seed));
     Ok((e, x0))
+}
+
+/// The scenario's disturbance generator for run seed `seed` (sub-seeds 4: process, 5:
+/// measurement noise); `None` when the scenario has none.
+pub fn disturbance_for(sc: &Scenario, seed: u64) -> Option<Disturbance> {
+    sc.disturbance
+        .is_active()
+        .then(|| Disturbance::new(sc.disturbance.clone(), sub_seed(seed, 4), sub_seed(seed, 5)))
 }
 
 /// Run NCS-MPC once. With `out_dir`, writes `trace.csv` (and `robot_path.csv` for the
@@ -254,6 +294,7 @@ pub fn run_ncs(
         .seq(Some(0))
         .header(netmpc_core::codec::Kind::Command, m, 0);
     let s = &mut out.summary;
+    s.compensation = Some(opts.compensation_label().to_string());
     if s.max_datagram_bits == 8 * h.packet_bytes() as u64 {
         let frac = h.payload_bits() as f64 / (8 * h.packet_bytes()) as f64;
         s.payload_bits_per_step = Some(s.bits_per_step * frac);

@@ -8,7 +8,10 @@
 use crate::channel::{
     ChannelSpec, DelayDist, DelaySpec, Link, LinkModel, LossSpec, ReplayError, ReplayTrace, Window,
 };
+use crate::disturbance::DisturbanceSpec;
+use crate::ncs_roles::{DeliveryOption, NcsOptions};
 use crate::plant::{AlphaPolicy, ReferenceProfile};
+use netmpc_core::predict::{Compensation, NominalModel};
 use std::path::{Path, PathBuf};
 use toml::Value;
 
@@ -215,6 +218,38 @@ pub struct Scenario {
     pub plant: PlantSpec,
     pub sc: ChannelSource,
     pub ca: ChannelSource,
+    /// `[scheme]` delay-compensation options (unset fields keep the defaults of
+    /// [`crate::ncs_roles::NcsOptions`]).
+    pub compensation: CompensationSpec,
+    /// `[disturbance]`.
+    pub disturbance: DisturbanceSpec,
+}
+
+/// `[scheme]` delay-compensation fields of a scenario; `None` keeps the default.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CompensationSpec {
+    pub mode: Option<Compensation>,
+    pub delivery: Option<DeliveryOption>,
+    pub model: Option<NominalModel>,
+    pub max_age: Option<u32>,
+}
+
+impl CompensationSpec {
+    /// Apply the fields that are set to `opts`.
+    pub fn apply(&self, opts: &mut NcsOptions) {
+        if let Some(m) = self.mode {
+            opts.compensation = m;
+        }
+        if let Some(d) = self.delivery {
+            opts.delivery = d;
+        }
+        if let Some(m) = self.model {
+            opts.model = m;
+        }
+        if self.max_age.is_some() {
+            opts.max_age = self.max_age;
+        }
+    }
 }
 
 impl Scenario {
@@ -255,6 +290,7 @@ pub fn parse_scenario(text: &str, file: &str, dir: &Path) -> Result<Scenario, Sc
             "scheme",
             "plant",
             "channel",
+            "disturbance",
         ],
     )?;
     let name = match root.get("name") {
@@ -276,11 +312,25 @@ pub fn parse_scenario(text: &str, file: &str, dir: &Path) -> Result<Scenario, Sc
         .get("sampling_time")
         .map(|v| c.pos_f64(v, "sampling_time"))
         .transpose()?;
+    let mut compensation = CompensationSpec::default();
     let precision = match root.get("scheme") {
         None => Precision::F64,
         Some(v) => {
             let t = c.table(v, "scheme")?;
-            c.known(t, "scheme", &["precision"])?;
+            c.known(
+                t,
+                "scheme",
+                &[
+                    "precision",
+                    "compensation",
+                    "delivery",
+                    "playback_delay",
+                    "prediction_model",
+                    "prediction_vertex",
+                    "max_prediction_age",
+                ],
+            )?;
+            compensation = c.compensation(t)?;
             match t.get("precision") {
                 None => Precision::F64,
                 Some(p) => match c.string(p, "scheme.precision")? {
@@ -314,6 +364,10 @@ pub fn parse_scenario(text: &str, file: &str, dir: &Path) -> Result<Scenario, Sc
             (get("sc")?, get("ca")?)
         }
     };
+    let disturbance = match root.get("disturbance") {
+        None => DisturbanceSpec::default(),
+        Some(v) => c.disturbance(c.table(v, "disturbance")?)?,
+    };
     Ok(Scenario {
         file: file.to_string(),
         name,
@@ -324,10 +378,112 @@ pub fn parse_scenario(text: &str, file: &str, dir: &Path) -> Result<Scenario, Sc
         plant,
         sc,
         ca,
+        compensation,
+        disturbance,
     })
 }
 
-struct Cx<'a> {
+impl Cx<'_> {
+    /// The delay-compensation fields of `[scheme]`.
+    fn compensation(&self, t: &toml::Table) -> Result<CompensationSpec, ScenarioError> {
+        let mut c = CompensationSpec::default();
+        if let Some(v) = t.get("compensation") {
+            c.mode = Some(match self.string(v, "scheme.compensation")? {
+                "none" => Compensation::None,
+                "predict" => Compensation::Predict,
+                o => {
+                    return Err(self.invalid(
+                        "scheme.compensation",
+                        format!("`{o}`: expected \"none\" (the paper) or \"predict\""),
+                    ))
+                }
+            });
+        }
+        let delay = t
+            .get("playback_delay")
+            .map(|v| self.samples(v, "scheme.playback_delay"))
+            .transpose()?;
+        if let Some(d) = delay {
+            if d as usize >= netmpc_core::actuator::PLAYBACK_SLOTS {
+                return Err(self.invalid(
+                    "scheme.playback_delay",
+                    format!(
+                        "{d} samples: the actuator holds at most {} pending commands",
+                        netmpc_core::actuator::PLAYBACK_SLOTS
+                    ),
+                ));
+            }
+        }
+        match t.get("delivery") {
+            None => {
+                if delay.is_some() {
+                    c.delivery = Some(DeliveryOption::Playback(delay));
+                }
+            }
+            Some(v) => match self.string(v, "scheme.delivery")? {
+                "playback" => c.delivery = Some(DeliveryOption::Playback(delay)),
+                "last_seen" => {
+                    if delay.is_some() {
+                        return Err(self.invalid(
+                            "scheme.playback_delay",
+                            "only used with delivery = \"playback\"".into(),
+                        ));
+                    }
+                    c.delivery = Some(DeliveryOption::LastSeen)
+                }
+                o => {
+                    return Err(self.invalid(
+                        "scheme.delivery",
+                        format!("`{o}`: expected \"playback\" or \"last_seen\""),
+                    ))
+                }
+            },
+        }
+        let vertex = t
+            .get("prediction_vertex")
+            .map(|v| self.uint(v, "scheme.prediction_vertex"))
+            .transpose()?;
+        match t.get("prediction_model") {
+            None if vertex.is_some() => {
+                return Err(self.invalid(
+                    "scheme.prediction_vertex",
+                    "only used with prediction_model = \"vertex\"".into(),
+                ))
+            }
+            None => {}
+            Some(v) => match self.string(v, "scheme.prediction_model")? {
+                "vertex_mean" if vertex.is_none() => c.model = Some(NominalModel::VertexMean),
+                "vertex" => {
+                    let j = vertex.ok_or_else(|| ScenarioError::Missing {
+                        file: self.file.into(),
+                        field: "scheme.prediction_vertex".into(),
+                        reason: "the 0-based vertex of prediction_model = \"vertex\"".into(),
+                    })?;
+                    c.model = Some(NominalModel::Vertex(j as usize));
+                }
+                "vertex_mean" => {
+                    return Err(self.invalid(
+                        "scheme.prediction_vertex",
+                        "only used with prediction_model = \"vertex\"".into(),
+                    ))
+                }
+                o => {
+                    return Err(self.invalid(
+                        "scheme.prediction_model",
+                        format!("`{o}`: expected \"vertex_mean\" or \"vertex\""),
+                    ))
+                }
+            },
+        }
+        c.max_age = t
+            .get("max_prediction_age")
+            .map(|v| self.samples(v, "scheme.max_prediction_age"))
+            .transpose()?;
+        Ok(c)
+    }
+}
+
+pub(crate) struct Cx<'a> {
     file: &'a str,
     dir: &'a Path,
 }
@@ -353,14 +509,14 @@ fn type_name(v: &Value) -> &'static str {
 }
 
 impl Cx<'_> {
-    fn invalid(&self, field: &str, reason: String) -> ScenarioError {
+    pub(crate) fn invalid(&self, field: &str, reason: String) -> ScenarioError {
         ScenarioError::Invalid {
             file: self.file.into(),
             field: field.into(),
             reason,
         }
     }
-    fn wrong(&self, field: &str, expected: &str, v: &Value) -> ScenarioError {
+    pub(crate) fn wrong(&self, field: &str, expected: &str, v: &Value) -> ScenarioError {
         ScenarioError::WrongType {
             file: self.file.into(),
             field: field.into(),
@@ -368,7 +524,12 @@ impl Cx<'_> {
             found: type_name(v).into(),
         }
     }
-    fn known(&self, t: &toml::Table, path: &str, keys: &[&str]) -> Result<(), ScenarioError> {
+    pub(crate) fn known(
+        &self,
+        t: &toml::Table,
+        path: &str,
+        keys: &[&str],
+    ) -> Result<(), ScenarioError> {
         for k in t.keys() {
             if !keys.contains(&k.as_str()) {
                 return Err(ScenarioError::Unknown {
@@ -380,7 +541,7 @@ impl Cx<'_> {
         }
         Ok(())
     }
-    fn req<'v>(
+    pub(crate) fn req<'v>(
         &self,
         t: &'v toml::Table,
         path: &str,
@@ -393,13 +554,17 @@ impl Cx<'_> {
             reason: what.into(),
         })
     }
-    fn table<'v>(&self, v: &'v Value, field: &str) -> Result<&'v toml::Table, ScenarioError> {
+    pub(crate) fn table<'v>(
+        &self,
+        v: &'v Value,
+        field: &str,
+    ) -> Result<&'v toml::Table, ScenarioError> {
         v.as_table().ok_or_else(|| self.wrong(field, "a table", v))
     }
-    fn string<'v>(&self, v: &'v Value, field: &str) -> Result<&'v str, ScenarioError> {
+    pub(crate) fn string<'v>(&self, v: &'v Value, field: &str) -> Result<&'v str, ScenarioError> {
         v.as_str().ok_or_else(|| self.wrong(field, "a string", v))
     }
-    fn f64(&self, v: &Value, field: &str) -> Result<f64, ScenarioError> {
+    pub(crate) fn f64(&self, v: &Value, field: &str) -> Result<f64, ScenarioError> {
         let x = match v {
             Value::Float(f) => *f,
             Value::Integer(i) => *i as f64,
@@ -410,35 +575,35 @@ impl Cx<'_> {
         }
         Ok(x)
     }
-    fn pos_f64(&self, v: &Value, field: &str) -> Result<f64, ScenarioError> {
+    pub(crate) fn pos_f64(&self, v: &Value, field: &str) -> Result<f64, ScenarioError> {
         let x = self.f64(v, field)?;
         if x <= 0.0 {
             return Err(self.invalid(field, format!("{x} must be > 0")));
         }
         Ok(x)
     }
-    fn prob(&self, v: &Value, field: &str) -> Result<f64, ScenarioError> {
+    pub(crate) fn prob(&self, v: &Value, field: &str) -> Result<f64, ScenarioError> {
         let x = self.f64(v, field)?;
         if !(0.0..=1.0).contains(&x) {
             return Err(self.invalid(field, format!("{x} is not a probability in [0, 1]")));
         }
         Ok(x)
     }
-    fn uint(&self, v: &Value, field: &str) -> Result<u64, ScenarioError> {
+    pub(crate) fn uint(&self, v: &Value, field: &str) -> Result<u64, ScenarioError> {
         match v {
             Value::Integer(i) if *i >= 0 => Ok(*i as u64),
             Value::Integer(i) => Err(self.invalid(field, format!("{i} must be >= 0"))),
             _ => Err(self.wrong(field, "a non-negative integer", v)),
         }
     }
-    fn samples(&self, v: &Value, field: &str) -> Result<u32, ScenarioError> {
+    pub(crate) fn samples(&self, v: &Value, field: &str) -> Result<u32, ScenarioError> {
         let x = match v {
             Value::Integer(_) => self.uint(v, field)?,
             _ => return Err(self.wrong(field, "an integer number of samples", v)),
         };
         u32::try_from(x).map_err(|_| self.invalid(field, format!("{x} samples is too large")))
     }
-    fn vec_f64(&self, v: &Value, field: &str) -> Result<Vec<f64>, ScenarioError> {
+    pub(crate) fn vec_f64(&self, v: &Value, field: &str) -> Result<Vec<f64>, ScenarioError> {
         let a = v
             .as_array()
             .ok_or_else(|| self.wrong(field, "an array of numbers", v))?;

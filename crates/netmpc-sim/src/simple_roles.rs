@@ -118,6 +118,7 @@ impl ActuatorRole for SimpleActuator {
                 ActuatorReport {
                     branch: if fresh { "1.1" } else { "1.2" },
                     stamp: Some(*s),
+                    seq: None,
                     rejected: vec![],
                 }
             }
@@ -126,6 +127,7 @@ impl ActuatorRole for SimpleActuator {
                 ActuatorReport {
                     branch: "1.2",
                     stamp: None,
+                    seq: None,
                     rejected: vec![],
                 }
             }

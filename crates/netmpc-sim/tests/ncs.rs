@@ -22,10 +22,11 @@ fn scenario(extra: &str) -> netmpc_sim::scenario::Scenario {
 fn ideal_network_adversarial_alpha_no_violation_no_escape() {
     let d = design();
     let sc = scenario("");
-    for seed in 0..40 {
-        let s = run_ncs(&d, &sc, seed, NcsOptions::default(), None)
-            .unwrap()
-            .summary;
+    // Both schemes: on an ideal network the predictive controller's age is 0, so it
+    // computes exactly the paper's certified commands.
+    for (seed, opts) in (0..40).flat_map(|s| [(s, NcsOptions::paper()), (s, NcsOptions::default())])
+    {
+        let s = run_ncs(&d, &sc, seed, opts, None).unwrap().summary;
         assert_eq!(s.steps, 100);
         assert_eq!(s.input_violations, 0, "seed {seed}");
         assert_eq!(s.escapes, 0, "seed {seed}");

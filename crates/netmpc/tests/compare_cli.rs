@@ -88,7 +88,7 @@ fn compare_writes_both_columns_on_identical_channels() {
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("comparison.json")).unwrap())
             .unwrap();
-    for scheme in ["ncs_mpc", "mpc_ndc"] {
+    for scheme in ["ncs_mpc", "ncs_mpc_predictive", "mpc_ndc"] {
         let o = &v[scheme];
         for f in [
             "bits_per_step",
@@ -130,7 +130,18 @@ fn compare_writes_both_columns_on_identical_channels() {
             > 3
     );
     let md = std::fs::read_to_string(out_dir.join("comparison.md")).unwrap();
-    assert!(md.contains("| metric | NCS-MPC | MPC-NDC |"), "{md}");
+    assert!(
+        md.contains("| metric | NCS-MPC (paper) | NCS-MPC (predictive) | MPC-NDC |"),
+        "{md}"
+    );
+    // The predictive column has the paper's 96-bit-class payload too, and its own trace
+    // on the same channel tape.
+    assert_eq!(
+        v["ncs_mpc_predictive"]["packet_payload_bits"].as_u64(),
+        Some(64)
+    );
+    let c = std::fs::read_to_string(out_dir.join("ncs_mpc_predictive_trace.csv")).unwrap();
+    assert_eq!(column(&a, "tau_sc"), column(&c, "tau_sc"));
     for f in [
         "compare_states.png",
         "compare_states.svg",
@@ -165,7 +176,7 @@ fn compare_campaign_writes_runs_and_aggregates() {
         String::from_utf8_lossy(&out.stderr)
     );
     let csv = std::fs::read_to_string(out_dir.join("compare_runs.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 3 * 2);
+    assert_eq!(csv.lines().count(), 1 + 3 * 3);
     let seeds: std::collections::BTreeSet<String> = column(&csv, "seed").into_iter().collect();
     assert_eq!(seeds.len(), 3);
     let g: serde_json::Value = serde_json::from_str(
@@ -174,13 +185,37 @@ fn compare_campaign_writes_runs_and_aggregates() {
     .unwrap();
     assert_eq!(g["runs"].as_u64(), Some(3));
     let wins = g["ncs_mpc"]["iae_wins"].as_u64().unwrap()
+        + g["ncs_mpc_predictive"]["iae_wins"].as_u64().unwrap()
         + g["mpc_ndc"]["iae_wins"].as_u64().unwrap()
         + g["iae_ties"].as_u64().unwrap();
     assert_eq!(wins, 3);
-    // The worst IAE is at least the mean.
-    for s in ["ncs_mpc", "mpc_ndc"] {
-        assert!(g[s]["worst_iae"].as_f64().unwrap() >= g[s]["mean_iae"].as_f64().unwrap() - 1e-12);
+    // The worst IAE is at least the mean and the median.
+    for s in ["ncs_mpc", "ncs_mpc_predictive", "mpc_ndc"] {
+        let worst = g[s]["worst_iae"].as_f64().unwrap();
+        assert!(worst >= g[s]["mean_iae"].as_f64().unwrap() - 1e-12);
+        assert!(worst >= g[s]["median_iae"].as_f64().unwrap() - 1e-12);
     }
+    // The median ratio is the median of the per-run ratios in the CSV.
+    let iae = column(&csv, "iae");
+    let scheme = column(&csv, "scheme");
+    let mut ratios: Vec<f64> = (0..3)
+        .map(|r| {
+            let pick = |name: &str| -> f64 {
+                (0..9)
+                    .filter(|k| scheme[*k] == name)
+                    .map(|k| iae[k].parse::<f64>().unwrap())
+                    .nth(r)
+                    .unwrap()
+            };
+            pick("ncs_mpc_predictive") / pick("mpc_ndc")
+        })
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    let med = g["median_iae_ratio_predictive_to_ndc"].as_f64().unwrap();
+    assert!(
+        (med - ratios[1]).abs() <= 1e-9 * med.abs().max(1.0),
+        "{med} vs {ratios:?}"
+    );
 }
 
 #[test]

@@ -15,7 +15,14 @@ fn controller_killed_and_restarted() {
         &design,
         &scen,
         &out,
-        &["--speed", "5", "--kill-controller", "1.5:3.0"],
+        &[
+            "--speed",
+            "5",
+            "--kill-controller",
+            "1.5:3.0",
+            "--compensation",
+            "none",
+        ],
     );
     assert_eq!(s["steps"], 600);
     assert_eq!(s["input_violations"], 0);

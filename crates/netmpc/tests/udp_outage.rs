@@ -15,7 +15,16 @@ fn outage_longer_than_mati_runs_data_loss_branch() {
         &design,
         &scen,
         &out,
-        &["--speed", "5", "--outage-sc", "2.0:2.5"],
+        // The paper's scheme as printed: its loss branches 1.2.x are what is tested here
+        // (the predictive scheme's loss branch is covered by udp_end_to_end).
+        &[
+            "--speed",
+            "5",
+            "--outage-sc",
+            "2.0:2.5",
+            "--compensation",
+            "none",
+        ],
     );
     assert_eq!(s["steps"], 600);
     assert_eq!(s["input_violations"], 0);

@@ -136,6 +136,35 @@ pub enum Tightening<T> {
     AgeScaled(T),
     /// No `c_j` rows (state outside every set): always feasible, uncertified.
     Unconstrained,
+    /// Delay compensation (`docs/theory.md`, "Delay compensation"): the state is a
+    /// prediction of age `a`, `c_j = 1 - a rho_{k,j}` with the design's prediction-error
+    /// radii ([`crate::design::FamilySets::pred_radii`]).
+    Predicted(T),
+}
+
+impl<T: Float> Tightening<T> {
+    /// `c_j` of row `j` for target `T_k` of `fam` (`None`: no row).
+    pub fn cap<const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
+        &self,
+        fam: &crate::design::FamilySets<T, NX, NU, NV, NS>,
+        k: usize,
+        j: usize,
+    ) -> Option<T> {
+        match *self {
+            Tightening::Design => Some(T::one() - fam.radii(k)[j]),
+            Tightening::AgeScaled(sc) => Some(T::one() - fam.radii(k)[j] * sc),
+            Tightening::Predicted(a) => Some(T::one() - fam.pred_radii(k)[j] * a),
+            Tightening::Unconstrained => None,
+        }
+    }
+    /// The scale parameter (1 for `Design`; `None` without rows).
+    fn parameter(&self) -> Option<T> {
+        match *self {
+            Tightening::Design => Some(T::one()),
+            Tightening::AgeScaled(s) | Tightening::Predicted(s) => Some(s),
+            Tightening::Unconstrained => None,
+        }
+    }
 }
 
 /// The input returned when the optimum is not available (and used as warm start).
@@ -358,11 +387,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> OnlineSolver<T
             };
         }
         d.project_input(&mut u_fb);
-        let scale = match p.tightening {
-            Tightening::Design => Some(T::one()),
-            Tightening::AgeScaled(s) => Some(s),
-            Tightening::Unconstrained => None,
-        };
+        let scale = p.tightening.parameter();
         let bad_scale = matches!(scale, Some(s) if !(s >= T::zero()) || !s.is_finite());
         if !x_ok || p.target >= fam.len() || bad_scale {
             return SocpSolution {
@@ -381,7 +406,6 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> OnlineSolver<T
         };
         // --- per-call reduction: a_j = L_k' Phi_j x, M_j = L_k' G_j, q_j(u) ---
         let lt = fam.lt(k);
-        let radii = fam.radii(k);
         let ws = &mut self.ws;
         let mut any_bad_cap = false;
         for j in 0..l {
@@ -414,8 +438,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> OnlineSolver<T
                     ws.q[j][c2][c] = s;
                 }
             }
-            if let Some(sc) = scale {
-                let cj = T::one() - radii[j] * sc;
+            if let Some(cj) = p.tightening.cap(fam, k, j) {
                 if !(cj > T::zero()) {
                     any_bad_cap = true;
                 }
@@ -523,12 +546,7 @@ pub fn evaluate<T: Float, const NX: usize, const NU: usize, const NV: usize, con
         linalg::upper_mat_vec(fam.lt(k), n, &v, &mut y);
         let nrm = linalg::dot(&y, &y, n).sqrt();
         smax = smax.max(nrm);
-        let c = match tightening {
-            Tightening::Design => Some(T::one() - fam.radii(k)[j]),
-            Tightening::AgeScaled(sc) => Some(T::one() - fam.radii(k)[j] * sc),
-            Tightening::Unconstrained => None,
-        };
-        if let Some(c) = c {
+        if let Some(c) = tightening.cap(fam, k, j) {
             slack = slack.min(c - nrm);
         }
     }

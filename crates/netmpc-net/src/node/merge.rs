@@ -89,6 +89,7 @@ pub fn merge(
         let act = ActuatorReport {
             branch: names.get(&p.branch),
             stamp: None,
+            seq: None,
             rejected: p.rejected.iter().map(|(r, k)| (names.get(r), *k)).collect(),
         };
         let data_loss = tau_sc < 0 || tau_sc >= cfg.data_loss_age as i64;

@@ -60,6 +60,9 @@ pub struct PlantNode {
     /// Authenticator of the clock-sync exchange.
     pub sync_auth: SharedAuth,
     clock: NodeClock,
+    /// Scenario disturbances (process `w`, measurement noise), as in the simulator, and
+    /// the sampling time that turns ticks into their time argument.
+    disturbance: Option<(netmpc_sim::disturbance::Disturbance, f64)>,
 }
 
 impl PlantNode {
@@ -79,7 +82,18 @@ impl PlantNode {
             cfg,
             sync_auth,
             clock: NodeClock::new(),
+            disturbance: None,
         }
+    }
+
+    /// Add the scenario's disturbances (`tc`: the sampling time in plant seconds).
+    pub fn with_disturbance(
+        mut self,
+        d: Option<netmpc_sim::disturbance::Disturbance>,
+        tc: f64,
+    ) -> Self {
+        self.disturbance = d.map(|d| (d, tc));
+        self
     }
 
     /// The epoch this run will use (fixes it if not given).
@@ -131,7 +145,11 @@ impl PlantNode {
             }
             let jitter_ns = clock.now_ns() - due;
             x.copy_from_slice(self.plant.state());
-            self.sensor.measure(t, &x, &mut meas);
+            let mut y = x.clone();
+            if let Some((d, _)) = self.disturbance.as_mut() {
+                d.noise(&mut y);
+            }
+            self.sensor.measure(t, &y, &mut meas);
             let sc_bits = 8 * meas.len() as u64;
             if !meas.is_empty() {
                 self.io.send(t, &meas);
@@ -158,12 +176,14 @@ impl PlantNode {
             self.io.clear_accepted();
             u.iter_mut().for_each(|v| *v = 0.0);
             let rep = self.actuator.step(t, &arrived, &mut u);
+            self.sensor.note_applied(rep.seq);
             let mut branch = rep.branch.to_string();
             let silent = match last_cmd_tick {
                 Some(l) => t - l,
                 None => 0,
             };
             if last_cmd_tick.is_some() && silent > self.cfg.hold_limit {
+                self.sensor.note_applied(None);
                 u.iter_mut().for_each(|v| *v = 0.0);
                 branch = "fallback.zero".into();
                 counters_extra.add("fallback_ticks", 1);
@@ -200,6 +220,12 @@ impl PlantNode {
             }
             rows.push(row);
             self.plant.step(t, &u);
+            if let Some((d, tc)) = self.disturbance.as_mut() {
+                let mut w = vec![0.0; x.len()];
+                if d.process(t as f64 * *tc, &mut w) {
+                    self.plant.disturb(&w);
+                }
+            }
         }
         if let Some(l) = log.as_mut() {
             l.flush()?;

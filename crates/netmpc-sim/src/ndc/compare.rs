@@ -22,8 +22,9 @@ use crate::ndc::{
     NdcActuatorRole, NdcControllerRole, NdcDesign, NdcError, NdcSensorRole, NdcSettings,
 };
 use crate::output::{Percentiles, Summary};
-use crate::run::{build_plant, sub_seed, RunError};
+use crate::run::{build_plant, disturbance_for, sub_seed, RunError};
 use crate::scenario::Scenario;
+use netmpc_core::predict::Compensation;
 use netmpc_design::artifact::DesignArtifact;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::Ordering;
@@ -80,6 +81,14 @@ pub struct SchemeMetrics {
     pub max_state_norm: f64,
     pub data_loss_steps: u64,
     pub feedback_loss_steps: u64,
+    /// Samples whose command the controller did not certify (MPC-NDC certifies nothing).
+    #[serde(default)]
+    pub uncertified_steps: u64,
+    /// Chattering: total variation of `u` per second, and the share of saturated samples.
+    #[serde(default)]
+    pub input_tv_per_s: f64,
+    #[serde(default)]
+    pub saturated_fraction: f64,
 }
 
 /// Per-sample trace kept for the overlay plots.
@@ -102,10 +111,14 @@ pub struct SchemeRun {
     pub trace: Trace,
 }
 
-/// Both runs of one seed.
+/// The three runs of one seed: NCS-MPC as printed, NCS-MPC with delay compensation, and
+/// MPC-NDC, on the same channel tapes and disturbances.
 pub struct PairRun {
     pub seed: u64,
+    /// NCS-MPC, the paper's algorithm (`compensation = none`).
     pub ncs: SchemeRun,
+    /// NCS-MPC with delay compensation (`compensation = predict`).
+    pub ncs_pred: SchemeRun,
     pub ndc: SchemeRun,
     pub sc_tape: Arc<FateTape>,
     pub ca_tape: Arc<FateTape>,
@@ -153,7 +166,8 @@ fn run_one(
     let (ca_ch, meter) =
         TapeChannel::with_meter(tapes.1.clone(), if ndc { ndc_payload } else { ncs_payload });
     let mut e = Engine::new(cfg, scheme, plant, Box::new(sc_ch), Box::new(ca_ch))
-        .map_err(RunError::from)?;
+        .map_err(RunError::from)?
+        .with_disturbance(disturbance_for(sc, seed));
     let mut trace = Trace::default();
     let summary = e.run(&mut |r: &StepRecord| {
         trace.time.push(r.time);
@@ -184,6 +198,9 @@ fn run_one(
         max_state_norm: summary.max_state_norm,
         data_loss_steps: summary.data_loss_steps,
         feedback_loss_steps: summary.feedback_loss_steps,
+        uncertified_steps: summary.uncertified_steps,
+        input_tv_per_s: summary.input_tv_per_s,
+        saturated_fraction: summary.saturated_fraction,
     };
     Ok((
         SchemeRun {
@@ -195,7 +212,9 @@ fn run_one(
     ))
 }
 
-/// Run NCS-MPC and MPC-NDC on seed `seed` (module docs).
+/// Run NCS-MPC (paper), NCS-MPC (predictive) and MPC-NDC on seed `seed` (module docs).
+/// `ncs_opts` configures the predictive run; the paper run uses the same options with
+/// `compensation = none`.
 pub fn run_pair(
     a: &DesignArtifact,
     sc: &Scenario,
@@ -240,8 +259,18 @@ pub fn run_pair(
         sub_seed(seed, 2),
         steps,
     ));
-    let ncs_scheme = ncs_scheme(a, ncs_opts).map_err(RunError::from)?;
-    let (ncs, x0) = run_one(a, sc, seed, ncs_scheme, (&sc_tape, &ca_tape), false)?;
+    let paper = NcsOptions {
+        compensation: Compensation::None,
+        ..ncs_opts
+    };
+    let pred = NcsOptions {
+        compensation: Compensation::Predict,
+        ..ncs_opts
+    };
+    let ncs_scheme_paper = ncs_scheme(a, paper).map_err(RunError::from)?;
+    let (ncs, x0) = run_one(a, sc, seed, ncs_scheme_paper, (&sc_tape, &ca_tape), false)?;
+    let ncs_scheme_pred = ncs_scheme(a, pred).map_err(RunError::from)?;
+    let (ncs_pred, _) = run_one(a, sc, seed, ncs_scheme_pred, (&sc_tape, &ca_tape), false)?;
     let design = NdcDesign::from_vertices(&a.model.vertices, &a.model.input, ndc_settings.clone())?;
     let ndc_scheme = Scheme {
         name: "mpc-ndc".into(),
@@ -253,6 +282,7 @@ pub fn run_pair(
     Ok(PairRun {
         seed,
         ncs,
+        ncs_pred,
         ndc,
         sc_tape,
         ca_tape,
@@ -263,7 +293,12 @@ pub fn run_pair(
 /// `comparison.json`: one object per scheme.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Comparison {
+    /// NCS-MPC as printed in the paper.
     pub ncs_mpc: SchemeMetrics,
+    /// NCS-MPC with delay compensation (prediction from the newest measurement and the
+    /// applied inputs).
+    #[serde(default)]
+    pub ncs_mpc_predictive: SchemeMetrics,
     pub mpc_ndc: SchemeMetrics,
     pub seed: u64,
     pub steps: u64,
@@ -306,6 +341,7 @@ impl PairRun {
     pub fn comparison(&self, settings: &NdcSettings, sampling_time: f64) -> Comparison {
         Comparison {
             ncs_mpc: self.ncs.metrics.clone(),
+            ncs_mpc_predictive: self.ncs_pred.metrics.clone(),
             mpc_ndc: self.ndc.metrics.clone(),
             seed: self.seed,
             steps: self.ncs.summary.steps,

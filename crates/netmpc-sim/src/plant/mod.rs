@@ -19,6 +19,9 @@ pub trait Plant: Send {
     fn state(&self) -> &[f64];
     /// Advance one sample under the input `u(t)` held over the sample.
     fn step(&mut self, t: Tick, u: &[f64]);
+    /// Add the process disturbance `w` to the controlled state just reached (robot: to
+    /// the path-frame error, the absolute pose follows).
+    fn disturb(&mut self, w: &[f64]);
     /// The controller's report of this sample, before [`Plant::step`]. The adversarial
     /// `alpha` policy uses the selected set; other plants ignore it.
     fn observe_controller(&mut self, _report: &ControllerReport) {}

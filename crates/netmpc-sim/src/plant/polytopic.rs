@@ -145,6 +145,9 @@ impl Plant for PolytopicPlant {
             _ => None,
         };
     }
+    fn disturb(&mut self, w: &[f64]) {
+        self.x.iter_mut().zip(w).for_each(|(x, d)| *x += d);
+    }
     fn step(&mut self, _t: Tick, u: &[f64]) {
         let l = self.vertices.len();
         self.alpha.iter_mut().for_each(|a| *a = 0.0);

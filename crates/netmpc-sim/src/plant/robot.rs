@@ -95,6 +95,9 @@ pub fn rk4_step<F: Fn(&[f64; 5]) -> [f64; 5]>(f: &F, s: &[f64; 5], h: f64) -> [f
 /// The robot plant.
 pub struct RobotPlant {
     params: RobotParams,
+    /// The true parameters of the simulated robot (`params` unless a mismatch is set);
+    /// the feedforward and the reference use `params`.
+    truth: RobotParams,
     x_max: Vec<f64>,
     profile: ReferenceProfile,
     tc: f64,
@@ -137,6 +140,7 @@ impl RobotPlant {
         let e: [f64; 5] = [e0[0], e0[1], e0[2], e0[3], e0[4]];
         let s = robot::state_from_error(&r, &e);
         let mut p = Self {
+            truth: params.clone(),
             params,
             x_max,
             profile,
@@ -166,6 +170,16 @@ impl RobotPlant {
         }
     }
 
+    /// Simulate a robot whose true mass, inertia and frictions are the design's times the
+    /// factors of `m` (the controller and the feedforward keep the design's).
+    pub fn with_mismatch(mut self, m: &crate::disturbance::Mismatch) -> Self {
+        self.truth.mass = self.params.mass * m.mass;
+        self.truth.inertia = self.params.inertia * m.inertia;
+        self.truth.b_v = self.params.b_v * m.friction;
+        self.truth.b_w = self.params.b_w * m.friction;
+        self
+    }
+
     /// Absolute robot state `[x, y, v, theta, omega]`.
     pub fn absolute(&self) -> &[f64; 5] {
         &self.s
@@ -193,14 +207,19 @@ impl Plant for RobotPlant {
         let ua = [uh[0] + u[0], uh[1] + u[1]];
         let h = self.tc / self.substeps as f64;
         let p = &self.params;
+        let q = &self.truth;
         let fr = |x: &[f64; 5]| robot::dynamics(p, x, &uh);
-        let fs = |x: &[f64; 5]| robot::dynamics(p, x, &ua);
+        let fs = |x: &[f64; 5]| robot::dynamics(q, x, &ua);
         for _ in 0..self.substeps {
             self.r = rk4_step(&fr, &self.r, h);
             self.s = rk4_step(&fs, &self.s, h);
         }
         self.e = robot::tracking_error(&self.s, &self.r);
         self.push_path(time + self.tc);
+    }
+    fn disturb(&mut self, w: &[f64]) {
+        self.e.iter_mut().zip(w).for_each(|(e, d)| *e += d);
+        self.s = robot::state_from_error(&self.r, &self.e);
     }
     fn pldi_valid(&self) -> Option<bool> {
         Some(robot::pldi_valid(

@@ -53,6 +53,10 @@ pub struct Args {
     /// Wire width f32 (default) or f64.
     #[arg(long, value_parser = ["f32", "f64"], default_value = "f32")]
     pub wire: String,
+    /// Delay compensation `predict` or `none` (the paper); default: the scenario's, else
+    /// `predict`.
+    #[arg(long, value_parser = ["none", "predict"])]
+    pub compensation: Option<String>,
     /// Worker threads (default: rayon's, one per core).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -107,8 +111,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         None => (0, 1),
     };
     let runs = shard_runs(args.runs, si, sn);
-    let opts =
-        super::simulate::ncs_options(args.precision.as_deref(), scenario.precision, &args.wire);
+    let opts = super::simulate::ncs_options(
+        args.precision.as_deref(),
+        &scenario,
+        &args.wire,
+        args.compensation.as_deref(),
+    );
     let bar = ProgressBar::new(runs.len() as u64);
     bar.set_style(
         ProgressStyle::with_template(

@@ -3,9 +3,13 @@
 //! identical seeds: same initial state, same `alpha(t)` draws, and the same delay, loss
 //! and duplicate of every packet sent at a given tick ([`netmpc_sim::ndc::compare`]).
 //!
-//! Writes, for the first seed: `DIR/comparison.json` (top-level `ncs_mpc` and `mpc_ndc`
-//! objects), `DIR/comparison.md` (a table, one column per scheme), the per-sample traces
-//! `DIR/ncs_mpc_trace.csv` and `DIR/mpc_ndc_trace.csv`, and the overlay figures
+//! Three schemes run on identical tapes: NCS-MPC as printed (`ncs_mpc`), NCS-MPC with
+//! delay compensation (`ncs_mpc_predictive`) and MPC-NDC (`mpc_ndc`).
+//!
+//! Writes, for the first seed: `DIR/comparison.json` (top-level `ncs_mpc`,
+//! `ncs_mpc_predictive` and `mpc_ndc` objects), `DIR/comparison.md` (a table, one column
+//! per scheme), the per-sample traces `DIR/ncs_mpc_trace.csv`,
+//! `DIR/ncs_mpc_predictive_trace.csv` and `DIR/mpc_ndc_trace.csv`, and the overlay figures
 //! `compare_states` and `compare_inputs` (PNG and SVG; paper Figs. 4 and 5). With
 //! `--runs K > 1` it repeats the comparison over K seeds (`campaign::run_seed(S, r)`) and
 //! writes `DIR/compare_runs.csv` (one row per run and scheme) and
@@ -72,7 +76,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
     let base = args.seed.unwrap_or(scenario.seed);
-    let ncs_opts = ncs_options(args.precision.as_deref(), scenario.precision, &args.wire);
+    let ncs_opts = ncs_options(args.precision.as_deref(), &scenario, &args.wire, None);
     let method = QpMethod::from_name(&args.ndc_solver).expect("clap checked the value");
     let settings = NdcSettings::default()
         .horizon(args.ndc_horizon)
@@ -84,7 +88,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     } else {
         (0..args.runs).map(|r| run_seed(base, r)).collect()
     };
-    let mut rows: Vec<(u64, u64, SchemeMetrics, SchemeMetrics)> = Vec::new();
+    let mut rows: Vec<Row> = Vec::new();
     let mut first: Option<PairRun> = None;
     for (r, &seed) in seeds.iter().enumerate() {
         let pair = run_pair(&design, &scenario, seed, &settings, ncs_opts)
@@ -92,8 +96,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         rows.push((
             r as u64,
             seed,
-            pair.ncs.metrics.clone(),
-            pair.ndc.metrics.clone(),
+            [
+                pair.ncs.metrics.clone(),
+                pair.ncs_pred.metrics.clone(),
+                pair.ndc.metrics.clone(),
+            ],
         ));
         if first.is_none() {
             first = Some(pair);
@@ -108,7 +115,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         design.model.vertices[0].phi.nrows(),
         design.model.vertices[0].g.ncols(),
     );
-    for (name, tr) in [("ncs_mpc", &pair.ncs.trace), ("mpc_ndc", &pair.ndc.trace)] {
+    for (name, tr) in [
+        ("ncs_mpc", &pair.ncs.trace),
+        ("ncs_mpc_predictive", &pair.ncs_pred.trace),
+        ("mpc_ndc", &pair.ndc.trace),
+    ] {
         let p = args.out.join(format!("{name}_trace.csv"));
         write_trace(&p, tr, n, m).with_context(|| format!("{}: cannot write", p.display()))?;
     }
@@ -127,10 +138,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     print!("{md}");
     if !args.no_plots {
         let (names, unames) = crate::plots::common::axis_labels(&design);
+        let runs = [
+            (SCHEMES[0].1, &pair.ncs.trace),
+            (SCHEMES[1].1, &pair.ncs_pred.trace),
+            (SCHEMES[2].1, &pair.ndc.trace),
+        ];
         let figs = crate::plots::compare::draw_compare(
             &args.out,
-            &pair.ncs.trace,
-            &pair.ndc.trace,
+            &runs,
             &names,
             &unames,
             &design.model.input,
@@ -174,141 +189,156 @@ fn opt(v: Option<f64>) -> String {
 
 fn ratio(a: f64, b: f64) -> String {
     if a > 0.0 && b.is_finite() {
-        format!("{:.1}x", b / a)
+        format!("{:.2}x", b / a)
     } else {
         "-".into()
     }
 }
 
-/// The Markdown table of one comparison (one column per scheme, and the ratio).
+/// The schemes of a comparison, in column order: (JSON key, label).
+pub const SCHEMES: [(&str, &str); 3] = [
+    ("ncs_mpc", "NCS-MPC (paper)"),
+    ("ncs_mpc_predictive", "NCS-MPC (predictive)"),
+    ("mpc_ndc", "MPC-NDC"),
+];
+
+/// The three columns of a comparison, in [`SCHEMES`] order.
+pub fn columns(c: &Comparison) -> [&SchemeMetrics; 3] {
+    [&c.ncs_mpc, &c.ncs_mpc_predictive, &c.mpc_ndc]
+}
+
+/// The Markdown table of one comparison (one column per scheme, and the ratio of MPC-NDC
+/// to the predictive NCS-MPC).
 pub fn markdown(c: &Comparison, scenario: &str) -> String {
-    let (a, b) = (&c.ncs_mpc, &c.mpc_ndc);
+    let cols = columns(c);
     let mut s = String::new();
     let _ = writeln!(
         s,
         "# NCS-MPC vs MPC-NDC: scenario `{scenario}`, seed {}, {} steps\n",
         c.seed, c.steps
     );
-    let _ = writeln!(s, "| metric | NCS-MPC | MPC-NDC | MPC-NDC / NCS-MPC |");
-    let _ = writeln!(s, "|---|---:|---:|---:|");
-    let mut row = |name: &str, x: String, y: String, r: String| {
-        let _ = writeln!(s, "| {name} | {x} | {y} | {r} |");
+    let _ = writeln!(
+        s,
+        "| metric | {} | {} | {} | MPC-NDC / predictive |",
+        SCHEMES[0].1, SCHEMES[1].1, SCHEMES[2].1
+    );
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|");
+    let mut row = |name: &str,
+                   f: &dyn Fn(&SchemeMetrics) -> String,
+                   r: Option<&dyn Fn(&SchemeMetrics) -> f64>| {
+        let ratio_s = match r {
+            Some(g) => ratio(g(cols[1]), g(cols[2])),
+            None => "-".into(),
+        };
+        let _ = writeln!(
+            s,
+            "| {name} | {} | {} | {} | {ratio_s} |",
+            f(cols[0]),
+            f(cols[1]),
+            f(cols[2])
+        );
     };
     row(
         "controller step p50 (ns)",
-        a.cpu_step_ns.p50.to_string(),
-        b.cpu_step_ns.p50.to_string(),
-        ratio(a.cpu_step_ns.p50 as f64, b.cpu_step_ns.p50 as f64),
+        &|m| m.cpu_step_ns.p50.to_string(),
+        Some(&|m| m.cpu_step_ns.p50 as f64),
     );
     row(
         "controller step p99 (ns)",
-        a.cpu_step_ns.p99.to_string(),
-        b.cpu_step_ns.p99.to_string(),
-        ratio(a.cpu_step_ns.p99 as f64, b.cpu_step_ns.p99 as f64),
+        &|m| m.cpu_step_ns.p99.to_string(),
+        Some(&|m| m.cpu_step_ns.p99 as f64),
     );
     row(
         "controller step mean (ns)",
-        format!("{:.0}", a.cpu_step_mean_ns),
-        format!("{:.0}", b.cpu_step_mean_ns),
-        ratio(a.cpu_step_mean_ns, b.cpu_step_mean_ns),
+        &|m| format!("{:.0}", m.cpu_step_mean_ns),
+        Some(&|m| m.cpu_step_mean_ns),
     );
     row(
         "payload bits per step",
-        format!("{:.1}", a.bits_per_step),
-        format!("{:.1}", b.bits_per_step),
-        ratio(a.bits_per_step, b.bits_per_step),
+        &|m| format!("{:.1}", m.bits_per_step),
+        Some(&|m| m.bits_per_step),
     );
     row(
         "bits per step with header",
-        format!("{:.1}", a.bits_per_step_with_header),
-        format!("{:.1}", b.bits_per_step_with_header),
-        ratio(a.bits_per_step_with_header, b.bits_per_step_with_header),
+        &|m| format!("{:.1}", m.bits_per_step_with_header),
+        Some(&|m| m.bits_per_step_with_header),
     );
     row(
         "payload bits per packet",
-        a.packet_payload_bits.to_string(),
-        b.packet_payload_bits.to_string(),
-        ratio(a.packet_payload_bits as f64, b.packet_payload_bits as f64),
+        &|m| m.packet_payload_bits.to_string(),
+        Some(&|m| m.packet_payload_bits as f64),
     );
     row(
         "actuator memory (bytes)",
-        a.actuator_memory_bytes.to_string(),
-        b.actuator_memory_bytes.to_string(),
-        ratio(
-            a.actuator_memory_bytes as f64,
-            b.actuator_memory_bytes as f64,
-        ),
+        &|m| m.actuator_memory_bytes.to_string(),
+        Some(&|m| m.actuator_memory_bytes as f64),
     );
     row(
         "controller memory (bytes)",
-        a.controller_memory_bytes.to_string(),
-        b.controller_memory_bytes.to_string(),
-        ratio(
-            a.controller_memory_bytes as f64,
-            b.controller_memory_bytes as f64,
-        ),
+        &|m| m.controller_memory_bytes.to_string(),
+        Some(&|m| m.controller_memory_bytes as f64),
     );
-    row(
-        "IAE",
-        format!("{:.4}", a.iae),
-        format!("{:.4}", b.iae),
-        ratio(a.iae, b.iae),
-    );
-    row(
-        "ISE",
-        format!("{:.4}", a.ise),
-        format!("{:.4}", b.ise),
-        ratio(a.ise, b.ise),
-    );
+    row("IAE", &|m| format!("{:.4}", m.iae), Some(&|m| m.iae));
+    row("ISE", &|m| format!("{:.4}", m.ise), Some(&|m| m.ise));
     row(
         "settling time, 5 % band (s)",
-        opt(a.settling_time_s),
-        opt(b.settling_time_s),
-        "-".into(),
+        &|m| opt(m.settling_time_s),
+        None,
     );
     row(
         "input violations",
-        a.input_violations.to_string(),
-        b.input_violations.to_string(),
-        "-".into(),
+        &|m| m.input_violations.to_string(),
+        None,
     );
     row(
         "escapes (outside T_N^DD ∪ T_N^IOD)",
-        a.escapes.to_string(),
-        b.escapes.to_string(),
-        "-".into(),
+        &|m| m.escapes.to_string(),
+        None,
     );
     row(
         "infeasible / fallback solves",
-        a.infeasible_solves.to_string(),
-        b.infeasible_solves.to_string(),
-        "-".into(),
+        &|m| m.infeasible_solves.to_string(),
+        None,
+    );
+    row(
+        "uncertified commands",
+        &|m| m.uncertified_steps.to_string(),
+        None,
+    );
+    row(
+        "input total variation per s",
+        &|m| format!("{:.3}", m.input_tv_per_s),
+        None,
+    );
+    row(
+        "saturated samples",
+        &|m| format!("{:.1} %", 100.0 * m.saturated_fraction),
+        None,
     );
     row(
         "final ||x||",
-        format!("{:.2e}", a.final_state_norm),
-        format!("{:.2e}", b.final_state_norm),
-        "-".into(),
+        &|m| format!("{:.2e}", m.final_state_norm),
+        None,
     );
     row(
         "data-loss / feedback-loss steps",
-        format!("{} / {}", a.data_loss_steps, a.feedback_loss_steps),
-        format!("{} / {}", b.data_loss_steps, b.feedback_loss_steps),
-        "-".into(),
+        &|m| format!("{} / {}", m.data_loss_steps, m.feedback_loss_steps),
+        None,
     );
     let st = &c.mpc_ndc_settings;
     let _ = writeln!(
         s,
-        "\nMPC-NDC: N_c = {}, Q = {} I, R = {} I, delta_ca = {}, QP solver {} (tol {:e}), nominal model: {}, terminal cost: {}, actuator fallback: {}.\n",
+        "\nMPC-NDC: N_c = {}, Q = {} I, R = {} I, delta_ca = {}, QP solver {} (tol {:e}), nominal model: {}, terminal cost: {}, actuator fallback: {}. MPC-NDC certifies nothing, so every one of its commands counts as uncertified.\n",
         st.horizon, st.q_weight, st.r_weight, st.delta_ca, st.qp_solver, st.qp_tol, st.nominal_model, st.terminal_cost, st.actuator_fallback
     );
     s
 }
 
-/// Mean and worst of one scheme over the runs.
+/// Mean, median and worst of one scheme over the runs.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct SchemeAggregate {
     pub mean_iae: f64,
+    pub median_iae: f64,
     pub worst_iae: f64,
     pub mean_ise: f64,
     pub worst_ise: f64,
@@ -321,7 +351,8 @@ pub struct SchemeAggregate {
     pub input_violations: u64,
     pub escapes: u64,
     pub infeasible_solves: u64,
-    /// Runs in which this scheme had the strictly smaller IAE.
+    pub uncertified_steps: u64,
+    /// Runs in which this scheme had the strictly smallest IAE of the three.
     pub iae_wins: u64,
 }
 
@@ -330,8 +361,26 @@ pub struct SchemeAggregate {
 pub struct Aggregate {
     pub runs: u64,
     pub ncs_mpc: SchemeAggregate,
+    pub ncs_mpc_predictive: SchemeAggregate,
     pub mpc_ndc: SchemeAggregate,
+    /// Median over the runs of IAE(predictive NCS-MPC) / IAE(MPC-NDC).
+    pub median_iae_ratio_predictive_to_ndc: f64,
+    /// Median over the runs of IAE(paper NCS-MPC) / IAE(MPC-NDC).
+    pub median_iae_ratio_paper_to_ndc: f64,
     pub iae_ties: u64,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let k = v.len();
+    if k % 2 == 1 {
+        v[k / 2]
+    } else {
+        0.5 * (v[k / 2 - 1] + v[k / 2])
+    }
 }
 
 fn agg_one(ms: &[&SchemeMetrics], wins: u64) -> SchemeAggregate {
@@ -339,6 +388,7 @@ fn agg_one(ms: &[&SchemeMetrics], wins: u64) -> SchemeAggregate {
     let settled: Vec<f64> = ms.iter().filter_map(|m| m.settling_time_s).collect();
     SchemeAggregate {
         mean_iae: ms.iter().map(|m| m.iae).sum::<f64>() / k,
+        median_iae: median(ms.iter().map(|m| m.iae).collect()),
         worst_iae: ms.iter().map(|m| m.iae).fold(0.0, f64::max),
         mean_ise: ms.iter().map(|m| m.ise).sum::<f64>() / k,
         worst_ise: ms.iter().map(|m| m.ise).fold(0.0, f64::max),
@@ -354,90 +404,107 @@ fn agg_one(ms: &[&SchemeMetrics], wins: u64) -> SchemeAggregate {
         input_violations: ms.iter().map(|m| m.input_violations).sum(),
         escapes: ms.iter().map(|m| m.escapes).sum(),
         infeasible_solves: ms.iter().map(|m| m.infeasible_solves).sum(),
+        uncertified_steps: ms.iter().map(|m| m.uncertified_steps).sum(),
         iae_wins: wins,
     }
 }
 
-/// Aggregate per-run rows `(run, seed, ncs, ndc)`.
-pub fn aggregate(rows: &[(u64, u64, SchemeMetrics, SchemeMetrics)]) -> Aggregate {
-    let a: Vec<&SchemeMetrics> = rows.iter().map(|r| &r.2).collect();
-    let b: Vec<&SchemeMetrics> = rows.iter().map(|r| &r.3).collect();
-    let wa = rows.iter().filter(|r| r.2.iae < r.3.iae).count() as u64;
-    let wb = rows.iter().filter(|r| r.3.iae < r.2.iae).count() as u64;
+/// One run of a multi-seed comparison: `(run, seed, metrics in SCHEMES order)`.
+pub type Row = (u64, u64, [SchemeMetrics; 3]);
+
+/// Aggregate per-run rows.
+pub fn aggregate(rows: &[Row]) -> Aggregate {
+    let col = |k: usize| -> Vec<&SchemeMetrics> { rows.iter().map(|r| &r.2[k]).collect() };
+    let mut wins = [0u64; 3];
+    let mut ties = 0;
+    for r in rows {
+        let iae: Vec<f64> = r.2.iter().map(|m| m.iae).collect();
+        let best = iae.iter().cloned().fold(f64::INFINITY, f64::min);
+        let at: Vec<usize> = (0..3).filter(|&k| iae[k] == best).collect();
+        if at.len() == 1 {
+            wins[at[0]] += 1;
+        } else {
+            ties += 1;
+        }
+    }
+    let ratio_to_ndc = |k: usize| median(rows.iter().map(|r| r.2[k].iae / r.2[2].iae).collect());
     Aggregate {
         runs: rows.len() as u64,
-        ncs_mpc: agg_one(&a, wa),
-        mpc_ndc: agg_one(&b, wb),
-        iae_ties: rows.len() as u64 - wa - wb,
+        ncs_mpc: agg_one(&col(0), wins[0]),
+        ncs_mpc_predictive: agg_one(&col(1), wins[1]),
+        mpc_ndc: agg_one(&col(2), wins[2]),
+        median_iae_ratio_predictive_to_ndc: ratio_to_ndc(1),
+        median_iae_ratio_paper_to_ndc: ratio_to_ndc(0),
+        iae_ties: ties,
     }
 }
 
 fn aggregate_markdown(g: &Aggregate) -> String {
-    let (a, b) = (&g.ncs_mpc, &g.mpc_ndc);
+    let cols = [&g.ncs_mpc, &g.ncs_mpc_predictive, &g.mpc_ndc];
     let mut s = String::new();
     let _ = writeln!(s, "## Campaign: {} seeds\n", g.runs);
-    let _ = writeln!(s, "| aggregate | NCS-MPC | MPC-NDC |");
-    let _ = writeln!(s, "|---|---:|---:|");
     let _ = writeln!(
         s,
-        "| mean / worst IAE | {:.4} / {:.4} | {:.4} / {:.4} |",
-        a.mean_iae, a.worst_iae, b.mean_iae, b.worst_iae
+        "| aggregate | {} | {} | {} |",
+        SCHEMES[0].1, SCHEMES[1].1, SCHEMES[2].1
     );
+    let _ = writeln!(s, "|---|---:|---:|---:|");
+    let mut row = |name: &str, f: &dyn Fn(&SchemeAggregate) -> String| {
+        let _ = writeln!(
+            s,
+            "| {name} | {} | {} | {} |",
+            f(cols[0]),
+            f(cols[1]),
+            f(cols[2])
+        );
+    };
+    row("median / mean / worst IAE", &|a| {
+        format!(
+            "{:.4} / {:.4} / {:.4}",
+            a.median_iae, a.mean_iae, a.worst_iae
+        )
+    });
+    row("mean / worst ISE", &|a| {
+        format!("{:.4} / {:.4}", a.mean_ise, a.worst_ise)
+    });
+    row("runs won on IAE", &|a| a.iae_wins.to_string());
+    row("mean step p50 / worst p99 (ns)", &|a| {
+        format!(
+            "{:.0} / {}",
+            a.mean_cpu_step_p50_ns, a.worst_cpu_step_p99_ns
+        )
+    });
+    row("mean payload bits per step", &|a| {
+        format!("{:.1}", a.mean_bits_per_step)
+    });
+    row("mean settling time (s) / not settled", &|a| {
+        format!("{} / {}", opt(a.mean_settling_time_s), a.not_settled)
+    });
+    row("input violations / escapes / fallbacks (total)", &|a| {
+        format!(
+            "{} / {} / {}",
+            a.input_violations, a.escapes, a.infeasible_solves
+        )
+    });
+    row("uncertified commands (total)", &|a| {
+        a.uncertified_steps.to_string()
+    });
     let _ = writeln!(
         s,
-        "| mean / worst ISE | {:.4} / {:.4} | {:.4} / {:.4} |",
-        a.mean_ise, a.worst_ise, b.mean_ise, b.worst_ise
-    );
-    let _ = writeln!(
-        s,
-        "| runs won on IAE (ties {}) | {} | {} |",
-        g.iae_ties, a.iae_wins, b.iae_wins
-    );
-    let _ = writeln!(
-        s,
-        "| mean step p50 / worst p99 (ns) | {:.0} / {} | {:.0} / {} |",
-        a.mean_cpu_step_p50_ns,
-        a.worst_cpu_step_p99_ns,
-        b.mean_cpu_step_p50_ns,
-        b.worst_cpu_step_p99_ns
-    );
-    let _ = writeln!(
-        s,
-        "| mean payload bits per step | {:.1} | {:.1} |",
-        a.mean_bits_per_step, b.mean_bits_per_step
-    );
-    let _ = writeln!(
-        s,
-        "| mean settling time (s) / not settled | {} / {} | {} / {} |",
-        opt(a.mean_settling_time_s),
-        a.not_settled,
-        opt(b.mean_settling_time_s),
-        b.not_settled
-    );
-    let _ = writeln!(
-        s,
-        "| input violations / escapes / fallbacks (total) | {} / {} / {} | {} / {} / {} |",
-        a.input_violations,
-        a.escapes,
-        a.infeasible_solves,
-        b.input_violations,
-        b.escapes,
-        b.infeasible_solves
+        "\nMedian IAE ratio to MPC-NDC: predictive {:.3}, paper {:.3} (ties on IAE: {}).",
+        g.median_iae_ratio_predictive_to_ndc, g.median_iae_ratio_paper_to_ndc, g.iae_ties
     );
     s
 }
 
-fn write_runs(
-    path: &Path,
-    rows: &[(u64, u64, SchemeMetrics, SchemeMetrics)],
-) -> std::io::Result<()> {
+fn write_runs(path: &Path, rows: &[Row]) -> std::io::Result<()> {
     let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
-    writeln!(w, "run,seed,scheme,iae,ise,settling_time_s,cpu_step_p50_ns,cpu_step_p99_ns,bits_per_step,bits_per_step_with_header,input_violations,escapes,infeasible_solves,final_state_norm")?;
-    for (r, seed, a, b) in rows {
-        for (name, m) in [("ncs_mpc", a), ("mpc_ndc", b)] {
+    writeln!(w, "run,seed,scheme,iae,ise,settling_time_s,cpu_step_p50_ns,cpu_step_p99_ns,bits_per_step,bits_per_step_with_header,input_violations,escapes,infeasible_solves,uncertified_steps,final_state_norm")?;
+    for (r, seed, ms) in rows {
+        for ((name, _), m) in SCHEMES.iter().zip(ms) {
             writeln!(
                 w,
-                "{r},{seed},{name},{},{},{},{},{},{},{},{},{},{},{}",
+                "{r},{seed},{name},{},{},{},{},{},{},{},{},{},{},{},{}",
                 m.iae,
                 m.ise,
                 m.settling_time_s.map_or(String::new(), |v| v.to_string()),
@@ -448,6 +515,7 @@ fn write_runs(
                 m.input_violations,
                 m.escapes,
                 m.infeasible_solves,
+                m.uncertified_steps,
                 m.final_state_norm
             )?;
         }

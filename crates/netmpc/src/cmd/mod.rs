@@ -3,6 +3,7 @@
 pub mod bench_online;
 pub mod campaign;
 pub mod compare;
+pub mod compensation;
 pub mod design;
 pub mod node;
 pub mod relay;

@@ -1,4 +1,5 @@
 //! `netmpc node plant|controller`: one real-time UDP node (docs/network.md, "Nodes").
+use crate::cmd::compensation::CompensationArgs;
 use anyhow::Context;
 use netmpc_design::artifact::DesignArtifact;
 use netmpc_net::node::controller::ControllerNodeConfig;
@@ -49,6 +50,8 @@ impl AuthArgs {
 
 #[derive(clap::Args)]
 pub struct PlantArgs {
+    #[command(flatten)]
+    pub comp: CompensationArgs,
     #[arg(long)]
     pub design: PathBuf,
     #[arg(long)]
@@ -90,6 +93,8 @@ pub struct PlantArgs {
 pub struct ControllerArgs {
     #[arg(long)]
     pub design: PathBuf,
+    #[command(flatten)]
+    pub comp: CompensationArgs,
     /// Address to receive measurements (and clock-sync responses) on.
     #[arg(long)]
     pub listen: SocketAddr,
@@ -146,6 +151,7 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
         hold_limit: a.hold_limit,
         seed: a.seed,
         log: Some(log),
+        ncs: a.comp.resolve(Some(&sc)),
     };
     let mut node = plant_node(&design, &sc, a.listen, a.controller, &auth, &opts)?;
     let base = node.time_base();
@@ -174,7 +180,8 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
         m,
     };
     let mut w = TraceWriter::create(&a.out.join("trace.csv"), n, m)?;
-    let summary = merge(&cfg, &run.rows, &[], Some(&mut w))?;
+    let mut summary = merge(&cfg, &run.rows, &[], Some(&mut w))?;
+    summary.compensation = Some(a.comp.resolve(Some(&sc)).compensation_label().to_string());
     summary.save(&a.out.join("summary.json"))?;
     Ok(ExitCode::SUCCESS)
 }
@@ -183,7 +190,8 @@ fn controller(a: ControllerArgs) -> anyhow::Result<ExitCode> {
     let auth = a.auth.mode()?;
     let design = load_design(&a.design)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let precision = if a.precision == "f32" {
+    let mut ncs = a.comp.resolve(None);
+    ncs.precision = if a.precision == "f32" {
         Precision::F32
     } else {
         Precision::F64
@@ -199,7 +207,7 @@ fn controller(a: ControllerArgs) -> anyhow::Result<ExitCode> {
         counters: Some(counters),
         ..Default::default()
     };
-    let mut node = controller_node(&design, precision, a.listen, a.plant, &auth, cfg)?;
+    let mut node = controller_node(&design, ncs, a.listen, a.plant, &auth, cfg)?;
     let addr = node.io.local_addr()?;
     ready::announce(
         "controller",

@@ -12,6 +12,7 @@
 //! `summary.json` in the simulator's format (`summary.json` adds `nodes` with every
 //! node's and relay's packet counters, `clock` with the offset/RTT estimates and `udp`
 //! with the run settings), and the raw logs in `DIR/nodes/`.
+use crate::cmd::compensation::CompensationArgs;
 use anyhow::{bail, Context};
 use netmpc_design::artifact::DesignArtifact;
 use netmpc_net::clock::NodeClock;
@@ -28,6 +29,8 @@ use std::time::{Duration, Instant};
 pub struct Args {
     #[arg(long)]
     pub design: PathBuf,
+    #[command(flatten)]
+    pub comp: CompensationArgs,
     #[arg(long)]
     pub scenario: PathBuf,
     /// Output directory.
@@ -278,6 +281,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         if let Some(h) = a.hold_limit {
             plant_args.extend([s(&"--hold-limit"), s(&h)]);
         }
+        let comp = CompensationArgs::flags(&a.comp.resolve(Some(&sc)));
+        plant_args.extend(comp.iter().cloned());
         plant_args.extend(auth_args.iter().cloned());
         let mut ctrl_args = vec![
             s(&"node"),
@@ -296,6 +301,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             s(&"--out"),
             nodes_dir.display().to_string(),
         ];
+        ctrl_args.extend(comp.iter().cloned());
         ctrl_args.extend(auth_args.iter().cloned());
         let mut plant = spawn(&exe, dir, "plant", plant_args)?;
         let mut ctrl = spawn(&exe, dir, "controller", ctrl_args)?;
@@ -405,6 +411,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     };
     let mut w = TraceWriter::create(&dir.join("trace.csv"), n, m)?;
     let mut summary = merge(&cfg, &plant_rows, &ctrl_rows, Some(&mut w))?;
+    summary.compensation = Some(a.comp.resolve(Some(&sc)).compensation_label().to_string());
     // Split the command bits as `netmpc simulate` does (the header part here includes
     // the 16-byte tag).
     let tag_len = if a.insecure_no_auth {

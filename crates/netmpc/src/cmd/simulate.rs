@@ -3,10 +3,11 @@
 //! `DIR/summary.json`, the robot's `DIR/robot_path.csv`, and the figures (PNG and SVG).
 use anyhow::Context;
 use netmpc_core::codec::ScalarWidth;
+use netmpc_core::predict::Compensation;
 use netmpc_design::artifact::DesignArtifact;
 use netmpc_sim::ncs_roles::NcsOptions;
 use netmpc_sim::output::Summary;
-use netmpc_sim::scenario::{load_scenario, Precision};
+use netmpc_sim::scenario::{load_scenario, Precision, Scenario};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -37,25 +38,44 @@ pub struct Args {
     /// Wire width of the packets: f32 (default, the paper's 32 bit per scalar) or f64.
     #[arg(long, value_parser = ["f32", "f64"], default_value = "f32")]
     pub wire: String,
+    /// Delay compensation: `predict` (predict the state at the instant the command acts)
+    /// or `none` (the paper's NCS-MPC-Algorithm as printed). Default: the scenario's
+    /// `scheme.compensation`, else `predict`.
+    #[arg(long, value_parser = ["none", "predict"])]
+    pub compensation: Option<String>,
     /// Skip the figures.
     #[arg(long)]
     pub no_plots: bool,
 }
 
-/// Options of the NCS-MPC roles from the command line and the scenario.
-pub fn ncs_options(precision: Option<&str>, scenario: Precision, wire: &str) -> NcsOptions {
-    NcsOptions {
+/// Options of the NCS-MPC roles from the command line and the scenario: the command
+/// line wins, then the scenario's `[scheme]`, then [`NcsOptions::default`].
+pub fn ncs_options(
+    precision: Option<&str>,
+    scenario: &Scenario,
+    wire: &str,
+    compensation: Option<&str>,
+) -> NcsOptions {
+    let mut o = NcsOptions {
         precision: match precision {
             Some("f32") => Precision::F32,
             Some(_) => Precision::F64,
-            None => scenario,
+            None => scenario.precision,
         },
         wire: if wire == "f64" {
             ScalarWidth::F64
         } else {
             ScalarWidth::F32
         },
+        ..NcsOptions::default()
+    };
+    scenario.compensation.apply(&mut o);
+    match compensation {
+        Some("none") => o.compensation = Compensation::None,
+        Some("predict") => o.compensation = Compensation::Predict,
+        _ => {}
     }
+    o
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
@@ -64,7 +84,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
     let seed = args.seed.unwrap_or(scenario.seed);
-    let opts = ncs_options(args.precision.as_deref(), scenario.precision, &args.wire);
+    let opts = ncs_options(
+        args.precision.as_deref(),
+        &scenario,
+        &args.wire,
+        args.compensation.as_deref(),
+    );
     let start = std::time::Instant::now();
     let out = netmpc_sim::run::run_ncs(&design, &scenario, seed, opts, Some(&args.out))?;
     let wall = start.elapsed().as_secs_f64();

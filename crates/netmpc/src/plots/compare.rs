@@ -1,6 +1,6 @@
 //! Overlay figures of `netmpc compare`, like the paper's Figs. 4 and 5, each as PNG and
-//! SVG: `compare_states` (every controlled state of both schemes over time, reference 0)
-//! and `compare_inputs` (the inputs of both schemes with the bounds of U).
+//! SVG: `compare_states` (every controlled state of every scheme over time, reference 0)
+//! and `compare_inputs` (the inputs of every scheme with the bounds of U).
 use super::common::{perr, range};
 use crate::render_both;
 use anyhow::Context;
@@ -12,6 +12,13 @@ use std::path::Path;
 
 const BLUE_: RGBColor = RGBColor(31, 119, 180);
 const ORANGE_: RGBColor = RGBColor(255, 127, 14);
+const GREY_: RGBColor = RGBColor(150, 150, 150);
+
+/// One scheme's trace with its legend label.
+pub type Run<'a> = (&'a str, &'a Trace);
+
+/// Line colours in scheme order (paper NCS-MPC, predictive NCS-MPC, MPC-NDC).
+const COLOURS: [RGBColor; 3] = [GREY_, BLUE_, ORANGE_];
 
 /// Decimate long traces for drawing (at most ~4000 points per series).
 fn stride(len: usize) -> usize {
@@ -21,8 +28,7 @@ fn stride(len: usize) -> usize {
 /// Draw both figures into `dir`; returns the stems written.
 pub fn draw_compare(
     dir: &Path,
-    ncs: &Trace,
-    ndc: &Trace,
+    runs: &[Run],
     state_names: &[String],
     input_names: &[String],
     input: &InputSet,
@@ -33,14 +39,14 @@ pub fn draw_compare(
         dir,
         "compare_states",
         (1000, 170 * n + 70),
-        draw_states(ncs, ndc, state_names)
+        draw_states(runs, state_names)
     )
     .context("compare_states figure")?;
     render_both!(
         dir,
         "compare_inputs",
         (1000, 200 * m + 70),
-        draw_inputs(ncs, ndc, input_names, input)
+        draw_inputs(runs, input_names, input)
     )
     .context("compare_inputs figure")?;
     Ok(vec!["compare_states".into(), "compare_inputs".into()])
@@ -70,8 +76,7 @@ struct PanelSpec<'a> {
 
 fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
-    ncs: &Trace,
-    ndc: &Trace,
+    runs: &[Run],
     spec: PanelSpec,
 ) -> anyhow::Result<()> {
     let PanelSpec {
@@ -82,14 +87,17 @@ fn panel<DB: DrawingBackend>(
         bound,
         legend,
     } = spec;
-    let a = series(ncs, k, inputs);
-    let b = series(ndc, k, inputs);
-    let t_hi = ncs.time.last().copied().unwrap_or(1.0).max(1e-9);
+    let data: Vec<Vec<(f64, f64)>> = runs.iter().map(|(_, tr)| series(tr, k, inputs)).collect();
+    let t_hi = runs
+        .first()
+        .and_then(|(_, tr)| tr.time.last().copied())
+        .unwrap_or(1.0)
+        .max(1e-9);
     let extra: Vec<f64> = match bound {
         Some(r) => vec![-r * 1.05, r * 1.05],
         None => vec![0.0],
     };
-    let (lo, hi) = range(a.iter().chain(&b).map(|p| p.1).chain(extra));
+    let (lo, hi) = range(data.iter().flatten().map(|p| p.1).chain(extra));
     let mut c = ChartBuilder::on(area)
         .margin(6)
         .x_label_area_size(if last { 30 } else { 18 })
@@ -115,14 +123,13 @@ fn panel<DB: DrawingBackend>(
         ))
         .map_err(perr)?;
     }
-    c.draw_series(LineSeries::new(b, ORANGE_.stroke_width(2)))
-        .map_err(perr)?
-        .label("MPC-NDC")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], ORANGE_.stroke_width(2)));
-    c.draw_series(LineSeries::new(a, BLUE_.stroke_width(2)))
-        .map_err(perr)?
-        .label("NCS-MPC")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLUE_.stroke_width(2)));
+    for (i, ((label, _), pts)) in runs.iter().zip(data).enumerate().rev() {
+        let col = COLOURS[i % COLOURS.len()];
+        c.draw_series(LineSeries::new(pts, col.stroke_width(2)))
+            .map_err(perr)?
+            .label(*label)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], col.stroke_width(2)));
+    }
     if legend {
         c.configure_series_labels()
             .background_style(WHITE.mix(0.8))
@@ -136,14 +143,13 @@ fn panel<DB: DrawingBackend>(
 
 fn draw_states<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
-    ncs: &Trace,
-    ndc: &Trace,
+    runs: &[Run],
     names: &[String],
 ) -> anyhow::Result<()> {
     let (title, rest) = root.split_vertically(40);
     title
         .titled(
-            "States: NCS-MPC (blue) vs MPC-NDC (orange), same seeds; reference 0 dashed",
+            "States of each scheme on identical channel tapes; reference 0 dashed",
             ("sans-serif", 20),
         )
         .map_err(perr)?;
@@ -157,22 +163,21 @@ fn draw_states<DB: DrawingBackend>(
             bound: None,
             legend: i == 0,
         };
-        panel(area, ncs, ndc, spec)?;
+        panel(area, runs, spec)?;
     }
     Ok(())
 }
 
 fn draw_inputs<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
-    ncs: &Trace,
-    ndc: &Trace,
+    runs: &[Run],
     names: &[String],
     input: &InputSet,
 ) -> anyhow::Result<()> {
     let (title, rest) = root.split_vertically(40);
     title
         .titled(
-            "Inputs: NCS-MPC (blue) vs MPC-NDC (orange); bounds of U dashed",
+            "Inputs of each scheme; bounds of U dashed",
             ("sans-serif", 20),
         )
         .map_err(perr)?;
@@ -190,7 +195,7 @@ fn draw_inputs<DB: DrawingBackend>(
             bound,
             legend: i == 0,
         };
-        panel(area, ncs, ndc, spec)?;
+        panel(area, runs, spec)?;
     }
     Ok(())
 }

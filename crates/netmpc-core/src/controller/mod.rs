@@ -84,8 +84,11 @@ use crate::outcome::{
     Arrivals, Branch, ControllerCounters, ControllerOutcome, LossCause, Reason, Reasons, Selection,
     SocpReport,
 };
+use crate::predict::{CommandRing, Compensation, Delivery, Nominal, PredictionSettings};
 use crate::socp::{FallbackLaw, OnlineProblem, OnlineSolver, SocpSettings, Tightening};
 use num_traits::Float;
+
+mod predictive;
 
 /// What to do with a measurement that is not newer than `x_{-1}` (a reordered or
 /// duplicated packet).
@@ -100,7 +103,8 @@ pub enum OlderArrivalPolicy {
 }
 
 /// Controller settings (builder). Defaults: the solver's defaults, the paper's handling of
-/// older arrivals, f32 on the wire, the issue time sent as header sequence.
+/// older arrivals, f32 on the wire, the issue time sent as header sequence, and the
+/// paper's scheme without delay compensation ([`Compensation::None`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControllerSettings<T> {
     pub socp: SocpSettings<T>,
@@ -109,6 +113,10 @@ pub struct ControllerSettings<T> {
     pub wire: ScalarWidth,
     /// Put [`ControllerOutcome::issued_at`] in the header sequence field (byte API only).
     pub send_seq: bool,
+    /// The paper's scheme, or delay compensation by prediction ([`crate::predict`]).
+    pub compensation: Compensation,
+    /// Prediction settings (used with [`Compensation::Predict`]).
+    pub prediction: PredictionSettings,
 }
 
 impl<T: Float> Default for ControllerSettings<T> {
@@ -118,11 +126,21 @@ impl<T: Float> Default for ControllerSettings<T> {
             older_arrivals: OlderArrivalPolicy::Paper,
             wire: ScalarWidth::F32,
             send_seq: true,
+            compensation: Compensation::None,
+            prediction: PredictionSettings::default(),
         }
     }
 }
 
 impl<T: Float> ControllerSettings<T> {
+    pub fn compensation(mut self, c: Compensation) -> Self {
+        self.compensation = c;
+        self
+    }
+    pub fn prediction(mut self, p: PredictionSettings) -> Self {
+        self.prediction = p;
+        self
+    }
     pub fn socp(mut self, s: SocpSettings<T>) -> Self {
         self.socp = s;
         self
@@ -150,6 +168,8 @@ pub enum ControllerError {
     BadTSup,
     /// The MATI is zero.
     ZeroMati,
+    /// The prediction's nominal model names a vertex the design does not have.
+    BadNominalModel,
 }
 
 impl core::fmt::Display for ControllerError {
@@ -158,6 +178,9 @@ impl core::fmt::Display for ControllerError {
             ControllerError::EmptyFamily(fam) => write!(f, "family {} has no set", fam.as_str()),
             ControllerError::BadTSup => f.write_str("t_sup names no stored set"),
             ControllerError::ZeroMati => f.write_str("the MATI is zero"),
+            ControllerError::BadNominalModel => {
+                f.write_str("the prediction model names a vertex the design does not have")
+            }
         }
     }
 }
@@ -176,6 +199,8 @@ pub struct Buffer<T, const NX: usize, const NU: usize> {
     pub family: Option<Family>,
     /// Largest information age for which `u_{-1}^C` is certified (`None`: uncertified).
     pub certified_to_age: Option<u32>,
+    /// Predictive mode: the applied-input report that came with `x_{-1}`.
+    pub applied: Option<u32>,
 }
 
 /// The NCS-MPC controller: buffer, online solver (settings + workspace) and counters.
@@ -187,6 +212,12 @@ pub struct Controller<T, const NX: usize, const NU: usize, const NV: usize> {
     counters: ControllerCounters,
     n: usize,
     m: usize,
+    /// Predictive mode: the commands issued in the last [`crate::predict::RING`] samples.
+    ring: CommandRing<T, NU>,
+    /// Predictive mode: the nominal model.
+    nominal: Nominal<T, NX, NU>,
+    /// Predictive mode, [`crate::predict::Delivery::LastSeen`]: the last C->A lag seen.
+    lag: u32,
 }
 
 /// The result of computing one command.
@@ -216,6 +247,8 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
         if design.mati == 0 {
             return Err(ControllerError::ZeroMati);
         }
+        let nominal = Nominal::from_design(design, settings.prediction.model)
+            .ok_or(ControllerError::BadNominalModel)?;
         Ok(Controller {
             settings,
             solver: OnlineSolver::new(settings.socp),
@@ -223,6 +256,12 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
             counters: ControllerCounters::default(),
             n: design.n(),
             m: design.m(),
+            ring: CommandRing::default(),
+            nominal,
+            lag: match settings.prediction.delivery {
+                Delivery::Playback(d) => d,
+                Delivery::LastSeen => design.tau_c_max,
+            },
         })
     }
 
@@ -372,6 +411,10 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
             self.count_outcome(&o);
             return o;
         }
+        if self.settings.compensation == Compensation::Predict {
+            self.predictive(d, t, newest, &mut o);
+            return self.finish(o);
+        }
         let mut fresh = newest;
         if let (Some(meas), Some(b)) = (fresh, self.buffer.as_ref()) {
             if !stamp_newer(meas.stamp, b.stamp)
@@ -402,6 +445,11 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
                 self.data_loss(d, t, &mut o);
             }
         }
+        self.finish(o)
+    }
+
+    /// Certification flag, `NoCommand`, counters.
+    fn finish(&mut self, mut o: ControllerOutcome<T, NU>) -> ControllerOutcome<T, NU> {
         o.certified = o.command.is_some() && o.reasons.is_empty();
         if o.command.is_none() {
             o.reasons.insert(Reason::NoCommand);
@@ -488,6 +536,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
                 } else {
                     None
                 },
+                applied: meas.applied,
             });
             o.buffer_updated = true;
             self.counters.buffer_updates += 1;
@@ -506,31 +555,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
         tau: u32,
     ) -> Computed<T, NU> {
         let fam = d.family(family);
-        let mut reasons = Reasons::NONE;
-        let mut socp = None;
-        let u = if i == 0 {
-            // a-: u = K_0 x (K_0 T_0 ⊂ U by design; projection guards round-off).
-            let mut u = d.gain_input(family, 0, x);
-            d.project_input(&mut u);
-            u
-        } else {
-            // b-: solve (26)-(27) with target T_{i-1} of the same family.
-            let p = OnlineProblem::new(family, i - 1, x);
-            let sol = self.solver.solve(d, &p);
-            if !sol.status.is_optimal() {
-                reasons.insert(Reason::SolverFallback);
-            }
-            socp = Some(SocpReport {
-                status: sol.status,
-                iterations: sol.iterations,
-                target: SetRef {
-                    family,
-                    index: i - 1,
-                },
-                s: sol.s.to_f64().unwrap_or(f64::NAN),
-            });
-            sol.u
-        };
+        let (u, socp, mut reasons) = self.solve_in(d, family, i, x);
         // Age checks (THEORY-NOTES section 4).
         let margin = if i == 0 {
             fam.delay_bound
@@ -546,6 +571,40 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
             family: Some(family),
             certified_to_age: Some(margin.min(limit)),
         }
+    }
+
+    /// a- `u = K_0 x` (`i = 0`) or b- the SOCP (26)-(27) with target `T_{i-1}` of the same
+    /// family; reasons: only [`Reason::SolverFallback`].
+    fn solve_in<const NS: usize>(
+        &mut self,
+        d: &CoreDesign<T, NX, NU, NV, NS>,
+        family: Family,
+        i: usize,
+        x: &[T],
+    ) -> ([T; NU], Option<SocpReport>, Reasons) {
+        let mut reasons = Reasons::NONE;
+        if i == 0 {
+            // a-: u = K_0 x (K_0 T_0 ⊂ U by design; projection guards round-off).
+            let mut u = d.gain_input(family, 0, x);
+            d.project_input(&mut u);
+            return (u, None, reasons);
+        }
+        // b-: solve (26)-(27) with target T_{i-1} of the same family.
+        let p = OnlineProblem::new(family, i - 1, x);
+        let sol = self.solver.solve(d, &p);
+        if !sol.status.is_optimal() {
+            reasons.insert(Reason::SolverFallback);
+        }
+        let socp = Some(SocpReport {
+            status: sol.status,
+            iterations: sol.iterations,
+            target: SetRef {
+                family,
+                index: i - 1,
+            },
+            s: sol.s.to_f64().unwrap_or(f64::NAN),
+        });
+        (sol.u, socp, reasons)
     }
 
     /// Outside every set: the SOCP without hard radius rows, target the largest set of

@@ -1,0 +1,197 @@
+//! The predictive (delay-compensated) controller step, [`Compensation::Predict`]
+//! (`docs/theory.md`, "Delay compensation").
+//!
+//! Every sample `t`:
+//! 1. a measurement newer than `x_{-1}` replaces it (with its applied-input report); an
+//!    older or equal one is ignored (counted as in the paper mode);
+//! 2. `delta` is the playback delay `d`, or the last C->A lag the sensor reported;
+//!    the prediction age is `a = t + delta - t_{x_{-1}}`;
+//! 3. if `a` exceeds [`PredictionSettings::max_age`] or the command record
+//!    ([`RING`]` - 1`): resend `u_{-1}^C` ([`Branch::P_Hold`], uncertified,
+//!    [`Reason::PredictionBeyondHorizon`]);
+//! 4. otherwise `x_hat = predict(x_{-1})` ([`crate::predict::predict`]), then the paper's
+//!    selection rule on `x_hat`: IOD first, then DD, then outside every set; the command is
+//!    `K_0 x_hat` in `T_0` and the SOCP (26)-(27) with target `T_{i-1}` otherwise
+//!    ([`Branch::P_Fresh`] when a newer measurement arrived, [`Branch::P_Predict`] on a data
+//!    loss, which predicts further from the newest measurement, past the MATI too);
+//! 5. the command is recorded with its issue time `t`, and stored as `u_{-1}^C`.
+//!
+//! # Certification
+//!
+//! A predictive command is certified iff `x_hat` is in a stored set, the SOCP returned its
+//! optimum, and
+//! - `a = 0`: the paper's checks for age 0 (the terminal law's delay bound for `i = 0`,
+//!   the sequence's one-step condition for `i > 0`);
+//! - `a > 0`: the design carries a prediction-error bound for the family, the nominal
+//!   model is the vertex mean it was computed for, the actuator plays back at a fixed delay
+//!   (applied inputs known), `a <= a_max` of the bound, and at the command `u` the
+//!   one-step condition tightened for the age holds:
+//!   `||L_k'(Phi_j x_hat + G_j u)|| + a rho_{k,j} <= 1` for every vertex, with target
+//!   `k = max(i - 1, 0)`. The tightening keeps the true next state and the next prediction
+//!   inside `T_k`. Each failure is a [`Reason`].
+use super::{Buffer, Controller};
+use crate::codec::{stamp_age, stamp_newer, Command, Measurement};
+use crate::design::{CoreDesign, Family, SetRef};
+use crate::lookup::{locate, Membership};
+use crate::outcome::{Branch, ControllerOutcome, LossCause, Reason, Reasons, Selection};
+use crate::predict::{predict, Compensation, Delivery, NominalModel, PredictionSettings, RING};
+use crate::socp::{evaluate, Tightening};
+use num_traits::Float;
+
+impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, NX, NU, NV> {
+    /// One predictive sample (module docs).
+    pub(super) fn predictive<const NS: usize>(
+        &mut self,
+        d: &CoreDesign<T, NX, NU, NV, NS>,
+        t: u32,
+        newest: Option<Measurement<T, NX>>,
+        o: &mut ControllerOutcome<T, NU>,
+    ) {
+        debug_assert_eq!(self.settings.compensation, Compensation::Predict);
+        let ps: PredictionSettings = self.settings.prediction;
+        // 1. A newer measurement replaces x_{-1}.
+        let mut fresh = false;
+        if let Some(meas) = newest {
+            let newer = self
+                .buffer
+                .as_ref()
+                .is_none_or(|b| stamp_newer(meas.stamp, b.stamp));
+            if newer {
+                let mut xs = [T::zero(); NX];
+                xs[..self.n].copy_from_slice(meas.x());
+                let u = self.buffer.map_or([T::zero(); NU], |b| b.u);
+                self.buffer = Some(Buffer {
+                    x: xs,
+                    stamp: meas.stamp,
+                    u,
+                    family: None,
+                    certified_to_age: None,
+                    applied: meas.applied,
+                });
+                o.buffer_updated = true;
+                self.counters.buffer_updates += 1;
+                fresh = true;
+                // The lag of the command in force at t_x - 1.
+                if let Some(s) = meas.applied {
+                    if let Some(lag) = stamp_age(meas.stamp.wrapping_sub(1), s) {
+                        self.lag = lag;
+                    }
+                }
+            } else {
+                self.counters.buffer_refusals += 1;
+            }
+        }
+        let Some(b) = self.buffer else {
+            o.branch = Branch::S1_2_Idle;
+            o.loss = Some(LossCause::NoPacket);
+            return;
+        };
+        if !fresh {
+            o.loss = Some(LossCause::NoPacket);
+        }
+        // 2. The instant the new command takes effect, and the prediction age.
+        let (delta, schedule_holds) = match ps.delivery {
+            Delivery::Playback(dd) => (dd.max(self.lag), self.lag <= dd),
+            Delivery::LastSeen => (self.lag, false),
+        };
+        let a = stamp_age(t, b.stamp).unwrap_or(0).saturating_add(delta);
+        o.age = Some(a);
+        // 3. Beyond the horizon: resend u_{-1}^C.
+        let limit = ps.max_age.unwrap_or(u32::MAX).min(RING as u32 - 1);
+        if a > limit {
+            o.branch = Branch::P_Hold;
+            o.reasons = Reasons::from(Reason::PredictionBeyondHorizon);
+            o.command = Command::new(b.stamp, &b.u[..self.m]).ok();
+            self.ring.record(t, &b.u);
+            return;
+        }
+        // 4. Predict, select, compute.
+        let xh = predict(
+            &self.nominal,
+            &self.ring,
+            &b.x,
+            b.stamp,
+            b.applied,
+            delta,
+            a,
+        );
+        let x = &xh[..self.n];
+        o.branch = if fresh {
+            Branch::P_Fresh
+        } else {
+            Branch::P_Predict
+        };
+        let loc = locate(d, x);
+        let selected = match (loc.iod, loc.dd) {
+            (Membership::In(i), _) => Some((Family::Iod, i)),
+            (Membership::Outside, Membership::In(i)) => Some((Family::Dd, i)),
+            (Membership::Outside, Membership::Outside) => None,
+        };
+        let (u, reasons) = match selected {
+            Some((family, i)) => {
+                o.selection = Selection::In(SetRef { family, index: i });
+                let (u, socp, mut reasons) = self.solve_in(d, family, i, x);
+                o.socp = socp;
+                reasons = reasons.union(certify(d, &ps, family, i, a, x, &u));
+                if a > 0 && !schedule_holds {
+                    reasons.insert(Reason::AppliedInputsUnknown);
+                }
+                (u, reasons)
+            }
+            None => {
+                o.selection = Selection::Outside;
+                let c = self.outside(d, x);
+                o.socp = c.socp;
+                (c.u, c.reasons)
+            }
+        };
+        o.reasons = reasons;
+        o.command = Command::new(b.stamp, &u[..self.m]).ok();
+        // 5. Record the command and store it as u_{-1}^C.
+        self.ring.record(t, &u);
+        self.buffer = Some(Buffer {
+            u,
+            family: selected.map(|(f, _)| f),
+            certified_to_age: reasons.is_empty().then_some(a),
+            ..b
+        });
+    }
+}
+
+/// The certification checks of a predictive command (module docs).
+fn certify<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
+    d: &CoreDesign<T, NX, NU, NV, NS>,
+    ps: &PredictionSettings,
+    family: Family,
+    i: usize,
+    a: u32,
+    x: &[T],
+    u: &[T; NU],
+) -> Reasons {
+    let fam = d.family(family);
+    let mut r = Reasons::NONE;
+    if a == 0 {
+        // The exact current state: the paper's certificates hold at age 0 (the terminal
+        // law's delay bound and the sequence's margin are both >= 0).
+        return r;
+    }
+    if !fam.has_prediction_bound {
+        r.insert(Reason::NoPredictionBound);
+    }
+    if ps.model != NominalModel::VertexMean {
+        r.insert(Reason::PredictionModelUncertified);
+    }
+    if !matches!(ps.delivery, Delivery::Playback(_)) {
+        r.insert(Reason::AppliedInputsUnknown);
+    }
+    if a > d.mati.saturating_add(d.tau_c_max) {
+        r.insert(Reason::PredictionBeyondHorizon);
+    }
+    let k = i.saturating_sub(1);
+    let age = T::from(a).unwrap_or_else(T::infinity);
+    match evaluate(d, family, k, Tightening::Predicted(age), x, &u[..d.m()]) {
+        Some((_, slack)) if slack >= T::zero() => {}
+        _ => r.insert(Reason::PredictionTightening),
+    }
+    r
+}
