@@ -147,6 +147,17 @@ pub struct FamilyRecord {
     #[serde(default)]
     pub synthesis_margin: f64,
     pub terminal: TerminalRecord,
+    /// `pred_radii[k][j] = rho_{k,j} = ||L_k' Phi_j D_p^(1/2)||_2 + ||L_k' D_p^(1/2)||_2`:
+    /// the prediction-error tightening per unit of prediction age when `T_k` is the
+    /// target (`docs/theory.md`, "Delay compensation: the prediction-error bound"). One
+    /// list per set, one entry per vertex; empty when the design has no prediction bound.
+    #[serde(default)]
+    pub pred_radii: Vec<Vec<f64>>,
+    /// The largest prediction age `a <= prediction.a_max` such that every step
+    /// `T_k -> T_{k-1}` of the family, with its stored law `K_k`, lands in the target
+    /// tightened by `a rho_{k-1,j}` (0: only exact states are certified).
+    #[serde(default)]
+    pub certified_predictive_margin: u32,
 }
 
 impl FamilyRecord {
@@ -191,6 +202,32 @@ pub struct Claim {
     pub detail: String,
 }
 
+/// The prediction-error bound of the delay-compensated mode (`docs/theory.md`, "Delay
+/// compensation: the prediction-error bound"). Matrices in original coordinates.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PredictionRecord {
+    /// How the nominal model is built: `"vertex_mean"` (`A_nom = mean_j Phi_j`,
+    /// `B_nom = mean_j G_j`).
+    pub nominal: String,
+    /// `A_nom` (n by n).
+    #[serde(with = "crate::matrix::rows")]
+    pub a_nom: Mat,
+    /// `B_nom` (n by m).
+    #[serde(with = "crate::matrix::rows")]
+    pub b_nom: Mat,
+    /// `D`: `E(D) = {w : w' D^-1 w <= 1}` contains every
+    /// `S_j = (Phi_j - A_nom) X_op + (G_j - B_nom) U`.
+    #[serde(with = "crate::matrix::rows")]
+    pub d_shape: Mat,
+    /// `gamma = max_{p < a_max} ||D^(-1/2) A_nom^p D^(1/2)||_2` (`>= 1`).
+    pub gamma: f64,
+    /// The largest prediction age the bound covers: `mati + tau_c_max`.
+    pub a_max: u32,
+    /// `D_p = gamma^2 D`: the error after `a <= a_max` steps lies in `a E(D_p)`.
+    #[serde(with = "crate::matrix::rows")]
+    pub d_p: Mat,
+}
+
 /// Per-SDP solve record.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SolveRecord {
@@ -209,6 +246,10 @@ pub struct DesignArtifact {
     pub dd: FamilyRecord,
     pub iod: FamilyRecord,
     pub t_sup: TSup,
+    /// The prediction-error bound, when the design computed one (absent in older
+    /// artifacts, or when its SDP failed: the summary notes say why).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prediction: Option<PredictionRecord>,
     pub claims: Vec<Claim>,
     #[serde(default)]
     pub solves: Vec<SolveRecord>,
@@ -352,6 +393,16 @@ impl DesignArtifact {
                     return Err(format!("{name}.radii[{i}] holds {r}, outside [0, 1)"));
                 }
             }
+            check_pred_radii(name, f, m.vertices.len())?;
+        }
+        if let Some(pr) = &self.prediction {
+            check_mat(&pr.a_nom, n, n, "prediction.a_nom")?;
+            check_mat(&pr.b_nom, n, mu, "prediction.b_nom")?;
+            check_mat(&pr.d_shape, n, n, "prediction.d_shape")?;
+            check_mat(&pr.d_p, n, n, "prediction.d_p")?;
+            if !pr.gamma.is_finite() {
+                return Err("prediction.gamma is not finite".into());
+            }
         }
         let tf = self.family(self.t_sup.family);
         if self.t_sup.index >= tf.sets.len() {
@@ -364,6 +415,34 @@ impl DesignArtifact {
         }
         Ok(())
     }
+}
+
+/// `pred_radii` is empty or holds one list of `l` finite non-negative entries per set.
+fn check_pred_radii(name: &str, f: &FamilyRecord, l: usize) -> Result<(), String> {
+    if f.pred_radii.is_empty() {
+        return Ok(());
+    }
+    if f.pred_radii.len() != f.sets.len() {
+        return Err(format!(
+            "{name}: {} sets but {} pred_radii lists",
+            f.sets.len(),
+            f.pred_radii.len()
+        ));
+    }
+    for (i, r) in f.pred_radii.iter().enumerate() {
+        if r.len() != l {
+            return Err(format!(
+                "{name}.pred_radii[{i}] has {} entries, expected one per vertex ({l})",
+                r.len()
+            ));
+        }
+        if let Some(v) = r.iter().find(|v| !v.is_finite() || **v < 0.0) {
+            return Err(format!(
+                "{name}.pred_radii[{i}] holds {v}, not finite and >= 0"
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn check_mat(m: &Mat, r: usize, c: usize, what: &str) -> Result<(), String> {

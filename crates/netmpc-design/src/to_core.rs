@@ -168,9 +168,18 @@ fn load_family<T: Float, const NX: usize, const NU: usize, const NV: usize, cons
         })?;
         d.push_set(fam, &p, &k, &r).map_err(map_err)?;
     }
+    // The prediction bound (`docs/theory.md`, "Delay compensation"): absent in older
+    // artifacts, then the core defaults (no bound, margin 0) stay.
+    for (i, rho) in fr.pred_radii.iter().enumerate() {
+        let r = cvec(rho.iter().copied(), &|| format!("{name}.pred_radii[{i}]"))?;
+        d.set_pred_radii(fam, i, &r).map_err(map_err)?;
+    }
     let f = d.family_mut(fam);
     f.delay_bound = fr.delay_bound;
     f.certified_delay_margin = fr.certified_delay_margin;
+    if !fr.pred_radii.is_empty() {
+        f.certified_predictive_margin = fr.certified_predictive_margin;
+    }
     Ok(())
 }
 

@@ -71,6 +71,8 @@ fn family(
         increment_shape,
         synthesis_margin: SHRINK,
         terminal,
+        pred_radii: Vec::new(),
+        certified_predictive_margin: 0,
     }
 }
 
@@ -153,6 +155,7 @@ pub fn analytic_design(n_steps: usize) -> DesignArtifact {
             family: FamilyId::Iod,
             index: tsup,
         },
+        prediction: None,
         claims: Vec::new(),
         solves: Vec::new(),
         generator: "netmpc-design certify::analytic".into(),

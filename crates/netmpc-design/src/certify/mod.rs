@@ -11,11 +11,15 @@
 //! - one-step controllable sequences (paper 3.2, THEORY-NOTES §3): [`sequence`];
 //! - delay tightening, Proposition 1: [`radii`];
 //! - conditions (21)-(24) and `T_sup` (THEORY-NOTES §4): [`conditions`];
+//! - the prediction-error bound and the predictive margins (`docs/theory.md`, "Delay
+//!   compensation"): [`prediction`] (formulas), [`prediction_checks`];
 //! - sampled one-step feasibility and terminal simulations (empirical): [`sampling`].
 pub mod analytic;
 pub mod conditions;
 pub mod coords;
 pub mod eig;
+pub mod prediction;
+pub mod prediction_checks;
 pub mod radii;
 pub mod report;
 pub mod sampling;
@@ -56,6 +60,7 @@ pub fn certify(a: &DesignArtifact, s: &CertifySettings) -> CertReport {
         checks.extend(sampling::check_boundary(fs, &sc, s));
     }
     checks.extend(conditions::check_conditions(a, &dd, &iod, &sc, s));
+    checks.extend(prediction_checks::check_prediction(a, [&dd, &iod], &sc, s));
     CertReport { checks }
 }
 

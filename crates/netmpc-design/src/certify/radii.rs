@@ -169,17 +169,10 @@ fn increment_containment(
     match &sc.input {
         InputSet::Box { u_max } => {
             let u_vertices = box_vertices(u_max);
-            for j in 0..sc.a.len() {
-                let am = inv(&(&sc.a[j] - Mat::identity(n, n)));
-                let bm = inv(&sc.b[j]);
-                let cx: Vec<Mat> = x_vertices.iter().map(|x| &am * x).collect();
-                let cu: Vec<Mat> = u_vertices.iter().map(|u| &bm * u).collect();
-                for a in &cx {
-                    for b in &cu {
-                        gmax = gmax.max((a + b).norm_squared());
-                    }
-                }
-            }
+            let maps: Vec<(Mat, Mat)> = (0..sc.a.len())
+                .map(|j| (&sc.a[j] - Mat::identity(n, n), sc.b[j].clone()))
+                .collect();
+            let gmax = max_zonotope_gauge_sq(&ld, &maps, &sc.xbar, u_max);
             let m = 1.0 - gmax;
             let ok = m >= -st.tol;
             (
@@ -225,8 +218,43 @@ fn increment_containment(
     }
 }
 
+/// `max ||L_D^-1 (M_j x + N_j u)||^2` over every vertex `x` of the box `|x_k| <= xbar_k`,
+/// every vertex `u` of the box `|u_k| <= u_box_k` and every pair `(M_j, N_j)`: the largest
+/// squared gauge in `E(D)`, `D = L_D L_D'`, of the zonotopes `M_j X_op + N_j U_box` (a
+/// convex function attains its maximum over a polytope at a vertex). `NaN` if a solve
+/// fails.
+pub(super) fn max_zonotope_gauge_sq(
+    ld: &Mat,
+    maps: &[(Mat, Mat)],
+    xbar: &[f64],
+    u_box: &[f64],
+) -> f64 {
+    let inv = |v: &Mat| {
+        solve_lower(ld, v).unwrap_or_else(|| Mat::from_element(v.nrows(), v.ncols(), f64::NAN))
+    };
+    let x_vertices = box_vertices(xbar);
+    let u_vertices = box_vertices(u_box);
+    let mut gmax = f64::NEG_INFINITY;
+    for (mj, nj) in maps {
+        let am = inv(mj);
+        let bm = inv(nj);
+        let cx: Vec<Mat> = x_vertices.iter().map(|x| &am * x).collect();
+        let cu: Vec<Mat> = u_vertices.iter().map(|u| &bm * u).collect();
+        for a in &cx {
+            for b in &cu {
+                let g = (a + b).norm_squared();
+                if g.is_nan() {
+                    return f64::NAN;
+                }
+                gmax = gmax.max(g);
+            }
+        }
+    }
+    gmax
+}
+
 /// The `2^n` vertices of the box `|x_k| <= b_k`, as column vectors.
-fn box_vertices(b: &[f64]) -> Vec<Mat> {
+pub(super) fn box_vertices(b: &[f64]) -> Vec<Mat> {
     let n = b.len();
     (0..1usize << n)
         .map(|mask| Mat::from_fn(n, 1, |k, _| if mask >> k & 1 == 1 { b[k] } else { -b[k] }))

@@ -5,6 +5,9 @@
 //! smallest-trace ellipsoid `E_D = {d : d' D^-1 d <= 1}` containing
 //! `(A_j - I) X_op + B_j U` for every vertex `j` (sound while the state stays in X_op).
 //! The **free** model `D_j = (A_j - I) W_k (A_j - I)'` is the paper's reading (heuristic).
+//!
+//! [`covering_ellipsoid`] is the general machinery (any zonotopes `M_j X_op + N_j U`); the
+//! prediction-error bound of the delay-compensated mode uses it too (`super::prediction`).
 use super::linalg::inv_spd;
 use super::scaling::Scaled;
 use super::sdp::{Affine, MatExpr, Problem, SolveStatus};
@@ -12,9 +15,10 @@ use crate::artifact::SolveRecord;
 use crate::matrix::Mat;
 use crate::model::{InputSet, SolverTolerances};
 
-/// Result of the global increment SDP, in scaled coordinates.
+/// A smallest-trace ellipsoid `E_D = {d : d' D^-1 d <= 1}` covering a union of symmetric
+/// zonotopes `M_j X_op + N_j U`, in scaled coordinates ([`covering_ellipsoid`]).
 #[derive(Clone, Debug)]
-pub struct GlobalIncrement {
+pub struct CoveringEllipsoid {
     /// `D_hat` (scaled coordinates).
     pub d_hat: Mat,
     /// Number of extreme points the final ellipsoid was checked against.
@@ -24,29 +28,45 @@ pub struct GlobalIncrement {
     pub solves: Vec<SolveRecord>,
 }
 
-/// Why the global increment ellipsoid could not be computed.
+/// The global increment ellipsoid is a [`CoveringEllipsoid`] of `(A_j - I) X_op + B_j U`.
+pub type GlobalIncrement = CoveringEllipsoid;
+
+/// Why a covering ellipsoid could not be computed.
 #[derive(Clone, Debug)]
 pub struct IncrementFailure {
     pub status: SolveStatus,
     pub step: String,
 }
 
-/// All extreme-point candidates `(A_j - I) x_v + B_j u_v` (one of each `+-` pair),
-/// scaled coordinates.
-fn candidate_points(sc: &Scaled, u_box: &[f64]) -> Vec<Vec<f64>> {
-    let n = sc.n();
-    let m = sc.m();
+/// The zonotopes `M_j X_op + N_j U` to cover: one `(M_j, N_j)` pair per vertex (scaled
+/// coordinates, `M_j` n-by-n, `N_j` n-by-m), and the label of the solve records.
+#[derive(Clone, Debug)]
+pub struct Zonotopes<'a> {
+    pub maps: Vec<(Mat, Mat)>,
+    /// X_op half-widths (scaled).
+    pub xbar: &'a [f64],
+    pub input: &'a InputSet,
+    /// e.g. `"global increment ellipsoid"`; each solve is recorded as `"{label}, round r"`.
+    pub label: &'a str,
+    /// Lower bound `D >= floor I` imposed in the SDP (`0`: none). A positive floor keeps
+    /// `D` invertible when the zonotopes do not span the state space.
+    pub floor: f64,
+}
+
+/// All extreme-point candidates `M_j x_v + N_j u_v` (one of each `+-` pair), scaled
+/// coordinates.
+fn candidate_points(z: &Zonotopes, u_box: &[f64]) -> Vec<Vec<f64>> {
+    let n = z.xbar.len();
+    let m = u_box.len();
     let mut pts = Vec::new();
-    let eye = Mat::identity(n, n);
-    for j in 0..sc.l() {
-        let aj = &sc.a[j] - &eye;
+    for (mj, nj) in &z.maps {
         for xm in 0..(1u64 << n) {
             let x: Vec<f64> = (0..n)
                 .map(|k| {
                     if xm & (1 << k) != 0 {
-                        sc.xbar[k]
+                        z.xbar[k]
                     } else {
-                        -sc.xbar[k]
+                        -z.xbar[k]
                     }
                 })
                 .collect();
@@ -70,11 +90,11 @@ fn candidate_points(sc: &Scaled, u_box: &[f64]) -> Vec<Vec<f64>> {
                 for (r, pr) in p.iter_mut().enumerate() {
                     let mut acc = 0.0;
                     for c in 0..n {
-                        acc += aj[(r, c)] * x[c];
+                        acc += mj[(r, c)] * x[c];
                     }
                     #[allow(clippy::needless_range_loop)]
                     for c in 0..m {
-                        acc += sc.b[j][(r, c)] * u[c];
+                        acc += nj[(r, c)] * u[c];
                     }
                     *pr = acc;
                 }
@@ -93,17 +113,37 @@ pub fn input_box(input: &InputSet, m: usize) -> (Vec<f64>, bool) {
     }
 }
 
-/// Smallest-trace `D` with `[D, v; v', 1] >= 0` for every extreme point `v`, by
-/// constraint generation: solve on a working set, add the most violated points, repeat
-/// until every candidate satisfies `v' D^-1 v <= 1 + 1e-9`.
+/// The global increment model: the covering ellipsoid of `(A_j - I) X_op + B_j U`.
 pub fn global_increment(
     sc: &Scaled,
     input: &InputSet,
     tol: &SolverTolerances,
 ) -> Result<GlobalIncrement, IncrementFailure> {
-    let n = sc.n();
-    let (ub, ball_boxed) = input_box(input, sc.m());
-    let pts = candidate_points(sc, &ub);
+    let eye = Mat::identity(sc.n(), sc.n());
+    let z = Zonotopes {
+        maps: (0..sc.l())
+            .map(|j| (&sc.a[j] - &eye, sc.b[j].clone()))
+            .collect(),
+        xbar: &sc.xbar,
+        input,
+        label: "global increment ellipsoid",
+        floor: 0.0,
+    };
+    covering_ellipsoid(&z, tol)
+}
+
+/// Smallest-trace `D` (with `D >= floor I`) such that `[D, v; v', 1] >= 0` for every
+/// extreme point `v` of the zonotopes, by constraint generation: solve on a working set,
+/// add the most violated points, repeat until every candidate satisfies
+/// `v' D^-1 v <= 1 + 1e-9`. A ball U is replaced by its bounding box (sound).
+pub fn covering_ellipsoid(
+    z: &Zonotopes,
+    tol: &SolverTolerances,
+) -> Result<CoveringEllipsoid, IncrementFailure> {
+    let n = z.xbar.len();
+    let m = z.maps.first().map(|p| p.1.ncols()).unwrap_or(0);
+    let (ub, ball_boxed) = input_box(z.input, m);
+    let pts = candidate_points(z, &ub);
     // Start with the points of largest norm per coordinate direction.
     let mut work: Vec<usize> = Vec::new();
     for k in 0..n {
@@ -131,13 +171,16 @@ pub fn global_increment(
                 format!("increment.point{i}"),
             );
         }
+        if z.floor > 0.0 {
+            p.psd(&d.sub(&MatExpr::identity(n, z.floor)), "increment.floor");
+        }
         let mut tr = Affine::default();
         for k in 0..n {
             tr = tr.add(d.get(k, k));
         }
         p.minimize(&tr);
         let s = p.solve(tol);
-        let step = format!("global increment ellipsoid, round {round}");
+        let step = format!("{}, round {round}", z.label);
         solves.push(SolveRecord {
             step: step.clone(),
             status: s.status.as_str().into(),
@@ -172,7 +215,7 @@ pub fn global_increment(
             .filter(|(_, q)| *q > 1.0 + 1e-9)
             .collect();
         if viol.is_empty() {
-            return Ok(GlobalIncrement {
+            return Ok(CoveringEllipsoid {
                 d_hat: dv,
                 points: pts.len(),
                 ball_boxed,
@@ -184,7 +227,7 @@ pub fn global_increment(
     }
     Err(IncrementFailure {
         status: SolveStatus::MaxIter,
-        step: "global increment ellipsoid: constraint generation did not converge".into(),
+        step: format!("{}: constraint generation did not converge", z.label),
     })
 }
 

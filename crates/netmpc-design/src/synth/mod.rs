@@ -11,6 +11,8 @@
 //! - [`increment`], [`sequence`]: increment models and one-step controllable sequences
 //!   (THEORY-NOTES §3);
 //! - [`conditions`]: (21), (22) and `T_sup` (THEORY-NOTES §4);
+//! - [`prediction`]: the prediction-error bound of the delay-compensated mode and the
+//!   certified predictive margins (`docs/theory.md`, "Delay compensation");
 //! - [`pipeline`], [`settings`], [`summary`]: `design(model, settings, progress)`.
 pub mod conditions;
 pub mod increment;
@@ -18,6 +20,7 @@ pub mod linalg;
 pub mod lmi;
 pub mod logdet;
 pub mod pipeline;
+pub mod prediction;
 pub mod scaling;
 pub mod sdp;
 pub mod sequence;

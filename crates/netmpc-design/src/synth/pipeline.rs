@@ -7,7 +7,9 @@
 //! 3. in parallel: both sequences, each with its delay budget (see [`budget_of`]);
 //! 4. (21): if violated, the DD terminal law is re-solved with `E(P + hS) ⊆ T_N^IOD`;
 //!    (22) / `T_sup`, (23)-(24);
-//! 5. claims from the solver-free certificate ([`fill_claims`]).
+//! 5. the prediction-error bound and the certified predictive margins
+//!    ([`super::prediction`]; a failure is noted and the design is written without it);
+//! 6. claims from the solver-free certificate ([`fill_claims`]).
 //!
 //! **Delay budgets.** A command computed from a measurement stamped `t_x` acts until at
 //! most `t_x + tau_m + tau_c`, i.e. at the paper's conservative age `tau = tau_m + taubar_c`
@@ -19,10 +21,13 @@
 use super::conditions::{cond21_margin, t_sup};
 use super::increment::global_increment;
 use super::linalg::{cond_spd, inv_spd, logdet_spd};
+use super::prediction::{attach, prediction_bound, PredictionBound};
 use super::scaling::Scaled;
 use super::sequence::{run_sequence, target_radii, SequenceFailure, SequenceResult, SequenceSpec};
 use super::settings::{DesignError, DesignSettings, Progress};
-use super::summary::{stage_stats, ConditionSummary, DesignSummary, FamilySummary};
+use super::summary::{
+    stage_stats, ConditionSummary, DesignSummary, FamilySummary, PredictionSummary,
+};
 use super::tau_max::{best_over_eps, search};
 use super::terminal::{from_dd, from_razumikhin, Terminal};
 use super::terminal_dd::DdSpec;
@@ -286,7 +291,23 @@ fn design_inner(
             }
         }
     };
-    // 5. Artifact.
+    // 5. The prediction-error ellipsoid (its SDP), attached to the artifact below.
+    ctx.stage("prediction-error bound");
+    let t_pred = std::time::Instant::now();
+    let pred = match prediction_bound(model, &ctx.sc) {
+        Ok(b) => {
+            ctx.record(b.solves.clone());
+            if b.ball_boxed {
+                ctx.note("the input set is a ball: the prediction-error ellipsoid covers (G_j - B_nom) times its bounding box (sound, conservative)".into());
+            }
+            Ok(b)
+        }
+        Err((why, recs)) => {
+            ctx.record(recs);
+            Err(why.to_string())
+        }
+    };
+    // Artifact.
     let dd_rec = family_record(&ctx, FamilyId::Dd, &dd_term, &dd_seq, tau_max, dd_h);
     let iod_rec = family_record(&ctx, FamilyId::Iod, &iod_term, &iod_seq, tau_max, iod_h);
     let solves = ctx.solves.lock().unwrap().clone();
@@ -309,9 +330,21 @@ fn design_inner(
         dd: dd_rec,
         iod: iod_rec,
         t_sup: t_sup_rec,
+        prediction: None,
         claims: Vec::new(),
         solves: solves.clone(),
         generator: format!("netmpc-design {}", env!("CARGO_PKG_VERSION")),
+    };
+    let (prediction, prediction_failure) = match pred
+        .and_then(|b| attach_bound(&mut artifact, b, &ctx.sc, t_pred).map_err(|e| e.to_string()))
+    {
+        Ok(p) => (Some(p), None),
+        Err(why) => {
+            ctx.note(format!(
+                "no prediction-error bound (the design is written without it): {why}"
+            ));
+            (None, Some(why))
+        }
     };
     if settings.certify {
         ctx.stage("certificates");
@@ -345,8 +378,43 @@ fn design_inner(
             count(ClaimStatus::Empirical),
             count(ClaimStatus::Violated),
         ],
+        prediction,
+        prediction_failure,
     };
     Ok(DesignOutcome { artifact, summary })
+}
+
+/// Attach a computed bound to the artifact and summarise it.
+fn attach_bound(
+    a: &mut DesignArtifact,
+    b: PredictionBound,
+    sc: &Scaled,
+    t0: std::time::Instant,
+) -> Result<PredictionSummary, super::prediction::PredictionFailure> {
+    let trace_d_scaled = sc.w_to_scaled(&b.record.d_shape).trace();
+    let trace_d = b.record.d_shape.trace();
+    let m = attach(a, b.record, crate::certify::CertifySettings::default().tol)?;
+    let range = |f: &FamilyRecord| {
+        f.pred_radii
+            .iter()
+            .flatten()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                (l.min(*v), h.max(*v))
+            })
+    };
+    let p = a.prediction.as_ref().map(|p| (p.gamma, p.a_max));
+    let (gamma, a_max) = p.unwrap_or((f64::NAN, 0));
+    Ok(PredictionSummary {
+        gamma,
+        a_max,
+        trace_d,
+        trace_d_scaled,
+        eps_rel: b.eps_rel,
+        rho_range: [range(&a.dd), range(&a.iod)],
+        margins: [m[0].margin, m[1].margin],
+        binding: [m[0].binding, m[1].binding],
+        seconds: t0.elapsed().as_secs_f64(),
+    })
 }
 
 /// Fill `claims` from the solver-free certificate (`certify::certify`, default settings).
@@ -637,6 +705,8 @@ fn family_record(
         },
         synthesis_margin: ctx.settings.seq_tighten,
         terminal: t.record.clone(),
+        pred_radii: Vec::new(),
+        certified_predictive_margin: 0,
     }
 }
 

@@ -43,6 +43,27 @@ pub struct FamilySummary {
     pub min_sequence_margin: f64,
 }
 
+/// The prediction-error bound and the certified predictive margins
+/// (`docs/theory.md`, "Delay compensation: the prediction-error bound").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PredictionSummary {
+    pub gamma: f64,
+    pub a_max: u32,
+    /// `trace(D)`, original and scaled coordinates.
+    pub trace_d: f64,
+    pub trace_d_scaled: f64,
+    /// The regularisation `eps / (trace(D_0) / n)` chosen for `D = D_0 + eps I`.
+    pub eps_rel: f64,
+    /// `(min, max)` of `rho_{k,j}` over the sets and vertices of DD, IOD.
+    pub rho_range: [(f64, f64); 2],
+    /// Certified predictive margins of DD, IOD (samples).
+    pub margins: [u32; 2],
+    /// Binding step `k` and vertex `j` of each margin.
+    pub binding: [Option<(usize, usize)>; 2],
+    /// Wall time of the whole stage (SDP and radii).
+    pub seconds: f64,
+}
+
 /// The whole summary.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DesignSummary {
@@ -60,6 +81,12 @@ pub struct DesignSummary {
     pub total_solves: usize,
     /// Claim counts after certification: certified / empirical / violated.
     pub claims: [usize; 3],
+    /// The prediction-error bound, when computed.
+    #[serde(default)]
+    pub prediction: Option<PredictionSummary>,
+    /// Why the bound is absent, when its computation failed.
+    #[serde(default)]
+    pub prediction_failure: Option<String>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -167,6 +194,31 @@ impl DesignSummary {
             );
         }
         let _ = writeln!(s, "  T_sup    {}", self.t_sup);
+        match (&self.prediction, &self.prediction_failure) {
+            (Some(p), _) => {
+                let _ = writeln!(
+                    s,
+                    "\ncertified predictive margin: DD {}, IOD {} samples (prediction error bound gamma = {:.6}, a_max = {}, trace D = {:.4e})",
+                    p.margins[0], p.margins[1], p.gamma, p.a_max, p.trace_d
+                );
+                let _ = writeln!(
+                    s,
+                    "  rho in [{:.3e}, {:.3e}] (DD), [{:.3e}, {:.3e}] (IOD); {:.3} s",
+                    p.rho_range[0].0,
+                    p.rho_range[0].1,
+                    p.rho_range[1].0,
+                    p.rho_range[1].1,
+                    p.seconds
+                );
+            }
+            (None, Some(why)) => {
+                let _ = writeln!(
+                    s,
+                    "\ncertified predictive margin: none (no prediction error bound: {why})"
+                );
+            }
+            (None, None) => {}
+        }
         let _ = writeln!(
             s,
             "\nSDPs ({} solves, {:.2} s wall total):",

@@ -113,6 +113,8 @@ pub fn synthetic_artifact(seed: u64, ball: bool) -> DesignArtifact {
                 y: k.clone(),
             },
         },
+        pred_radii: Vec::new(),
+        certified_predictive_margin: 0,
     };
     let mut iod = fam(19);
     // make the IOD family differ: a slightly rotated shape
@@ -149,6 +151,7 @@ pub fn synthetic_artifact(seed: u64, ball: bool) -> DesignArtifact {
             family: FamilyId::Dd,
             index: 11,
         },
+        prediction: None,
         claims: vec![],
         solves: vec![],
         generator: "netmpc-design tests (synthetic)".into(),
