@@ -391,9 +391,8 @@ fn attach_bound(
     sc: &Scaled,
     t0: std::time::Instant,
 ) -> Result<PredictionSummary, super::prediction::PredictionFailure> {
-    let trace_d_scaled = sc.w_to_scaled(&b.record.d_shape).trace();
-    let trace_d = b.record.d_shape.trace();
-    let m = attach(a, b.record, crate::certify::CertifySettings::default().tol)?;
+    let at = attach(a, &b, crate::certify::CertifySettings::default().tol)?;
+    let m = &at.margins;
     let range = |f: &FamilyRecord| {
         f.pred_radii
             .iter()
@@ -402,14 +401,17 @@ fn attach_bound(
                 (l.min(*v), h.max(*v))
             })
     };
-    let p = a.prediction.as_ref().map(|p| (p.gamma, p.a_max));
-    let (gamma, a_max) = p.unwrap_or((f64::NAN, 0));
+    let p = a
+        .prediction
+        .as_ref()
+        .map(|p| (p.gamma, p.a_max, p.d_shape.clone()));
+    let (gamma, a_max, d) = p.unwrap_or((f64::NAN, 0, Mat::zeros(0, 0)));
     Ok(PredictionSummary {
         gamma,
         a_max,
-        trace_d,
-        trace_d_scaled,
-        eps_rel: b.eps_rel,
+        trace_d: d.trace(),
+        trace_d_scaled: sc.w_to_scaled(&d).trace(),
+        eps_rel: at.eps_rel,
         rho_range: [range(&a.dd), range(&a.iod)],
         margins: [m[0].margin, m[1].margin],
         binding: [m[0].binding, m[1].binding],

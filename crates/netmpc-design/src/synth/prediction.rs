@@ -15,12 +15,14 @@
 //!    machinery of the global increment model; a ball U is covered through its bounding
 //!    box). The `S_j` often do not span the state space (e.g. only the input gain is
 //!    uncertain), so the SDP imposes `D >= 1e-9 s I` (`s` the squared size of the largest
-//!    point) and a regularisation `D + eps I` is then chosen on a grid to minimise
-//!    `trace(D_p) = gamma^2 trace(D)` (a flat `D` can make `gamma` huge).
-//! 2. [`attach`]: `gamma`, `D_p`, every `rho_{k,j}` and the certified predictive margin of
-//!    each family, computed from the stored matrices with the solver-free formulas of
-//!    `certify::prediction`, so the stored numbers are exactly what `netmpc verify`
-//!    recomputes.
+//!    point), and candidates `D_0 + eps I` (a grid of `eps`, scaled coordinates) are
+//!    offered: a flat `D` makes `gamma` huge, since `A_nom` turns the error out of the
+//!    flat directions. Every candidate contains the `S_j`, so the choice is free.
+//! 2. [`attach`]: per candidate, `gamma`, `D_p`, every `rho_{k,j}` and the certified
+//!    predictive margin of each family, computed from the stored matrices with the
+//!    solver-free formulas of `certify::prediction` (so the stored numbers are exactly
+//!    what `netmpc verify` recomputes); the candidate with the largest margins, then the
+//!    smallest largest `rho`, is stored.
 use super::increment::{covering_ellipsoid, input_box, IncrementFailure, Zonotopes};
 use super::scaling::Scaled;
 use crate::artifact::{DesignArtifact, FamilyId, PredictionRecord, SolveRecord};
@@ -34,16 +36,19 @@ use crate::matrix::Mat;
 use crate::model::Model;
 
 /// Relative regularisations `eps / (trace(D_0) / n)` tried for `D = D_0 + eps I`.
-const EPS_GRID: [f64; 10] = [0.0, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0];
+const EPS_GRID: [f64; 11] = [
+    0.0, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0,
+];
 
 /// The offline bound before it is attached to an artifact.
 #[derive(Clone, Debug)]
 pub struct PredictionBound {
-    /// `nominal`, `a_nom`, `b_nom`, `d_shape`, `a_max` (original coordinates); `gamma`
+    /// `nominal`, `a_nom`, `b_nom`, `a_max` (original coordinates); `d_shape`, `gamma`
     /// and `d_p` are filled by [`attach`].
     pub record: PredictionRecord,
-    /// The relative regularisation chosen from the grid.
-    pub eps_rel: f64,
+    /// `(eps_rel, D_0 + eps I)` for every relative regularisation of the grid (original
+    /// coordinates; `eps = eps_rel trace(D_0_hat) / n` in scaled coordinates).
+    pub candidates: Vec<(f64, Mat)>,
     /// `true` when U is a ball and its bounding box was covered.
     pub ball_boxed: bool,
     pub solves: Vec<SolveRecord>,
@@ -54,10 +59,8 @@ pub struct PredictionBound {
 pub enum PredictionFailure {
     #[error("{step}: SDP ended with status {status}")]
     Sdp { step: String, status: String },
-    #[error("gamma is not finite for every regularisation of D (D not positive definite)")]
+    #[error("gamma or some rho_{{k,j}} is not finite for every regularisation of D (D or a stored set not positive definite)")]
     Gamma,
-    #[error("a stored set is not positive definite: some rho_{{k,j}} is not finite")]
-    Radii,
     #[error("the model has no vertices")]
     NoVertices,
 }
@@ -114,70 +117,102 @@ pub fn prediction_bound(
     )?;
     let n = sc.n();
     let unit = cov.d_hat.trace() / n as f64;
-    let best = EPS_GRID
+    let candidates: Vec<(f64, Mat)> = EPS_GRID
         .iter()
-        .filter_map(|&e| {
-            let d = &cov.d_hat + Mat::identity(n, n) * (e * unit);
-            let g = gamma(&a_hat, &d, a_max)?;
-            Some((g * g * d.trace(), e, d))
+        .map(|&e| {
+            (
+                e,
+                sc.w_to_orig(&(&cov.d_hat + Mat::identity(n, n) * (e * unit))),
+            )
         })
-        .min_by(|x, y| x.0.total_cmp(&y.0));
-    let Some((_, eps_rel, d_hat)) = best else {
-        return Err((PredictionFailure::Gamma, cov.solves));
-    };
+        .collect();
     Ok(PredictionBound {
         record: PredictionRecord {
             nominal: "vertex_mean".into(),
             a_nom,
             b_nom,
-            d_shape: sc.w_to_orig(&d_hat),
+            d_shape: candidates[0].1.clone(),
             gamma: f64::NAN,
             a_max,
             d_p: Mat::zeros(n, n),
         },
-        eps_rel,
+        candidates,
         ball_boxed,
         solves: cov.solves,
     })
 }
 
-/// Step 2: attach the bound to a finished artifact: `gamma` and `D_p` from the stored
-/// `d_shape` and `a_nom`, then each family's `pred_radii` and
-/// `certified_predictive_margin`. Returns the two margins (DD, IOD), or
-/// [`PredictionFailure::Gamma`] (the artifact is then left without a bound).
+/// What [`attach`] chose and found.
+#[derive(Clone, Debug)]
+pub struct Attached {
+    /// The relative regularisation chosen.
+    pub eps_rel: f64,
+    /// DD, IOD.
+    pub margins: [PredictiveMargin; 2],
+}
+
+/// Step 2: attach the bound to a finished artifact. For every candidate `D`: `gamma` and
+/// `D_p` from `D` and the stored `a_nom`, then each family's `rho_{k,j}` and certified
+/// predictive margin; the candidate with the largest sum of margins, then the smallest
+/// largest `rho`, is stored. [`PredictionFailure::Gamma`] when no candidate can be
+/// evaluated (the artifact is then left without a bound).
 pub fn attach(
     a: &mut DesignArtifact,
-    mut rec: PredictionRecord,
+    b: &PredictionBound,
     tol: f64,
-) -> Result<[PredictiveMargin; 2], PredictionFailure> {
+) -> Result<Attached, PredictionFailure> {
     let (sc, _) = CertScaled::new(a);
-    let d_hat = sym(&sc.cov(&rec.d_shape));
-    let g = gamma(&sc.state_map(&rec.a_nom), &d_hat, rec.a_max)
-        .filter(|g| g.is_finite())
-        .ok_or(PredictionFailure::Gamma)?;
-    rec.gamma = g;
-    rec.d_p = &rec.d_shape * (g * g);
-    let d_p_hat = sym(&sc.cov(&rec.d_p));
-    let margins = [FamilyId::Dd, FamilyId::Iod].map(|id| {
-        let fs = FamilyScaled::new(id, a.family(id), &sc);
-        let rho = family_pred_radii(&fs, &sc, &d_p_hat);
-        let (gauges, input_ok) = step_gauges(&fs, &sc, tol);
-        let pm = predictive_margin(&gauges, &rho, rec.a_max, input_ok);
-        (rho, pm)
-    });
-    let [(rho_dd, m_dd), (rho_iod, m_iod)] = margins;
-    if rho_dd
-        .iter()
-        .chain(&rho_iod)
-        .flatten()
-        .any(|r| !r.is_finite())
-    {
-        return Err(PredictionFailure::Radii);
+    let fams = [FamilyId::Dd, FamilyId::Iod].map(|id| FamilyScaled::new(id, a.family(id), &sc));
+    let gauges = fams.each_ref().map(|fs| step_gauges(fs, &sc, tol));
+    let a_nom_hat = sc.state_map(&b.record.a_nom);
+    let mut best: Option<(
+        u32,
+        f64,
+        f64,
+        PredictionRecord,
+        [Vec<Vec<f64>>; 2],
+        [PredictiveMargin; 2],
+    )> = None;
+    for (eps_rel, d_shape) in &b.candidates {
+        let d_hat = sym(&sc.cov(d_shape));
+        let Some(g) = gamma(&a_nom_hat, &d_hat, b.record.a_max).filter(|g| g.is_finite()) else {
+            continue;
+        };
+        let mut rec = b.record.clone();
+        rec.d_shape = d_shape.clone();
+        rec.gamma = g;
+        rec.d_p = d_shape * (g * g);
+        let d_p_hat = sym(&sc.cov(&rec.d_p));
+        let rho = fams
+            .each_ref()
+            .map(|fs| family_pred_radii(fs, &sc, &d_p_hat));
+        let worst = rho.iter().flatten().flatten().fold(0.0f64, |m, r| {
+            if r.is_finite() {
+                m.max(*r)
+            } else {
+                f64::INFINITY
+            }
+        });
+        if !worst.is_finite() {
+            continue;
+        }
+        let pm = [0, 1].map(|i| predictive_margin(&gauges[i].0, &rho[i], rec.a_max, gauges[i].1));
+        let score = pm[0].margin + pm[1].margin;
+        let better = match &best {
+            None => true,
+            Some((s, w, ..)) => score > *s || (score == *s && worst < *w),
+        };
+        if better {
+            best = Some((score, worst, *eps_rel, rec, rho, pm));
+        }
     }
+    let Some((_, _, eps_rel, rec, [rho_dd, rho_iod], margins)) = best else {
+        return Err(PredictionFailure::Gamma);
+    };
     a.dd.pred_radii = rho_dd;
-    a.dd.certified_predictive_margin = m_dd.margin;
+    a.dd.certified_predictive_margin = margins[0].margin;
     a.iod.pred_radii = rho_iod;
-    a.iod.certified_predictive_margin = m_iod.margin;
+    a.iod.certified_predictive_margin = margins[1].margin;
     a.prediction = Some(rec);
-    Ok([m_dd, m_iod])
+    Ok(Attached { eps_rel, margins })
 }

@@ -203,11 +203,12 @@ impl DesignSummary {
                 );
                 let _ = writeln!(
                     s,
-                    "  rho in [{:.3e}, {:.3e}] (DD), [{:.3e}, {:.3e}] (IOD); {:.3} s",
+                    "  rho in [{:.3e}, {:.3e}] (DD), [{:.3e}, {:.3e}] (IOD); D = D_0 + eps I, eps = {:.0e} trace(D_0)/n (scaled); {:.3} s",
                     p.rho_range[0].0,
                     p.rho_range[0].1,
                     p.rho_range[1].0,
                     p.rho_range[1].1,
+                    p.eps_rel,
                     p.seconds
                 );
             }
