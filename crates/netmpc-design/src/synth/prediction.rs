@@ -151,6 +151,18 @@ pub struct Attached {
     pub margins: [PredictiveMargin; 2],
 }
 
+/// One evaluated regularisation of `D` in [`attach`].
+struct Candidate {
+    /// Sum of the two margins.
+    score: u32,
+    /// Largest `rho` of both families.
+    worst: f64,
+    eps_rel: f64,
+    rec: PredictionRecord,
+    rho: [Vec<Vec<f64>>; 2],
+    margins: [PredictiveMargin; 2],
+}
+
 /// Step 2: attach the bound to a finished artifact. For every candidate `D`: `gamma` and
 /// `D_p` from `D` and the stored `a_nom`, then each family's `rho_{k,j}` and certified
 /// predictive margin; the candidate with the largest sum of margins, then the smallest
@@ -165,14 +177,7 @@ pub fn attach(
     let fams = [FamilyId::Dd, FamilyId::Iod].map(|id| FamilyScaled::new(id, a.family(id), &sc));
     let gauges = fams.each_ref().map(|fs| step_gauges(fs, &sc, tol));
     let a_nom_hat = sc.state_map(&b.record.a_nom);
-    let mut best: Option<(
-        u32,
-        f64,
-        f64,
-        PredictionRecord,
-        [Vec<Vec<f64>>; 2],
-        [PredictiveMargin; 2],
-    )> = None;
+    let mut best: Option<Candidate> = None;
     for (eps_rel, d_shape) in &b.candidates {
         let d_hat = sym(&sc.cov(d_shape));
         let Some(g) = gamma(&a_nom_hat, &d_hat, b.record.a_max).filter(|g| g.is_finite()) else {
@@ -200,13 +205,27 @@ pub fn attach(
         let score = pm[0].margin + pm[1].margin;
         let better = match &best {
             None => true,
-            Some((s, w, ..)) => score > *s || (score == *s && worst < *w),
+            Some(c) => score > c.score || (score == c.score && worst < c.worst),
         };
         if better {
-            best = Some((score, worst, *eps_rel, rec, rho, pm));
+            best = Some(Candidate {
+                score,
+                worst,
+                eps_rel: *eps_rel,
+                rec,
+                rho,
+                margins: pm,
+            });
         }
     }
-    let Some((_, _, eps_rel, rec, [rho_dd, rho_iod], margins)) = best else {
+    let Some(Candidate {
+        eps_rel,
+        rec,
+        rho: [rho_dd, rho_iod],
+        margins,
+        ..
+    }) = best
+    else {
         return Err(PredictionFailure::Gamma);
     };
     a.dd.pred_radii = rho_dd;
