@@ -1,31 +1,11 @@
 //! Tampered designs must fail certification (issue 2 §5): the analytic design always,
 //! and the synthesised fixtures `tests/fixtures/designs/*.json` when they exist.
 use netmpc_design::artifact::DesignArtifact;
-use netmpc_design::certify::{analytic::analytic_design, certify, CertifySettings};
+use netmpc_design::certify::{analytic::analytic_design, certify};
 use std::path::Path;
-
-fn settings() -> CertifySettings {
-    CertifySettings::default()
-        .with_samples(200)
-        .with_sim_steps(50)
-}
-
-/// Names of the checks that fail on `a` but not on `base` (for a valid base: every
-/// failure). A synthesised fixture may itself fail some checks (solver accuracy); the
-/// tampering must then break something *new*.
-fn new_failures(base: &DesignArtifact, a: &DesignArtifact) -> Vec<String> {
-    let old: Vec<String> = certify(base, &settings())
-        .failures()
-        .iter()
-        .map(|c| c.name.clone())
-        .collect();
-    certify(a, &settings())
-        .failures()
-        .iter()
-        .map(|c| c.name.clone())
-        .filter(|n| !old.contains(n))
-        .collect()
-}
+#[path = "support/tamper.rs"]
+mod tamper;
+use tamper::{assert_fails, new_failures, settings};
 
 /// Scaling a set no constraint is tight on can leave a *valid* design; it is then caught
 /// only by the recorded margins of the stored claims (what `netmpc verify` compares).
@@ -41,16 +21,6 @@ fn assert_fails_or_margins_differ(base: &DesignArtifact, a: &DesignArtifact, wha
             mm.len()
         );
     }
-}
-
-fn assert_fails(base: &DesignArtifact, a: &DesignArtifact, what: &str, expect_prefix: &[&str]) {
-    let f = new_failures(base, a);
-    assert!(!f.is_empty(), "{what}: certify reported no new failure");
-    assert!(
-        f.iter()
-            .any(|c| expect_prefix.iter().any(|p| c.starts_with(p))),
-        "{what}: new failures {f:?} do not include {expect_prefix:?}"
-    );
 }
 
 /// The tampering suite of the issue. On a base that already fails some checks, each

@@ -8,32 +8,11 @@ use netmpc_design::artifact::DesignArtifact;
 use netmpc_design::certify::certify;
 use netmpc_design::model_file::load_model;
 use netmpc_design::synth::{design, DesignSettings};
-use prediction_support::{analytic_with_bound, settings};
+use prediction_support::analytic_with_bound;
+#[path = "support/tamper.rs"]
+mod tamper;
 use std::path::Path;
-
-/// Checks that fail on `a` but not on `base`.
-fn new_failures(base: &DesignArtifact, a: &DesignArtifact) -> Vec<String> {
-    let old: Vec<String> = certify(base, &settings())
-        .failures()
-        .iter()
-        .map(|c| c.name.clone())
-        .collect();
-    certify(a, &settings())
-        .failures()
-        .iter()
-        .map(|c| c.name.clone())
-        .filter(|n| !old.contains(n))
-        .collect()
-}
-
-fn assert_fails(base: &DesignArtifact, a: &DesignArtifact, what: &str, expect: &[&str]) {
-    let f = new_failures(base, a);
-    assert!(!f.is_empty(), "{what}: certify reported no new failure");
-    assert!(
-        f.iter().any(|c| expect.iter().any(|p| c == p)),
-        "{what}: new failures {f:?} do not include {expect:?}"
-    );
-}
+use tamper::{assert_fails, settings};
 
 fn tamper_suite(base: &DesignArtifact, tag: &str) {
     assert!(base.prediction.is_some(), "{tag}: the base carries a bound");
@@ -168,4 +147,18 @@ fn tampered_textbook_bound_fails() {
         .expect("design")
         .artifact;
     tamper_suite(&base, "textbook");
+}
+
+/// An absurd network bound must not make the re-check loop over `a_max` powers (here
+/// `tau_c_max`: an absurd `mati` also sizes the history of the terminal simulation of
+/// `certify::sampling`, which is outside this test).
+#[test]
+fn absurd_a_max_is_refused_not_evaluated() {
+    let mut a = analytic_with_bound();
+    a.model.network.tau_c_max = u32::MAX - 1;
+    let t = std::time::Instant::now();
+    let rep = certify(&a, &settings());
+    assert!(t.elapsed().as_secs() < 30);
+    let g = rep.get("prediction.gamma").expect("gamma checked");
+    assert!(!g.holds(), "{g:?}");
 }

@@ -14,6 +14,9 @@ use crate::artifact::{DesignArtifact, PredictionRecord};
 use crate::matrix::Mat;
 use crate::model::InputSet;
 
+/// The largest `a_max` (samples) the re-check evaluates.
+const MAX_AGE: u32 = 100_000;
+
 /// All prediction claims (none when the artifact carries no bound and no family claims
 /// one).
 pub fn check_prediction(
@@ -40,19 +43,35 @@ pub fn check_prediction(
     };
     let rtol = st.consistency_rtol;
     let mut out = vec![check_nominal(a, pr, rtol)];
+    // Recompute at the a_max the network implies (the stored one is checked above), and
+    // refuse absurd ages instead of looping over them.
+    let a_max = a
+        .model
+        .network
+        .mati
+        .saturating_add(a.model.network.tau_c_max);
+    if a_max > MAX_AGE {
+        out.push(Check::certified(
+            "prediction.gamma",
+            false,
+            -1.0,
+            format!("a_max = mati + tau_c_max = {a_max} exceeds {MAX_AGE} samples: not checked"),
+        ));
+        return out;
+    }
     let d_hat = sym(&sc.cov(&pr.d_shape));
     let a_nom_hat = sc.state_map(&pr.a_nom);
     out.push(check_containment(pr, &d_hat, &a_nom_hat, sc, st));
     // gamma from D and A_nom (scale-invariant; evaluated in scaled coordinates).
-    let g = gamma(&a_nom_hat, &d_hat, pr.a_max).unwrap_or(f64::NAN);
+    let g = gamma(&a_nom_hat, &d_hat, a_max).unwrap_or(f64::NAN);
     let dg = (pr.gamma - g).abs() / g.abs().max(f64::MIN_POSITIVE);
     out.push(Check::certified(
         "prediction.gamma",
         rtol - dg >= 0.0 && pr.gamma >= 1.0,
         rtol - dg,
         format!(
-            "stored gamma = {:.9} against max_{{p < a_max = {}}} ||D^(-1/2) A_nom^p D^(1/2)||_2 = {g:.9} recomputed (Cholesky of D, eigenvalues); margin = rtol - relative difference",
-            pr.gamma, pr.a_max
+            "stored gamma = {:.9} against max_{{p < a_max = {a_max}}} ||D^(-1/2) A_nom^p D^(1/2)||_2 = {g:.9} recomputed (Cholesky of D, eigenvalues); margin = rtol - relative difference",
+            pr.gamma
         ),
     ));
     let dd = rel_diff(&pr.d_p, &(&pr.d_shape * (pr.gamma * pr.gamma)));
@@ -64,7 +83,7 @@ pub fn check_prediction(
     ));
     let d_p_hat = sym(&sc.cov(&pr.d_p));
     for fs in fams {
-        out.extend(check_family(a, pr, fs, sc, &d_p_hat, st));
+        out.extend(check_family(a, a_max, fs, sc, &d_p_hat, st));
     }
     out
 }
@@ -73,7 +92,7 @@ pub fn check_prediction(
 /// `a_max = mati + tau_c_max`.
 fn check_nominal(a: &DesignArtifact, pr: &PredictionRecord, rtol: f64) -> Check {
     let net = &a.model.network;
-    let a_max = net.mati + net.tau_c_max;
+    let a_max = net.mati.saturating_add(net.tau_c_max);
     let (da, db) = match vertex_mean(&a.model.vertices) {
         Some((am, bm)) => (rel_diff(&pr.a_nom, &am), rel_diff(&pr.b_nom, &bm)),
         None => (f64::INFINITY, f64::INFINITY),
@@ -133,7 +152,7 @@ fn check_containment(
 /// `F.pred_radii` (stored against recomputed) and `F.predictive_margin`.
 fn check_family(
     a: &DesignArtifact,
-    pr: &PredictionRecord,
+    a_max: u32,
     fs: &FamilyScaled,
     sc: &Scaled,
     d_p_hat: &Mat,
@@ -179,10 +198,10 @@ fn check_family(
         },
     )];
     let (g, input_ok) = step_gauges(fs, sc, st.tol);
-    let pm = predictive_margin(&g, &rho, pr.a_max, input_ok);
+    let pm = predictive_margin(&g, &rho, a_max, input_ok);
     let stored = f.certified_predictive_margin;
-    let maximal = if pm.margin == pr.a_max {
-        format!("a = a_max = {}", pr.a_max)
+    let maximal = if pm.margin == a_max {
+        format!("a = a_max = {a_max}")
     } else {
         format!("a + 1 = {} fails", pm.margin + 1)
     };
@@ -197,7 +216,7 @@ fn check_family(
         format!(
             "stored certified_predictive_margin = {stored}, recomputed {}: largest a <= a_max = {} with ||L_{{k-1}}'(Phi_j + G_j K_k) W_k^(1/2)|| + a rho_{{k-1,j}} <= 1 for every step k and vertex j, and K_k E(P_k) inside U ({}); {maximal}; binding step/vertex {:?}; margin = slack at a",
             pm.margin,
-            pr.a_max,
+            a_max,
             if input_ok { "holds" } else { "FAILS" },
             pm.binding
         ),

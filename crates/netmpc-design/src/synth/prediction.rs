@@ -72,7 +72,7 @@ pub fn prediction_bound(
 ) -> Result<PredictionBound, (PredictionFailure, Vec<SolveRecord>)> {
     let (a_nom, b_nom) =
         vertex_mean(&model.vertices).ok_or((PredictionFailure::NoVertices, Vec::new()))?;
-    let a_max = model.network.mati + model.network.tau_c_max;
+    let a_max = model.network.mati.saturating_add(model.network.tau_c_max);
     let l = sc.l() as f64;
     let a_hat = sc.a.iter().fold(Mat::zeros(sc.n(), sc.n()), |s, a| s + a) / l;
     let b_hat = sc.b.iter().fold(Mat::zeros(sc.n(), sc.m()), |s, b| s + b) / l;

@@ -1,5 +1,6 @@
 //! Shared by the prediction-bound tests: a [`Model`] for an artifact's plant, and the
 //! analytic design with its prediction-error bound attached.
+#![allow(dead_code)] // not every test file uses every helper
 use netmpc_design::artifact::DesignArtifact;
 use netmpc_design::certify::{analytic::analytic_design, certify, CertifySettings};
 use netmpc_design::model::{
