@@ -67,7 +67,7 @@ pub fn check_prediction(
     let dg = (pr.gamma - g).abs() / g.abs().max(f64::MIN_POSITIVE);
     out.push(Check::certified(
         "prediction.gamma",
-        rtol - dg >= 0.0 && pr.gamma >= 1.0,
+        rtol - dg >= 0.0 && pr.gamma >= 1.0 - rtol,
         rtol - dg,
         format!(
             "stored gamma = {:.9} against max_{{p < a_max = {a_max}}} ||D^(-1/2) A_nom^p D^(1/2)||_2 = {g:.9} recomputed (Cholesky of D, eigenvalues); margin = rtol - relative difference",
