@@ -292,12 +292,10 @@ impl DesignArtifact {
         Ok(a)
     }
 
-    /// Write as pretty JSON (atomically: temp file then rename).
+    /// Write as pretty JSON (atomically, [`crate::fsio::write_atomic`]).
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
         let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, text)?;
-        std::fs::rename(&tmp, path)
+        crate::fsio::write_atomic(path, text.as_bytes())
     }
 
     /// Dimension and finiteness checks of every matrix.
