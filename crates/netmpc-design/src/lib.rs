@@ -4,6 +4,7 @@
 //! syntheses of the terminal laws and one-step controllable sequences, solver-free
 //! certificates, and the `DESIGN.json` artifact.
 pub mod artifact;
+pub mod budget;
 pub mod certify;
 pub mod fsio;
 pub mod matrix;

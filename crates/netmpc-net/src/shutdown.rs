@@ -1,13 +1,11 @@
 //! Graceful stop on SIGINT / SIGTERM: the handler only sets an atomic flag, which the
 //! node and relay loops poll at least every few milliseconds before writing their
-//! counters and outputs.
-use std::sync::atomic::{AtomicBool, Ordering};
-
-static STOP: AtomicBool = AtomicBool::new(false);
+//! counters and outputs. The flag is `netmpc_sim::stop`'s, so the same handlers also
+//! stop a simulation or a campaign cleanly (`netmpc simulate`, `netmpc campaign`).
 
 #[cfg(unix)]
 extern "C" fn on_signal(_sig: libc::c_int) {
-    STOP.store(true, Ordering::SeqCst);
+    netmpc_sim::stop::request();
 }
 
 /// Install the SIGINT/SIGTERM handlers (idempotent).
@@ -24,12 +22,12 @@ pub fn install() {
 
 /// Whether a stop was requested (by a signal or [`request`]).
 pub fn requested() -> bool {
-    STOP.load(Ordering::SeqCst)
+    netmpc_sim::stop::requested()
 }
 
 /// Request a stop from inside the process.
 pub fn request() {
-    STOP.store(true, Ordering::SeqCst);
+    netmpc_sim::stop::request();
 }
 
 /// Send SIGTERM to a child process (used by `netmpc run` to stop its nodes gracefully).

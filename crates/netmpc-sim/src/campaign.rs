@@ -12,6 +12,7 @@ use crate::ncs_roles::NcsOptions;
 use crate::output::Summary;
 use crate::run::{run_ncs, splitmix64, RunError};
 use crate::scenario::Scenario;
+use netmpc_design::fsio::fmt_f64;
 use netmpc_design::artifact::DesignArtifact;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -113,22 +114,22 @@ impl RunRow {
             self.seed,
             self.steps,
             self.input_violations,
-            self.max_input_ratio,
+            fmt_f64(self.max_input_ratio),
             self.escapes,
             self.uncertified_steps,
             self.data_loss_steps,
             self.feedback_loss_steps,
             self.infeasible_steps,
-            self.iae,
-            self.ise,
+            fmt_f64(self.iae),
+            fmt_f64(self.ise),
             self.final_index,
             self.final_family,
-            self.settling_time,
-            self.max_state_norm,
+            fmt_f64(self.settling_time),
+            fmt_f64(self.max_state_norm),
             self.controller_step_ns_p50,
             self.controller_step_ns_p99,
             self.controller_step_ns_max,
-            self.bits_per_step,
+            fmt_f64(self.bits_per_step),
             self.pldi_validity_violations,
             self.failed as u8
         )

@@ -215,6 +215,9 @@ impl Engine {
         let mut newest_meas: Option<Tick> = None;
         let mut newest_cmd: Option<Tick> = None;
         for t in 0..self.cfg.steps {
+            if crate::stop::requested() {
+                break; // SIGINT/SIGTERM: run_scheme reports RunError::Interrupted
+            }
             x.copy_from_slice(self.plant.state());
             // 2. sensor
             self.scheme.sensor.measure(t, &x, &mut sc_buf);

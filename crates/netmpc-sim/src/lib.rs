@@ -14,6 +14,7 @@
 pub mod campaign;
 pub mod channel;
 pub mod engine;
+pub mod limits;
 pub mod ncs_roles;
 pub mod ndc;
 pub mod output;
@@ -22,3 +23,4 @@ pub mod roles;
 pub mod run;
 pub mod scenario;
 pub mod simple_roles;
+pub mod stop;

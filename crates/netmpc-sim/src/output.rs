@@ -9,6 +9,7 @@
 //! `solve_ns` the controller's own reported computation time, `tx_bits` the bits of the
 //! command datagram sent controller -> actuator in that sample.
 use crate::engine::StepRecord;
+use netmpc_design::fsio::{fmt_f64, write_atomic, AtomicFile};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -29,31 +30,64 @@ pub fn trace_header(n: usize, m: usize) -> String {
     h
 }
 
-/// Buffered writer of `trace.csv`.
+enum TraceSink {
+    Any(std::io::BufWriter<Box<dyn Write + Send>>),
+    /// `trace.csv` under a temporary name until [`TraceWriter::commit`]
+    /// (`netmpc_design::fsio::AtomicFile`).
+    File(AtomicFile),
+}
+
+/// Buffered writer of `trace.csv`, optionally decimated ([`TraceWriter::every`]).
 pub struct TraceWriter {
-    out: std::io::BufWriter<Box<dyn Write + Send>>,
+    out: TraceSink,
     line: String,
+    every: u64,
+    seen: u64,
 }
 
 impl TraceWriter {
-    /// Create `path` and write the header.
+    /// Start writing `path` atomically and write the header: nothing appears at `path`
+    /// until [`commit`](Self::commit); dropped without commit (an error, an interrupt),
+    /// the temporary file is removed.
     pub fn create(path: &Path, n: usize, m: usize) -> std::io::Result<Self> {
-        let f = std::fs::File::create(path)?;
-        Self::new(Box::new(f), n, m)
+        let mut f = AtomicFile::create(path)?;
+        writeln!(f, "{}", trace_header(n, m))?;
+        Ok(Self::with(TraceSink::File(f)))
     }
     /// Write to any sink.
     pub fn new(sink: Box<dyn Write + Send>, n: usize, m: usize) -> std::io::Result<Self> {
         let mut out = std::io::BufWriter::new(sink);
         writeln!(out, "{}", trace_header(n, m))?;
-        Ok(Self {
+        Ok(Self::with(TraceSink::Any(out)))
+    }
+    fn with(out: TraceSink) -> Self {
+        Self {
             out,
             line: String::with_capacity(256),
-        })
+            every: 1,
+            seen: 0,
+        }
     }
-    /// Append one row.
+    /// Keep one row in `k` (rows 0, k, 2k, ...; `k = 0` is taken as 1).
+    pub fn every(mut self, k: u64) -> Self {
+        self.every = k.max(1);
+        self
+    }
+    fn sink(&mut self) -> &mut dyn Write {
+        match &mut self.out {
+            TraceSink::Any(w) => w,
+            TraceSink::File(f) => f,
+        }
+    }
+    /// Append one row (or skip it when decimating).
     pub fn write(&mut self, r: &StepRecord) -> std::io::Result<()> {
         use std::fmt::Write as _;
-        let l = &mut self.line;
+        let keep = self.seen % self.every == 0;
+        self.seen += 1;
+        if !keep {
+            return Ok(());
+        }
+        let mut l = std::mem::take(&mut self.line);
         l.clear();
         let _ = write!(l, "{}", fmt_f(r.time));
         for v in r.x.iter().chain(r.u) {
@@ -74,16 +108,25 @@ impl TraceWriter {
             c.solve_ns,
             r.tx_bits
         );
-        writeln!(self.out, "{l}")
+        let res = writeln!(self.sink(), "{l}");
+        self.line = l;
+        res
     }
     pub fn flush(&mut self) -> std::io::Result<()> {
-        self.out.flush()
+        self.sink().flush()
+    }
+    /// Flush and, for [`create`](Self::create), `fsync` and rename into place.
+    pub fn commit(self) -> std::io::Result<()> {
+        match self.out {
+            TraceSink::Any(mut w) => w.flush(),
+            TraceSink::File(f) => f.commit(),
+        }
     }
 }
 
-/// Shortest round-trip decimal (Rust's `{}` for f64 is exact and round-trips).
+/// Compact round-trip decimal (`netmpc_design::fsio::fmt_f64`).
 fn fmt_f(v: f64) -> String {
-    format!("{v}")
+    fmt_f64(v)
 }
 
 /// Percentiles of a timing (ns).
@@ -176,10 +219,10 @@ impl Summary {
     pub fn failed(&self) -> bool {
         self.input_violations > 0 || self.escapes > 0
     }
-    /// Write as pretty JSON.
+    /// Write as pretty JSON, atomically.
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
         let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
-        std::fs::write(path, text + "\n")
+        write_atomic(path, (text + "\n").as_bytes())
     }
 }
 

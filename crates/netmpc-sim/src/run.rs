@@ -59,6 +59,16 @@ pub enum RunError {
         duration: f64,
         tc: f64,
     },
+    #[error("scenario {file}: duration {duration} s is {steps} samples of {tc} s, more than the limit of {max} samples per run (docs/guarantees.md)")]
+    TooLong {
+        file: String,
+        duration: f64,
+        tc: f64,
+        steps: u64,
+        max: u64,
+    },
+    #[error("interrupted (SIGINT/SIGTERM); no output of this run was committed")]
+    Interrupted,
     #[error("NCS-MPC roles: {0}")]
     Ncs(#[from] NcsError),
     #[error("engine: {0}")]
@@ -210,6 +220,15 @@ pub fn build_engine(
             tc,
         });
     }
+    if steps > crate::limits::MAX_STEPS {
+        return Err(RunError::TooLong {
+            file: sc.file.clone(),
+            duration: sc.duration,
+            tc,
+            steps,
+            max: crate::limits::MAX_STEPS,
+        });
+    }
     let (plant, x0) = build_plant(a, sc, seed, record_path)?;
     let spec = |src: &crate::scenario::ChannelSource, dir: &'static str| {
         src.to_spec(tc).map_err(|source| RunError::Replay {
@@ -245,8 +264,33 @@ pub fn run_ncs(
     opts: NcsOptions,
     out_dir: Option<&Path>,
 ) -> Result<RunOutput, RunError> {
+    run_ncs_with(a, sc, seed, opts, out_dir, OutputOptions::default())
+}
+
+/// What a run writes into its output directory.
+#[derive(Clone, Copy, Debug)]
+pub struct OutputOptions {
+    /// Keep one `trace.csv` row in `trace_every` samples; 0: no `trace.csv`.
+    pub trace_every: u64,
+}
+
+impl Default for OutputOptions {
+    fn default() -> Self {
+        Self { trace_every: 1 }
+    }
+}
+
+/// [`run_ncs`] with output options.
+pub fn run_ncs_with(
+    a: &DesignArtifact,
+    sc: &Scenario,
+    seed: u64,
+    opts: NcsOptions,
+    out_dir: Option<&Path>,
+    output: OutputOptions,
+) -> Result<RunOutput, RunError> {
     let scheme = ncs_scheme(a, opts)?;
-    let mut out = run_scheme(a, sc, seed, scheme, out_dir)?;
+    let mut out = run_scheme_with(a, sc, seed, scheme, out_dir, output)?;
     // Every NCS-MPC command datagram has the same layout: split its bits.
     let m = a.model.vertices[0].g.ncols().min(255) as u8;
     let h = netmpc_core::codec::EncodeOptions::default()
@@ -270,6 +314,19 @@ pub fn run_scheme(
     scheme: Scheme,
     out_dir: Option<&Path>,
 ) -> Result<RunOutput, RunError> {
+    run_scheme_with(a, sc, seed, scheme, out_dir, OutputOptions::default())
+}
+
+/// [`run_scheme`] with output options. Every file is written atomically
+/// (`netmpc_design::fsio`); an interrupted run commits none.
+pub fn run_scheme_with(
+    a: &DesignArtifact,
+    sc: &Scenario,
+    seed: u64,
+    scheme: Scheme,
+    out_dir: Option<&Path>,
+    output: OutputOptions,
+) -> Result<RunOutput, RunError> {
     let (mut engine, x0) = build_engine(a, sc, seed, scheme, out_dir.is_some())?;
     let n = a.model.vertices[0].phi.nrows();
     let m = a.model.vertices[0].g.ncols();
@@ -278,10 +335,11 @@ pub fn run_scheme(
         source,
     };
     let summary = match out_dir {
-        None => engine.run(&mut |_: &StepRecord| {}),
-        Some(dir) => {
+        Some(dir) if output.trace_every > 0 => {
             let tp = dir.join("trace.csv");
-            let mut w = TraceWriter::create(&tp, n, m).map_err(|e| io(&tp, e))?;
+            let mut w = TraceWriter::create(&tp, n, m)
+                .map_err(|e| io(&tp, e))?
+                .every(output.trace_every);
             let mut err = None;
             let s = engine.run(&mut |r: &StepRecord| {
                 if err.is_none() {
@@ -293,10 +351,17 @@ pub fn run_scheme(
             if let Some(e) = err {
                 return Err(io(&tp, e));
             }
-            w.flush().map_err(|e| io(&tp, e))?;
+            if crate::stop::requested() {
+                return Err(RunError::Interrupted);
+            }
+            w.commit().map_err(|e| io(&tp, e))?;
             s
         }
+        _ => engine.run(&mut |_: &StepRecord| {}),
     };
+    if crate::stop::requested() {
+        return Err(RunError::Interrupted);
+    }
     let path = engine.plant().path().map(<[PathPoint]>::to_vec);
     if let (Some(dir), Some(p)) = (out_dir, &path) {
         let pp = dir.join("robot_path.csv");
@@ -311,14 +376,21 @@ pub fn run_scheme(
 
 /// Write `robot_path.csv`: `t,x,y,theta,x_ref,y_ref,theta_ref`.
 pub fn write_path(path: &Path, p: &[PathPoint]) -> std::io::Result<()> {
-    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    use netmpc_design::fsio::fmt_f64 as f;
+    let mut w = netmpc_design::fsio::AtomicFile::create(path)?;
     writeln!(w, "t,x,y,theta,x_ref,y_ref,theta_ref")?;
     for q in p {
         writeln!(
             w,
             "{},{},{},{},{},{},{}",
-            q.t, q.x, q.y, q.theta, q.x_ref, q.y_ref, q.theta_ref
+            f(q.t),
+            f(q.x),
+            f(q.y),
+            f(q.theta),
+            f(q.x_ref),
+            f(q.y_ref),
+            f(q.theta_ref)
         )?;
     }
-    w.flush()
+    w.commit()
 }

@@ -57,8 +57,50 @@ fn main() -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", render_error(&e));
             ExitCode::FAILURE
         }
+    }
+}
+
+/// The error and its causes, `a: b: c`, each reason once: a cause whose text the message
+/// already contains (a `thiserror` `"{path}: {source}"` that also marks `#[source]`) is
+/// not repeated.
+fn render_error(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let t = cause.to_string();
+        if t.is_empty() || out.contains(&t) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&t);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    #[derive(Debug, thiserror::Error)]
+    #[error("{path}: cannot read: {source}")]
+    struct ReadError {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    }
+
+    #[test]
+    fn the_reason_appears_once() {
+        let io = std::io::Error::other("Is a directory (os error 21)");
+        let e = anyhow::Error::new(ReadError {
+            path: "x".into(),
+            source: io,
+        })
+        .context("loading");
+        let s = super::render_error(&e);
+        assert_eq!(s, "loading: x: cannot read: Is a directory (os error 21)");
+        assert_eq!(s.matches("os error 21").count(), 1);
     }
 }

@@ -29,6 +29,10 @@ pub struct Args {
     /// No progress bar (stage messages and the summary are still printed).
     #[arg(long)]
     pub quiet: bool,
+    /// Run even when the SDPs are estimated beyond the memory/time limits
+    /// (docs/guarantees.md, "Which limits apply").
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
@@ -36,6 +40,19 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut settings = DesignSettings::default();
     if let Some(t) = args.threads {
         settings = settings.threads(t);
+    }
+    let est = netmpc_design::budget::Estimate::for_model(&model);
+    eprintln!("== SDP size: {}", est.describe());
+    if let Err(why) = est.check() {
+        if !args.force {
+            anyhow::bail!(
+                "{}: the design's SDPs are too large ({why}; {}); \
+                 reduce the state dimension or the number of vertices, or pass --force",
+                args.model.display(),
+                est.describe()
+            );
+        }
+        eprintln!("warning: {why}; running anyway (--force)");
     }
     let n = model.options.horizon as u64;
     let bar = if args.quiet {
@@ -53,7 +70,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let steps = Mutex::new([0u64; 2]);
     let progress = |p: Progress| match p {
         Progress::Stage { name } => {
-            bar.println(format!("== {name}"));
+            // Always on stderr (a hidden or non-terminal bar prints nothing).
+            bar.suspend(|| eprintln!("== {name}"));
             bar.set_message(name);
         }
         Progress::Step { family, index, .. } => {
@@ -66,7 +84,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             bar.set_position(s[0] + s[1]);
         }
         Progress::Solve(_) => {}
-        Progress::Note(t) => bar.println(format!("   {t}")),
+        Progress::Note(t) => bar.suspend(|| eprintln!("   {t}")),
     };
     let res = design(&model, &settings, &progress);
     bar.finish_and_clear();
@@ -83,7 +101,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("writing {}", args.output.display()))?;
     if let Some(p) = &args.summary_json {
         let text = serde_json::to_string_pretty(&out.summary)?;
-        std::fs::write(p, text).with_context(|| format!("writing {}", p.display()))?;
+        netmpc_design::fsio::write_atomic(p, text.as_bytes())
+            .with_context(|| format!("writing {}", p.display()))?;
     }
     println!("{}", out.summary.to_text());
     println!("wrote {}", args.output.display());

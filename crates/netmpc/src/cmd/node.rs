@@ -175,6 +175,7 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
     };
     let mut w = TraceWriter::create(&a.out.join("trace.csv"), n, m)?;
     let summary = merge(&cfg, &run.rows, &[], Some(&mut w))?;
+    w.commit()?;
     summary.save(&a.out.join("summary.json"))?;
     Ok(ExitCode::SUCCESS)
 }

@@ -405,6 +405,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     };
     let mut w = TraceWriter::create(&dir.join("trace.csv"), n, m)?;
     let mut summary = merge(&cfg, &plant_rows, &ctrl_rows, Some(&mut w))?;
+    w.commit()?;
     // Split the command bits as `netmpc simulate` does (the header part here includes
     // the 16-byte tag).
     let tag_len = if a.insecure_no_auth {

@@ -40,6 +40,66 @@ pub struct Args {
     /// Skip the figures.
     #[arg(long)]
     pub no_plots: bool,
+    /// Do not write `trace.csv` (and so no figures).
+    #[arg(long)]
+    pub no_trace: bool,
+    /// Keep one `trace.csv` row in K samples.
+    #[arg(long, value_name = "K", default_value_t = 1,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub trace_every: u64,
+    /// Write a trace estimated beyond the size limit (docs/guarantees.md).
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// The stale files of an earlier run in a run directory (removed before a new run).
+pub const RUN_FILES: &[&str] = &[
+    "trace.csv",
+    "summary.json",
+    "robot_path.csv",
+    "states.png",
+    "states.svg",
+    "inputs.png",
+    "inputs.svg",
+    "network.png",
+    "network.svg",
+    "set_index.png",
+    "set_index.svg",
+    "sets.png",
+    "sets.svg",
+    "path.png",
+    "path.svg",
+];
+
+/// Refuse a `trace.csv` estimated beyond [`netmpc_sim::limits::MAX_TRACE_BYTES`].
+pub fn check_trace_size(
+    steps: u64,
+    every: u64,
+    n: usize,
+    m: usize,
+    force: bool,
+) -> anyhow::Result<()> {
+    use netmpc_design::budget::human_bytes;
+    let est = netmpc_sim::limits::trace_bytes(steps, every, n, m);
+    let max = netmpc_sim::limits::MAX_TRACE_BYTES;
+    if est > max {
+        if !force {
+            anyhow::bail!(
+                "trace.csv is estimated at {} for {steps} samples (limit {}): \
+                 pass --trace-every K (e.g. {}), --no-trace or --force",
+                human_bytes(est as f64),
+                human_bytes(max as f64),
+                est.div_ceil(max)
+            );
+        }
+        eprintln!(
+            "warning: trace.csv estimated at {} (--force)",
+            human_bytes(est as f64)
+        );
+    } else if est > 100_000_000 {
+        eprintln!("trace.csv estimated at {}", human_bytes(est as f64));
+    }
+    Ok(())
 }
 
 /// Options of the NCS-MPC roles from the command line and the scenario.
@@ -61,23 +121,51 @@ pub fn ncs_options(precision: Option<&str>, scenario: Precision, wire: &str) -> 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let design = DesignArtifact::load(&args.design)?;
     let scenario = load_scenario(&args.scenario)?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
+    let tc = design.model.sampling_time;
+    let steps = scenario.steps(tc);
+    if !args.no_trace && steps <= netmpc_sim::limits::MAX_STEPS {
+        let n = design.model.vertices[0].phi.nrows();
+        let m = design.model.vertices[0].g.ncols();
+        check_trace_size(steps, args.trace_every, n, m, args.force)?;
+    }
+    netmpc_net::shutdown::install();
+    let mut dir = netmpc_design::fsio::RunDir::prepare(&args.out, RUN_FILES)
+        .with_context(|| format!("{}: cannot prepare the output directory", args.out.display()))?;
     let seed = args.seed.unwrap_or(scenario.seed);
     let opts = ncs_options(args.precision.as_deref(), scenario.precision, &args.wire);
+    let output = netmpc_sim::run::OutputOptions {
+        trace_every: if args.no_trace { 0 } else { args.trace_every },
+    };
     let start = std::time::Instant::now();
-    let out = netmpc_sim::run::run_ncs(&design, &scenario, seed, opts, Some(&args.out))?;
+    let out = match netmpc_sim::run::run_ncs_with(
+        &design,
+        &scenario,
+        seed,
+        opts,
+        Some(&args.out),
+        output,
+    ) {
+        Ok(o) => o,
+        Err(e @ netmpc_sim::run::RunError::Interrupted) => {
+            dir.set_reason("interrupted by SIGINT/SIGTERM");
+            eprintln!("netmpc simulate: {e}");
+            return Ok(ExitCode::from(130));
+        }
+        Err(e) => return Err(e.into()),
+    };
     let wall = start.elapsed().as_secs_f64();
     let sp = args.out.join("summary.json");
     out.summary
         .save(&sp)
         .with_context(|| format!("{}: cannot write", sp.display()))?;
     print_summary(&out.summary, &scenario.name, wall);
-    if !args.no_plots {
+    if !args.no_plots && !args.no_trace {
         let figs =
             crate::plots::sim::draw_run(&args.out, &design).context("drawing the figures")?;
         outln!("figures: {}", figs.join(", "));
     }
+    dir.finish()
+        .with_context(|| format!("{}: cannot finish", args.out.display()))?;
     outln!("results in {}", args.out.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -1,0 +1,17 @@
+//! The process-wide stop request (SIGINT/SIGTERM): the signal handlers of
+//! `netmpc_net::shutdown` set it, the [`crate::engine::Engine`] polls it once per sample
+//! and ends the run early, and [`crate::run::run_scheme`] then reports
+//! [`crate::run::RunError::Interrupted`] so that no partial output is committed.
+use std::sync::atomic::{AtomicBool, Ordering};
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// Whether a stop was requested.
+pub fn requested() -> bool {
+    STOP.load(Ordering::Relaxed)
+}
+
+/// Request a stop (async-signal-safe: one atomic store).
+pub fn request() {
+    STOP.store(true, Ordering::SeqCst);
+}
