@@ -3,11 +3,11 @@
 //! - The seed of run `r` is [`run_seed`]`(S, r)`, a hash of the base seed `S` and `r`;
 //!   any run can be replayed alone with `netmpc simulate DESIGN --scenario S.toml --seed
 //!   <seed>`.
-//! - Sharding: shard `i/n` runs the runs `r` with `r % n == i`. Only shard 0 writes the
-//!   header of `runs.csv`, so the shards' `runs.csv` files merge by plain concatenation in
-//!   shard order (`cat s0/runs.csv s1/runs.csv ... > runs.csv`); the aggregates of the
-//!   merged file are recomputed by `netmpc campaign --merge runs.csv --out DIR`
-//!   ([`parse_runs_csv`] + [`aggregate`]).
+//! - Sharding: shard `i/n` runs the runs `r` with `r % n == i`. Every shard writes a
+//!   complete `runs.csv` (with its header) and a `manifest.json`
+//!   ([`crate::manifest::Manifest`]); `netmpc campaign --merge s0 s1 ... --out DIR` checks
+//!   the manifests and the runs ([`crate::manifest::merge_shards`]) and recomputes the
+//!   aggregates ([`parse_runs_csv`] + [`aggregate`]).
 use crate::ncs_roles::NcsOptions;
 use crate::output::Summary;
 use crate::run::{run_ncs, splitmix64, RunError};
@@ -368,7 +368,7 @@ mod tests {
         s.seed = 100;
         s.escapes = 0;
         let r1 = RunRow::new(1, &s);
-        // shard 0 writes the header, shard 1 does not: concatenation is valid.
+        // A concatenation (one header, or repeated headers) parses.
         let text = format!("{}\n{}\n{}\n", runs_header(), r0.csv(), r1.csv());
         let rows = parse_runs_csv(&text, "runs.csv").unwrap();
         assert_eq!(rows, vec![r0.clone(), r1.clone()]);

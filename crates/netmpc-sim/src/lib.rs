@@ -15,6 +15,7 @@ pub mod campaign;
 pub mod channel;
 pub mod engine;
 pub mod limits;
+pub mod manifest;
 pub mod ncs_roles;
 pub mod ndc;
 pub mod output;

@@ -3,17 +3,23 @@
 //!
 //! Writes `DIR/runs.csv` (one row per run: run index, seed, summary fields) and
 //! `DIR/campaign.json` (totals, worst cases with their seeds, the seed of every failing
-//! run). Run `r` uses the seed `run_seed(S, r)`; shard `i/n` runs `r % n == i`. Only shard
-//! 0 writes the CSV header, so `cat` of the shards' `runs.csv` (in shard order) is the
-//! merged file; `netmpc campaign --merge runs.csv --out DIR` recomputes `campaign.json`
-//! from it.
+//! run) and `DIR/manifest.json` (`netmpc_sim::manifest::Manifest`). Run `r` uses the seed
+//! `run_seed(S, r)`; shard `i/n` runs `r % n == i`. Every shard writes its `runs.csv` with
+//! the header; `netmpc campaign --merge s0 s1 ... --out DIR` checks the shards' manifests
+//! and runs (no duplicate, no missing shard or run, one campaign) and writes the merged
+//! `runs.csv`, `campaign.json` and `manifest.json`. The output directory is written
+//! completely or marked `INCOMPLETE` (`netmpc_design::fsio::RunDir`).
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
 use netmpc_design::artifact::DesignArtifact;
-use netmpc_sim::campaign::{aggregate, parse_runs_csv, run_campaign, runs_header, shard_runs};
+use netmpc_design::fsio::{write_atomic, AtomicFile, RunDir};
+use netmpc_sim::campaign::{
+    aggregate, parse_runs_csv, run_campaign, runs_header, shard_runs, RunRow,
+};
+use netmpc_sim::manifest::{merge_shards, Manifest, Shard};
 use netmpc_sim::scenario::load_scenario;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// `println!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
@@ -44,9 +50,10 @@ pub struct Args {
     /// Run only shard i of n (`i/n`, 0-based).
     #[arg(long)]
     pub shard: Option<String>,
-    /// Instead of running: recompute campaign.json from a (concatenated) runs.csv.
-    #[arg(long)]
-    pub merge: Option<PathBuf>,
+    /// Instead of running: merge the output directories of every shard of one campaign
+    /// (each with `runs.csv` and `manifest.json`) into `--out`.
+    #[arg(long, num_args = 1..)]
+    pub merge: Option<Vec<PathBuf>>,
     /// Core arithmetic f64 or f32 (default: the scenario's).
     #[arg(long, value_parser = ["f64", "f32"])]
     pub precision: Option<String>,
@@ -76,17 +83,89 @@ fn parse_shard(s: &str) -> anyhow::Result<(u64, u64)> {
     Ok((i, n))
 }
 
+/// Files of a campaign directory (an earlier run's are removed first).
+const CAMPAIGN_FILES: &[&str] = &["runs.csv", "campaign.json", "manifest.json"];
+
+/// `blake3:<hex>` of a file's bytes.
+fn file_hash(p: &Path) -> anyhow::Result<(Vec<u8>, String)> {
+    let bytes = std::fs::read(p).with_context(|| format!("{}: cannot read", p.display()))?;
+    let h = format!("blake3:{}", blake3::hash(&bytes).to_hex());
+    Ok((bytes, h))
+}
+
+/// The design's `content_hash` field when it has one, else the BLAKE3 of its bytes.
+fn design_hash(p: &Path) -> anyhow::Result<String> {
+    let (bytes, h) = file_hash(p)?;
+    let v: Option<serde_json::Value> = serde_json::from_slice(&bytes).ok();
+    Ok(v.as_ref()
+        .and_then(|v| v.get("content_hash"))
+        .and_then(|c| c.as_str())
+        .map(str::to_string)
+        .unwrap_or(h))
+}
+
+fn write_runs_csv(p: &Path, rows: &[RunRow]) -> anyhow::Result<()> {
+    let ctx = || format!("{}: cannot write", p.display());
+    let mut w = AtomicFile::create(p).with_context(ctx)?;
+    writeln!(w, "{}", runs_header()).with_context(ctx)?;
+    for r in rows {
+        writeln!(w, "{}", r.csv()).with_context(ctx)?;
+    }
+    w.commit().with_context(ctx)
+}
+
+fn write_json(p: &Path, v: &impl serde::Serialize) -> anyhow::Result<()> {
+    write_atomic(p, (serde_json::to_string_pretty(v)? + "\n").as_bytes())
+        .with_context(|| format!("{}: cannot write", p.display()))
+}
+
+/// Read one shard directory (or its `runs.csv`, with `manifest.json` beside it).
+fn read_shard(p: &Path) -> anyhow::Result<Shard> {
+    let dir = if p.is_dir() {
+        p.to_path_buf()
+    } else {
+        p.parent().map(Path::to_path_buf).unwrap_or_default()
+    };
+    let mp = dir.join("manifest.json");
+    let text = std::fs::read_to_string(&mp).with_context(|| {
+        format!(
+            "{}: cannot read the shard manifest (--merge takes the output directories of \
+             the shards, each written by `netmpc campaign --shard i/n`)",
+            mp.display()
+        )
+    })?;
+    let manifest: Manifest = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a campaign manifest", mp.display()))?;
+    if dir.join(netmpc_design::fsio::INCOMPLETE).exists() {
+        bail!("{}: the shard did not complete (INCOMPLETE marker)", dir.display());
+    }
+    let rp = dir.join("runs.csv");
+    let text =
+        std::fs::read_to_string(&rp).with_context(|| format!("{}: cannot read", rp.display()))?;
+    let rows = parse_runs_csv(&text, &rp.display().to_string()).map_err(anyhow::Error::msg)?;
+    Ok(Shard {
+        source: dir.display().to_string(),
+        manifest,
+        rows,
+    })
+}
+
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
     let cj = args.out.join("campaign.json");
-    if let Some(m) = &args.merge {
-        let text =
-            std::fs::read_to_string(m).with_context(|| format!("{}: cannot read", m.display()))?;
-        let rows = parse_runs_csv(&text, &m.display().to_string()).map_err(anyhow::Error::msg)?;
+    if let Some(ms) = &args.merge {
+        let shards = ms.iter().map(|m| read_shard(m)).collect::<Result<Vec<_>, _>>()?;
+        let rows = merge_shards(&shards).map_err(|e| anyhow::anyhow!("--merge: {e}"))?;
         let agg = aggregate(&rows);
-        std::fs::write(&cj, serde_json::to_string_pretty(&agg)? + "\n")
-            .with_context(|| format!("{}: cannot write", cj.display()))?;
+        let mut manifest = shards[0].manifest.clone();
+        manifest.shard_index = 0;
+        manifest.shard_count = 1;
+        let dir = RunDir::prepare(&args.out, CAMPAIGN_FILES).with_context(|| {
+            format!("{}: cannot prepare the output directory", args.out.display())
+        })?;
+        write_runs_csv(&dir.join("runs.csv"), &rows)?;
+        write_json(&cj, &agg)?;
+        write_json(&dir.join("manifest.json"), &manifest)?;
+        dir.finish()?;
         outln!(
             "merged {} runs: {} failing, {} escapes, {} input violations -> {}",
             agg.runs,
@@ -100,11 +179,34 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let (Some(dp), Some(sp)) = (&args.design, &args.scenario) else {
         bail!("DESIGN and --scenario are required");
     };
+    if args.runs == 0 {
+        bail!("--runs 0: a campaign needs at least one run");
+    }
     let design = DesignArtifact::load(dp)?;
     let scenario = load_scenario(sp)?;
     let (si, sn) = match &args.shard {
         Some(s) => parse_shard(s)?,
         None => (0, 1),
+    };
+    if sn > args.runs {
+        bail!(
+            "--shard {si}/{sn}: more shards than runs ({}); some shards would be empty",
+            args.runs
+        );
+    }
+    let manifest = Manifest {
+        netmpc_version: env!("CARGO_PKG_VERSION").into(),
+        runs: args.runs,
+        shard_index: si,
+        shard_count: sn,
+        base_seed: args.seed,
+        design_hash: design_hash(dp)?,
+        scenario_hash: file_hash(sp)?.1,
+        precision: args
+            .precision
+            .clone()
+            .unwrap_or_else(|| format!("{:?}", scenario.precision).to_lowercase()),
+        wire: args.wire.clone(),
     };
     let runs = shard_runs(args.runs, si, sn);
     let opts =
@@ -123,22 +225,25 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         b.build().context("building the thread pool")?
     };
+    netmpc_net::shutdown::install();
+    let mut dir = RunDir::prepare(&args.out, CAMPAIGN_FILES)
+        .with_context(|| format!("{}: cannot prepare the output directory", args.out.display()))?;
     let start = std::time::Instant::now();
-    let rows =
-        pool.install(|| run_campaign(&design, &scenario, args.seed, &runs, opts, &|| bar.inc(1)))?;
+    let res =
+        pool.install(|| run_campaign(&design, &scenario, args.seed, &runs, opts, &|| bar.inc(1)));
     bar.finish_and_clear();
+    let rows = match res {
+        Ok(r) => r,
+        Err(e @ netmpc_sim::run::RunError::Interrupted) => {
+            dir.set_reason("interrupted by SIGINT/SIGTERM");
+            eprintln!("netmpc campaign: {e}");
+            return Ok(ExitCode::from(130));
+        }
+        Err(e) => return Err(e.into()),
+    };
     let wall = start.elapsed().as_secs_f64();
     let rp = args.out.join("runs.csv");
-    let mut w = std::io::BufWriter::new(
-        std::fs::File::create(&rp).with_context(|| format!("{}: cannot create", rp.display()))?,
-    );
-    if si == 0 {
-        writeln!(w, "{}", runs_header())?;
-    }
-    for r in &rows {
-        writeln!(w, "{}", r.csv())?;
-    }
-    w.flush()?;
+    write_runs_csv(&rp, &rows)?;
     let agg = aggregate(&rows);
     let mut json = serde_json::to_value(&agg)?;
     if let serde_json::Value::Object(o) = &mut json {
@@ -157,8 +262,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             .into(),
         );
     }
-    std::fs::write(&cj, serde_json::to_string_pretty(&json)? + "\n")
-        .with_context(|| format!("{}: cannot write", cj.display()))?;
+    write_json(&cj, &json)?;
+    write_json(&args.out.join("manifest.json"), &manifest)?;
+    dir.finish()?;
     outln!(
         "{} runs ({} steps) in {:.1} s: {} failing runs, {} input violations, {} escapes, {} uncertified steps, {} data-loss steps",
         agg.runs, agg.steps, wall, agg.failed_runs, agg.input_violations, agg.escapes, agg.uncertified_steps, agg.data_loss_steps
