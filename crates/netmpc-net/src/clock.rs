@@ -211,6 +211,17 @@ pub fn sync_respond(
     Ok(())
 }
 
+/// The verdict on a sync datagram that reaches the controller after its exchange: it is
+/// verified like any other (a forged one is `bad_mac`, as at the plant), and an authentic
+/// response is a `replay` (no request is outstanding), an authentic request `wrong_kind`.
+pub fn late_sync_reject(auth: &dyn Authenticator, d: &[u8]) -> SyncReject {
+    match SyncPacket::decode(auth, d) {
+        Err(e) => e,
+        Ok(p) if p.response => SyncReject::Replay,
+        Ok(_) => SyncReject::WrongKind,
+    }
+}
+
 /// One round of the exchange.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SyncSample {
@@ -390,6 +401,42 @@ mod tests {
             sync_respond(&auth, &out, 0, &base, &clock, &mut Vec::new()),
             Err(SyncReject::WrongKind)
         );
+    }
+
+    #[test]
+    fn forged_sync_is_bad_mac_at_both_ends() {
+        let good = Blake3Mac::new(&Key([7u8; 32]));
+        let evil = Blake3Mac::new(&Key([8u8; 32]));
+        let mut forged = Vec::new();
+        let p = SyncPacket {
+            response: true,
+            seq: 1,
+            t1: 1,
+            t2: 2,
+            t3: 3,
+            epoch_ns: 0,
+            tick_ns: 10,
+        };
+        p.encode(&evil, &mut forged);
+        // Controller, after the exchange, and plant: the same reason.
+        assert_eq!(late_sync_reject(&good, &forged), SyncReject::BadMac);
+        let mut req = Vec::new();
+        SyncPacket { response: false, ..p }.encode(&evil, &mut req);
+        let base = TimeBase {
+            epoch_ns: 0,
+            tick_ns: 10,
+        };
+        let mut out = Vec::new();
+        assert_eq!(
+            sync_respond(&good, &req, 0, &base, &NodeClock::new(), &mut out),
+            Err(SyncReject::BadMac)
+        );
+        // Authentic late datagrams: a response is a replay, a request the wrong kind.
+        let mut ok = Vec::new();
+        p.encode(&good, &mut ok);
+        assert_eq!(late_sync_reject(&good, &ok), SyncReject::Replay);
+        SyncPacket { response: false, ..p }.encode(&good, &mut ok);
+        assert_eq!(late_sync_reject(&good, &ok), SyncReject::WrongKind);
     }
 
     #[test]

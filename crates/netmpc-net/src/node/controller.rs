@@ -147,15 +147,16 @@ impl ControllerNode {
             });
         };
         let mut log = match &self.cfg.log {
-            Some(p) => Some(RowWriter::append(p, 10)?),
+            Some(p) => Some(RowWriter::append(p, super::log::CONTROLLER_FLUSH_EVERY)?),
             None => None,
         };
         // Late-sync fences: a restarted controller does not answer samples it missed.
         let first = (base.tick_at(clock.now_ns()) + 1).max(0) as u64;
-        let mut on_sync = |d: &[u8], _t: i64, io: &mut UdpTransport| {
-            // Stray sync responses after the exchange: unknown sequence.
-            let _ = d;
-            io.counters.reject("replay");
+        let late_auth = self.sync_auth.clone();
+        let mut on_sync = move |d: &[u8], _t: i64, io: &mut UdpTransport| {
+            // Sync datagrams after the exchange: verified first (forged: bad_mac).
+            let why = crate::clock::late_sync_reject(late_auth.as_ref(), d);
+            io.counters.reject(why.reason());
         };
         let mut arrived: Vec<Vec<u8>> = Vec::new();
         let mut out = Vec::with_capacity(128);

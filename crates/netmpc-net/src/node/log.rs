@@ -3,7 +3,9 @@
 //!
 //! The plant node knows `x`, `u`, the actuator's branch and the command ages; the
 //! controller node knows its branch, set, certificate, timings and the measurement ages.
-//! Rows are flushed every few samples, so a controller that is killed leaves its log
+//! The plant's rows are flushed to the kernel at every sample ([`PLANT_FLUSH_EVERY`]), so
+//! a `kill -9` of the plant loses at most the row being written; the controller's every
+//! few samples ([`CONTROLLER_FLUSH_EVERY`]), so a controller that is killed leaves its log
 //! behind; a restarted controller appends to the same file.
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -47,6 +49,11 @@ pub struct ControllerRow {
     pub tx_bits: u64,
     pub rejected: Vec<(String, u32)>,
 }
+
+/// The plant node flushes its log at every row (durable against `kill -9` per sample).
+pub const PLANT_FLUSH_EVERY: usize = 1;
+/// The controller node flushes its log every 10 rows.
+pub const CONTROLLER_FLUSH_EVERY: usize = 10;
 
 /// Appending JSON Lines writer, flushed every `flush_every` rows.
 pub struct RowWriter {
@@ -92,4 +99,24 @@ pub fn read_rows<R: for<'de> Deserialize<'de>>(path: &Path) -> std::io::Result<V
         .lines()
         .filter_map(|l| serde_json::from_str(l).ok())
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plant_rows_survive_a_kill() {
+        let p = std::env::temp_dir().join(format!("netmpc-log-kill-{}.jsonl", std::process::id()));
+        let _ = std::fs::remove_file(&p);
+        let mut w = RowWriter::append(&p, PLANT_FLUSH_EVERY).unwrap();
+        for t in 0..3u64 {
+            w.write(&serde_json::json!({ "t": t })).unwrap();
+        }
+        // A kill: no drop, no final flush.
+        std::mem::forget(w);
+        let rows: Vec<serde_json::Value> = read_rows(&p).unwrap();
+        assert_eq!(rows.len(), 3);
+        let _ = std::fs::remove_file(&p);
+    }
 }

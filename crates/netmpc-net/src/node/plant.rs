@@ -110,7 +110,7 @@ impl PlantNode {
             }
         };
         let mut log = match &self.cfg.log {
-            Some(p) => Some(RowWriter::append(p, 10)?),
+            Some(p) => Some(RowWriter::append(p, super::log::PLANT_FLUSH_EVERY)?),
             None => None,
         };
         let (n, m) = (self.plant.n(), self.plant.m());

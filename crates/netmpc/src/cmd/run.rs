@@ -162,6 +162,12 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let duration = a.duration.unwrap_or(sc.duration).min(sc.duration);
     let steps = (duration / tc).round() as u64;
     anyhow::ensure!(steps > 0, "the run is shorter than one sample");
+    anyhow::ensure!(
+        steps <= netmpc_sim::limits::MAX_STEPS,
+        "{}: duration {duration} s is {steps} samples, more than the limit of {} (docs/guarantees.md)",
+        a.scenario.display(),
+        netmpc_sim::limits::MAX_STEPS
+    );
     let seed = a.seed.unwrap_or(sc.seed);
     let kill = a
         .kill_controller
@@ -379,12 +385,23 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     for i in [3, 0, 1] {
         stop(&mut procs[i], Duration::from_secs(5));
     }
-    if let Some(st) = plant_status {
-        if !st.success() {
-            bail!(
-                "the plant process failed ({st}); see {}",
-                nodes_dir.display()
-            );
+    // A failed (e.g. killed) plant: still merge what its log holds, marked incomplete.
+    let plant_failed = plant_status
+        .filter(|st| !st.success())
+        .map(|st| format!("the plant process failed ({st}); see {}", nodes_dir.display()));
+    let incomplete = plant_failed.clone().or_else(|| {
+        plant_status
+            .is_none()
+            .then(|| "the run was interrupted before the plant finished".to_string())
+    });
+    let marker = dir.join(netmpc_design::fsio::INCOMPLETE);
+    match &incomplete {
+        Some(why) => netmpc_design::fsio::write_atomic(
+            &marker,
+            format!("this directory does not hold a complete run: {why}\n").as_bytes(),
+        )?,
+        None => {
+            let _ = std::fs::remove_file(&marker);
         }
     }
     // Merge the logs into the simulator's outputs.
@@ -461,13 +478,16 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
                 "authenticated": !a.insecure_no_auth,
                 "controller_restarts": restarts,
                 "controller_offline_steps": offline,
-                "plant_completed": plant_status.is_some(),
+                "plant_completed": plant_status.is_some_and(|st| st.success()),
             }),
         );
+        if let Some(why) = &incomplete {
+            o.insert("incomplete".into(), json!(why));
+        }
     }
-    std::fs::write(
-        dir.join("summary.json"),
-        serde_json::to_string_pretty(&sv)? + "\n",
+    netmpc_design::fsio::write_atomic(
+        &dir.join("summary.json"),
+        (serde_json::to_string_pretty(&sv)? + "\n").as_bytes(),
     )?;
     nodes["clock"] = json!(clocks);
     ready::write_atomic(
@@ -484,6 +504,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         offline,
         dir.display()
     );
+    if let Some(why) = plant_failed {
+        bail!("{why} (summary.json holds the {} logged samples, marked incomplete)", summary.steps);
+    }
     if plant_status.is_none() {
         bail!("the run was interrupted before the plant finished");
     }

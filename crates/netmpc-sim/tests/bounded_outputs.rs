@@ -1,0 +1,85 @@
+//! Run outputs are bounded and atomic: decimated traces, the step limit, compact floats,
+//! no temporary file left behind (the interrupt test is in `interrupt.rs`: the stop
+//! request is process-wide).
+use netmpc_design::artifact::DesignArtifact;
+use netmpc_sim::ncs_roles::NcsOptions;
+use netmpc_sim::run::{run_ncs_with, OutputOptions, RunError};
+use netmpc_sim::scenario::parse_scenario;
+use std::path::{Path, PathBuf};
+
+fn design() -> DesignArtifact {
+    DesignArtifact::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/kothare.json"))
+        .unwrap()
+}
+
+fn scenario(duration: &str) -> netmpc_sim::scenario::Scenario {
+    let text = format!(
+        "duration = {duration}\nseed = 4\n[plant]\nkind = \"polytopic\"\nalpha = \"adversarial\"\ninitial_state = {{ boundary = \"either\", scale = 0.99 }}\n"
+    );
+    parse_scenario(&text, "test.toml", Path::new(".")).unwrap()
+}
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("netmpc-sim-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn trace_every_decimates_and_floats_are_compact() {
+    let d = design();
+    let dir = tmp("every");
+    let out = run_ncs_with(
+        &d,
+        &scenario("10.0"),
+        1,
+        NcsOptions::default(),
+        Some(&dir),
+        OutputOptions { trace_every: 7 },
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
+    assert_eq!(
+        text.lines().count() as u64 - 1,
+        out.summary.steps.div_ceil(7)
+    );
+    // Tiny values are written as 1.2e-40, never as long fixed notation.
+    for l in text.lines() {
+        assert!(!l.contains("0.0000000"), "{l}");
+    }
+    // No temporary file is left behind.
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["trace.csv"]);
+    let dir2 = tmp("notrace");
+    run_ncs_with(
+        &d,
+        &scenario("1.0"),
+        1,
+        NcsOptions::default(),
+        Some(&dir2),
+        OutputOptions { trace_every: 0 },
+    )
+    .unwrap();
+    assert_eq!(std::fs::read_dir(&dir2).unwrap().count(), 0);
+}
+
+#[test]
+fn absurd_durations_are_refused() {
+    let d = design();
+    let e = run_ncs_with(
+        &d,
+        &scenario("1e15"),
+        1,
+        NcsOptions::default(),
+        None,
+        OutputOptions::default(),
+    )
+    .err()
+    .expect("refused");
+    assert!(matches!(e, RunError::TooLong { .. }), "{e}");
+    assert!(e.to_string().contains("limit"), "{e}");
+}
