@@ -115,33 +115,55 @@ fn bad_scenario_is_a_precise_error() {
 }
 
 #[test]
-fn campaign_shards_merge_by_concatenation() {
+fn campaign_shards_merge_with_checks() {
     let d = tmp("camp");
     std::fs::write(d.join("s.toml"), SCENARIO).unwrap();
-    let run = |extra: &[&str], out: &str| {
-        let o = bin()
+    let camp = |extra: &[&str], out: &str| {
+        bin()
             .arg("campaign")
             .arg(fixture())
             .arg("--scenario")
             .arg(d.join("s.toml"))
-            .args(["--runs", "6", "--seed", "3", "--threads", "2"])
+            .args(["--threads", "2"])
             .args(extra)
             .arg("--out")
             .arg(d.join(out))
             .output()
-            .unwrap();
+            .unwrap()
+    };
+    let run = |extra: &[&str], out: &str| {
+        let o = camp(extra, out);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     };
-    run(&[], "all");
-    run(&["--shard", "0/2"], "s0");
-    run(&["--shard", "1/2"], "s1");
+    let k = ["--runs", "6", "--seed", "3"];
+    run(&k, "all");
+    run(&[&k[..], &["--shard", "0/2"]].concat(), "s0");
+    run(&[&k[..], &["--shard", "1/2"]].concat(), "s1");
+    run(&["--runs", "6", "--seed", "4", "--shard", "1/2"], "x1");
     let read = |p: &str| std::fs::read_to_string(d.join(p)).unwrap();
     let all = read("all/runs.csv");
     assert_eq!(all.lines().count(), 7);
-    let s1 = read("s1/runs.csv");
-    assert!(!s1.starts_with("run,"), "only shard 0 writes the header");
-    let merged = read("s0/runs.csv") + &s1;
-    std::fs::write(d.join("merged.csv"), &merged).unwrap();
+    // Every shard's CSV has its header, and a manifest.
+    for s in ["s0", "s1"] {
+        assert!(read(&format!("{s}/runs.csv")).starts_with("run,seed,"));
+        let m: serde_json::Value = serde_json::from_str(&read(&format!("{s}/manifest.json"))).unwrap();
+        assert_eq!(m["runs"], 6);
+        assert_eq!(m["shard_count"], 2);
+        assert_eq!(m["base_seed"], 3);
+        assert!(m["design_hash"].as_str().unwrap().starts_with("blake3:"));
+        assert!(m["scenario_hash"].as_str().unwrap().starts_with("blake3:"));
+    }
+    let merge = |dirs: &[&str], out: &str| {
+        bin()
+            .args(["campaign", "--merge"])
+            .args(dirs.iter().map(|x| d.join(x)))
+            .arg("--out")
+            .arg(d.join(out))
+            .output()
+            .unwrap()
+    };
+    let o = merge(&["s1", "s0"], "m");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // Same rows (by seed) as the unsharded campaign.
     let seeds = |t: &str| {
         let mut v: Vec<String> = t
@@ -152,15 +174,7 @@ fn campaign_shards_merge_by_concatenation() {
         v.sort();
         v
     };
-    assert_eq!(seeds(&all), seeds(&merged));
-    let o = bin()
-        .args(["campaign", "--merge"])
-        .arg(d.join("merged.csv"))
-        .arg("--out")
-        .arg(d.join("m"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(seeds(&all), seeds(&read("m/runs.csv")));
     let a: serde_json::Value = serde_json::from_str(&read("all/campaign.json")).unwrap();
     let m: serde_json::Value = serde_json::from_str(&read("m/campaign.json")).unwrap();
     for k in [
@@ -174,5 +188,21 @@ fn campaign_shards_merge_by_concatenation() {
         assert_eq!(a[k], m[k], "{k}");
     }
     assert_eq!(a["runs"], 6);
+    // Duplicated, missing and mixed shards are refused, and write nothing.
+    for (dirs, want) in [
+        (&["s0", "s1", "s1"][..], "given twice"),
+        (&["s0"][..], "missing shard(s) 1/2"),
+        (&["s0", "x1"][..], "base_seed"),
+    ] {
+        let o = merge(dirs, "bad");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(want), "{dirs:?}: {err}");
+        assert!(!d.join("bad").exists());
+    }
+    // --runs 0 is an error, and leaves no directory.
+    let o = camp(&["--runs", "0"], "zero");
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--runs 0"));
+    assert!(!d.join("zero").exists());
     std::fs::remove_dir_all(&d).ok();
 }
