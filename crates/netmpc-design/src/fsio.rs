@@ -41,6 +41,12 @@ fn parent_dir(path: &Path) -> PathBuf {
     }
 }
 
+fn file_stem(path: &Path) -> String {
+    path.file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into())
+}
+
 /// `fsync` a directory (makes a rename or an unlink in it durable). No-op off Unix.
 pub fn sync_dir(dir: &Path) -> io::Result<()> {
     #[cfg(unix)]
@@ -53,11 +59,21 @@ pub fn sync_dir(dir: &Path) -> io::Result<()> {
 }
 
 /// Create a new file exclusively under a random name in `dir` (never follows links).
-fn create_exclusive(dir: &Path, stem: &str) -> io::Result<(File, PathBuf)> {
+fn create_exclusive(dir: &Path, stem: &str, private: bool) -> io::Result<(File, PathBuf)> {
     let mut last = None;
     for _ in 0..16 {
-        let p = dir.join(format!(".{stem}.{:016x}.tmp", random_u64()));
-        match OpenOptions::new().write(true).create_new(true).open(&p) {
+        // `.tmp-<random>-<name>`: hidden, and the extension kept (image encoders use it).
+        let p = dir.join(format!(".tmp-{:016x}-{stem}", random_u64()));
+        let mut o = OpenOptions::new();
+        o.write(true).create_new(true);
+        #[cfg(unix)]
+        if private {
+            use std::os::unix::fs::OpenOptionsExt;
+            o.mode(0o600);
+        }
+        #[cfg(not(unix))]
+        let _ = private;
+        match o.open(&p) {
             Ok(f) => return Ok((f, p)),
             Err(e) if e.kind() == io::ErrorKind::AlreadyExists => last = Some(e),
             Err(e) => return Err(e),
@@ -76,12 +92,16 @@ pub struct AtomicFile {
 impl AtomicFile {
     /// Start writing `dest` (nothing visible at `dest` until `commit`).
     pub fn create(dest: &Path) -> io::Result<Self> {
-        let dir = parent_dir(dest);
-        let stem = dest
-            .file_name()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "out".into());
-        let (f, tmp) = create_exclusive(&dir, &stem)?;
+        Self::create_mode(dest, false)
+    }
+
+    /// [`create`](Self::create) for a secret: the file is created with mode `0600`.
+    pub fn create_private(dest: &Path) -> io::Result<Self> {
+        Self::create_mode(dest, true)
+    }
+
+    fn create_mode(dest: &Path, private: bool) -> io::Result<Self> {
+        let (f, tmp) = create_exclusive(&parent_dir(dest), &file_stem(dest), private)?;
         Ok(Self {
             out: Some(BufWriter::with_capacity(1 << 16, f)),
             tmp,
@@ -118,6 +138,43 @@ impl Drop for AtomicFile {
     fn drop(&mut self) {
         if self.out.take().is_some() {
             let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// A temporary path reserved for a writer that opens files by name itself (a plotting
+/// backend): the file is created exclusively (empty) under a random name beside `dest`;
+/// [`commit`](Self::commit) `fsync`s it and renames it over `dest`; dropped, it is removed.
+pub struct TempPath {
+    tmp: Option<PathBuf>,
+    dest: PathBuf,
+}
+
+impl TempPath {
+    pub fn reserve(dest: &Path) -> io::Result<Self> {
+        let (f, tmp) = create_exclusive(&parent_dir(dest), &file_stem(dest), false)?;
+        drop(f);
+        Ok(Self {
+            tmp: Some(tmp),
+            dest: dest.to_path_buf(),
+        })
+    }
+    /// The temporary path to write.
+    pub fn path(&self) -> &Path {
+        self.tmp.as_deref().expect("not committed")
+    }
+    pub fn commit(mut self) -> io::Result<()> {
+        let tmp = self.tmp.take().expect("not committed");
+        OpenOptions::new().write(true).open(&tmp)?.sync_all()?;
+        std::fs::rename(&tmp, &self.dest)?;
+        sync_dir(&parent_dir(&self.dest))
+    }
+}
+
+impl Drop for TempPath {
+    fn drop(&mut self) {
+        if let Some(t) = self.tmp.take() {
+            let _ = std::fs::remove_file(t);
         }
     }
 }

@@ -119,22 +119,11 @@ impl Key {
             s.push_str(&format!("{b:02x}"));
         }
         s.push('\n');
-        #[cfg(unix)]
-        {
-            use std::io::Write;
-            use std::os::unix::fs::OpenOptionsExt;
-            let mut f = std::fs::OpenOptions::new()
-                .write(true)
-                .create(true)
-                .truncate(true)
-                .mode(0o600)
-                .open(path)?;
-            f.write_all(s.as_bytes())
-        }
-        #[cfg(not(unix))]
-        {
-            std::fs::write(path, s)
-        }
+        // Mode 0600 from creation, exclusive temporary file, renamed into place.
+        use std::io::Write;
+        let mut f = netmpc_design::fsio::AtomicFile::create_private(path)?;
+        f.write_all(s.as_bytes())?;
+        f.commit()
     }
 }
 

@@ -14,7 +14,7 @@ fn killed_plant_still_gives_an_incomplete_summary() {
     let design = small_design(&dir);
     let scen = fixture("small-scenario.toml");
     let out = dir.join("udp");
-    let mut child = Command::new(BIN)
+    let child = Command::new(BIN)
         .arg("run")
         .arg("--design")
         .arg(&design)

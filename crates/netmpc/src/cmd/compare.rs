@@ -14,6 +14,7 @@
 //! parallel work.
 use crate::cmd::simulate::ncs_options;
 use anyhow::Context;
+use netmpc_design::fsio::fmt_f64;
 use netmpc_design::artifact::DesignArtifact;
 use netmpc_sim::campaign::run_seed;
 use netmpc_sim::ndc::compare::{run_pair, Comparison, PairRun, SchemeMetrics, Trace};
@@ -63,14 +64,29 @@ pub struct Args {
     pub no_plots: bool,
 }
 
+/// Files of a comparison directory (an earlier run's are removed first).
+const COMPARE_FILES: &[&str] = &[
+    "comparison.json",
+    "comparison.md",
+    "ncs_mpc_trace.csv",
+    "mpc_ndc_trace.csv",
+    "compare_runs.csv",
+    "compare_aggregate.json",
+];
+
+fn write_text(p: &Path, text: &str) -> anyhow::Result<()> {
+    netmpc_design::fsio::write_atomic(p, text.as_bytes())
+        .with_context(|| format!("{}: cannot write", p.display()))
+}
+
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.runs == 0 {
         anyhow::bail!("--runs must be at least 1");
     }
     let design = DesignArtifact::load(&args.design)?;
     let scenario = load_scenario(&args.scenario)?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
+    let dir = netmpc_design::fsio::RunDir::prepare(&args.out, COMPARE_FILES)
+        .with_context(|| format!("{}: cannot prepare the output directory", args.out.display()))?;
     let base = args.seed.unwrap_or(scenario.seed);
     let ncs_opts = ncs_options(args.precision.as_deref(), scenario.precision, &args.wire);
     let method = QpMethod::from_name(&args.ndc_solver).expect("clap checked the value");
@@ -102,8 +118,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let pair = first.expect("runs >= 1");
     let cmp = pair.comparison(&settings, tc);
     let jp = args.out.join("comparison.json");
-    std::fs::write(&jp, serde_json::to_string_pretty(&cmp)? + "\n")
-        .with_context(|| format!("{}: cannot write", jp.display()))?;
+    write_text(&jp, &(serde_json::to_string_pretty(&cmp)? + "\n"))?;
     let (n, m) = (
         design.model.vertices[0].phi.nrows(),
         design.model.vertices[0].g.ncols(),
@@ -118,12 +133,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         let cp = args.out.join("compare_runs.csv");
         write_runs(&cp, &rows).with_context(|| format!("{}: cannot write", cp.display()))?;
         let ap = args.out.join("compare_aggregate.json");
-        std::fs::write(&ap, serde_json::to_string_pretty(&agg)? + "\n")
-            .with_context(|| format!("{}: cannot write", ap.display()))?;
+        write_text(&ap, &(serde_json::to_string_pretty(&agg)? + "\n"))?;
         md.push_str(&aggregate_markdown(&agg));
     }
     let mp = args.out.join("comparison.md");
-    std::fs::write(&mp, &md).with_context(|| format!("{}: cannot write", mp.display()))?;
+    write_text(&mp, &md)?;
     print!("{md}");
     if !args.no_plots {
         let (names, unames) = crate::plots::common::axis_labels(&design);
@@ -137,12 +151,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         )?;
         println!("figures: {}", figs.join(", "));
     }
+    dir.finish()?;
     println!("results in {}", args.out.display());
     Ok(ExitCode::SUCCESS)
 }
 
 fn write_trace(path: &Path, tr: &Trace, n: usize, m: usize) -> std::io::Result<()> {
-    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let mut w = netmpc_design::fsio::AtomicFile::create(path)?;
     let mut h = String::from("t,tau_sc,tau_ca,sent");
     for i in 0..n {
         let _ = write!(h, ",x{i}");
@@ -155,17 +170,17 @@ fn write_trace(path: &Path, tr: &Trace, n: usize, m: usize) -> std::io::Result<(
         write!(
             w,
             "{},{},{},{}",
-            tr.time[k], tr.tau_sc[k], tr.tau_ca[k], tr.sent[k] as u8
+            fmt_f64(tr.time[k]),
+            tr.tau_sc[k],
+            tr.tau_ca[k],
+            tr.sent[k] as u8
         )?;
-        for v in &tr.x[k] {
-            write!(w, ",{v}")?;
-        }
-        for v in &tr.u[k] {
-            write!(w, ",{v}")?;
+        for v in tr.x[k].iter().chain(&tr.u[k]) {
+            write!(w, ",{}", fmt_f64(*v))?;
         }
         writeln!(w)?;
     }
-    w.flush()
+    w.commit()
 }
 
 fn opt(v: Option<f64>) -> String {
@@ -431,26 +446,26 @@ fn write_runs(
     path: &Path,
     rows: &[(u64, u64, SchemeMetrics, SchemeMetrics)],
 ) -> std::io::Result<()> {
-    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let mut w = netmpc_design::fsio::AtomicFile::create(path)?;
     writeln!(w, "run,seed,scheme,iae,ise,settling_time_s,cpu_step_p50_ns,cpu_step_p99_ns,bits_per_step,bits_per_step_with_header,input_violations,escapes,infeasible_solves,final_state_norm")?;
     for (r, seed, a, b) in rows {
         for (name, m) in [("ncs_mpc", a), ("mpc_ndc", b)] {
             writeln!(
                 w,
                 "{r},{seed},{name},{},{},{},{},{},{},{},{},{},{},{}",
-                m.iae,
-                m.ise,
-                m.settling_time_s.map_or(String::new(), |v| v.to_string()),
+                fmt_f64(m.iae),
+                fmt_f64(m.ise),
+                m.settling_time_s.map_or(String::new(), fmt_f64),
                 m.cpu_step_ns.p50,
                 m.cpu_step_ns.p99,
-                m.bits_per_step,
-                m.bits_per_step_with_header,
+                fmt_f64(m.bits_per_step),
+                fmt_f64(m.bits_per_step_with_header),
                 m.input_violations,
                 m.escapes,
                 m.infeasible_solves,
-                m.final_state_norm
+                fmt_f64(m.final_state_norm)
             )?;
         }
     }
-    w.flush()
+    w.commit()
 }

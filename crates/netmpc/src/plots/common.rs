@@ -34,18 +34,28 @@ macro_rules! render_both {
         $crate::plots::common::ensure_font();
         let png = $dir.join(format!("{}.png", $stem));
         let svg = $dir.join(format!("{}.svg", $stem));
+        // Both written atomically (netmpc_design::fsio): the PNG into an exclusive
+        // temporary file renamed into place, the SVG rendered into memory.
         (|| -> anyhow::Result<()> {
             {
-                let root = BitMapBackend::new(&png, ($w, $h)).into_drawing_area();
-                root.fill(&WHITE).map_err($crate::plots::common::perr)?;
-                $draw(&root, $($arg),*)?;
-                root.present().map_err($crate::plots::common::perr)?;
+                let tmp = netmpc_design::fsio::TempPath::reserve(&png)?;
+                {
+                    let root = BitMapBackend::new(tmp.path(), ($w, $h)).into_drawing_area();
+                    root.fill(&WHITE).map_err($crate::plots::common::perr)?;
+                    $draw(&root, $($arg),*)?;
+                    root.present().map_err($crate::plots::common::perr)?;
+                }
+                tmp.commit()?;
             }
             {
-                let root = SVGBackend::new(&svg, ($w, $h)).into_drawing_area();
-                root.fill(&WHITE).map_err($crate::plots::common::perr)?;
-                $draw(&root, $($arg),*)?;
-                root.present().map_err($crate::plots::common::perr)?;
+                let mut text = String::new();
+                {
+                    let root = SVGBackend::with_string(&mut text, ($w, $h)).into_drawing_area();
+                    root.fill(&WHITE).map_err($crate::plots::common::perr)?;
+                    $draw(&root, $($arg),*)?;
+                    root.present().map_err($crate::plots::common::perr)?;
+                }
+                netmpc_design::fsio::write_atomic(&svg, text.as_bytes())?;
             }
             Ok(())
         })()
