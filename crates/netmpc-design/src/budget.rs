@@ -142,7 +142,11 @@ mod tests {
             assert!(e.check().is_ok(), "{}", e.describe());
         }
         let robot = Estimate::from_dims(5, 2, 16, 20);
-        assert!(robot.seconds > 3.0 && robot.seconds < 60.0, "{}", robot.describe());
+        assert!(
+            robot.seconds > 3.0 && robot.seconds < 60.0,
+            "{}",
+            robot.describe()
+        );
         // 20, 30 and 200 states: refused (time, memory).
         for n in [20, 30, 200] {
             let e = Estimate::from_dims(n, 1, 2, 5);

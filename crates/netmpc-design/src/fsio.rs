@@ -395,7 +395,10 @@ mod tests {
             let _r = RunDir::prepare(&out, &["x.csv"]).unwrap();
             assert!(!out.join("x.csv").exists());
         }
-        assert!(out.join(INCOMPLETE).exists(), "pre-existing dir stays marked");
+        assert!(
+            out.join(INCOMPLETE).exists(),
+            "pre-existing dir stays marked"
+        );
         assert!(out.join("keep.txt").exists());
         let r = RunDir::prepare(&out, &["x.csv"]).unwrap();
         write_atomic(&r.join("x.csv"), b"new").unwrap();
@@ -416,7 +419,16 @@ mod tests {
 
     #[test]
     fn floats_are_compact_and_round_trip() {
-        for v in [0.0, 1.5, -2.25e-47, 3.04e-47, 1e20, 0.1, 123456.789, f64::MIN_POSITIVE] {
+        for v in [
+            0.0,
+            1.5,
+            -2.25e-47,
+            3.04e-47,
+            1e20,
+            0.1,
+            123456.789,
+            f64::MIN_POSITIVE,
+        ] {
             let s = fmt_f64(v);
             assert!(s.len() < 26, "{s}");
             assert_eq!(s.parse::<f64>().unwrap(), v);

@@ -421,7 +421,11 @@ mod tests {
         // Controller, after the exchange, and plant: the same reason.
         assert_eq!(late_sync_reject(&good, &forged), SyncReject::BadMac);
         let mut req = Vec::new();
-        SyncPacket { response: false, ..p }.encode(&evil, &mut req);
+        SyncPacket {
+            response: false,
+            ..p
+        }
+        .encode(&evil, &mut req);
         let base = TimeBase {
             epoch_ns: 0,
             tick_ns: 10,
@@ -435,7 +439,11 @@ mod tests {
         let mut ok = Vec::new();
         p.encode(&good, &mut ok);
         assert_eq!(late_sync_reject(&good, &ok), SyncReject::Replay);
-        SyncPacket { response: false, ..p }.encode(&good, &mut ok);
+        SyncPacket {
+            response: false,
+            ..p
+        }
+        .encode(&good, &mut ok);
         assert_eq!(late_sync_reject(&good, &ok), SyncReject::WrongKind);
     }
 

@@ -30,7 +30,10 @@ mod tests {
     fn estimate_is_an_upper_bound_of_typical_rows() {
         // A robot row of a real trace is ~150-190 bytes.
         assert!(super::trace_row_bytes(5, 2) >= 190);
-        assert_eq!(super::trace_bytes(10, 0, 1, 1), super::trace_bytes(10, 1, 1, 1));
+        assert_eq!(
+            super::trace_bytes(10, 0, 1, 1),
+            super::trace_bytes(10, 1, 1, 1)
+        );
         assert!(super::trace_bytes(u64::MAX, 1, 5, 2) == u64::MAX);
     }
 }

@@ -178,7 +178,10 @@ mod tests {
     #[test]
     fn complete_shards_merge() {
         let rows = merge_shards(&[shard(1, 2, 5), shard(0, 2, 5)]).unwrap();
-        assert_eq!(rows.iter().map(|r| r.run).collect::<Vec<_>>(), [0, 1, 2, 3, 4]);
+        assert_eq!(
+            rows.iter().map(|r| r.run).collect::<Vec<_>>(),
+            [0, 1, 2, 3, 4]
+        );
     }
 
     #[test]

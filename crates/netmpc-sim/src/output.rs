@@ -82,11 +82,12 @@ impl TraceWriter {
     /// Append one row (or skip it when decimating).
     pub fn write(&mut self, r: &StepRecord) -> std::io::Result<()> {
         use std::fmt::Write as _;
-        let keep = self.seen % self.every == 0;
-        self.seen += 1;
-        if !keep {
+        // `seen` counts down the rows to skip before the next kept one.
+        if self.seen > 0 {
+            self.seen -= 1;
             return Ok(());
         }
+        self.seen = self.every - 1;
         let mut l = std::mem::take(&mut self.line);
         l.clear();
         let _ = write!(l, "{}", fmt_f(r.time));

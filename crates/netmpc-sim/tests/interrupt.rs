@@ -45,6 +45,9 @@ fn interrupted_run_commits_nothing() {
     assert!(matches!(e, RunError::Interrupted), "{e}");
     // The old file is untouched (the run dir guard of the CLI removes it first), and no
     // temporary file is left.
-    assert_eq!(std::fs::read_to_string(dir.join("trace.csv")).unwrap(), "old");
+    assert_eq!(
+        std::fs::read_to_string(dir.join("trace.csv")).unwrap(),
+        "old"
+    );
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
 }

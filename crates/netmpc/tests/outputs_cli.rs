@@ -92,7 +92,11 @@ fn design_refuses_sdps_beyond_the_limits() {
         vec!["1.0"; n].join(", ")
     );
     for _ in 0..2 {
-        t += &format!("[[vertex]]\na = [{}]\nb = [{}]\n", a.join(", "), b.join(", "));
+        t += &format!(
+            "[[vertex]]\na = [{}]\nb = [{}]\n",
+            a.join(", "),
+            b.join(", ")
+        );
     }
     t += "[network]\nmati = 8\ntau_c_max = 1\n[design]\nhorizon = 5\n";
     std::fs::write(d.join("big.toml"), t).unwrap();
@@ -106,7 +110,10 @@ fn design_refuses_sdps_beyond_the_limits() {
         .unwrap();
     assert!(!o.status.success());
     let err = stderr(&o);
-    assert!(err.contains("too large") && err.contains("--force"), "{err}");
+    assert!(
+        err.contains("too large") && err.contains("--force"),
+        "{err}"
+    );
     assert!(start.elapsed().as_secs() < 20, "refused before solving");
     assert!(!d.join("big.json").exists());
     std::fs::remove_dir_all(&d).ok();
@@ -174,7 +181,11 @@ fn long_runs_are_bounded() {
     .unwrap();
     let o = simulate(&d.join("huge.toml"), &d.join("r"), &["--no-trace"]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("limit of 10000000 samples"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("limit of 10000000 samples"),
+        "{}",
+        stderr(&o)
+    );
     assert!(!d.join("r").exists());
     // 10^7 robot samples (n = 5, m = 2): trace.csv estimated at 2.4 GB > 2 GB is refused
     // before anything runs, with the way out.
@@ -202,7 +213,10 @@ fn long_runs_are_bounded() {
         .unwrap();
     let err = stderr(&o);
     assert!(!o.status.success());
-    assert!(err.contains("trace.csv is estimated at 2.4 GB") && err.contains("--trace-every"), "{err}");
+    assert!(
+        err.contains("trace.csv is estimated at 2.4 GB") && err.contains("--trace-every"),
+        "{err}"
+    );
     assert!(!d.join("r").exists());
     std::fs::remove_dir_all(&d).ok();
 }
@@ -249,6 +263,10 @@ fn sigterm_during_simulate_leaves_a_marked_or_no_run_dir() {
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names, ["INCOMPLETE"], "no partial or older output beside the marker");
+    assert_eq!(
+        names,
+        ["INCOMPLETE"],
+        "no partial or older output beside the marker"
+    );
     std::fs::remove_dir_all(&d).ok();
 }

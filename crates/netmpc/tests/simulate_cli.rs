@@ -146,7 +146,8 @@ fn campaign_shards_merge_with_checks() {
     // Every shard's CSV has its header, and a manifest.
     for s in ["s0", "s1"] {
         assert!(read(&format!("{s}/runs.csv")).starts_with("run,seed,"));
-        let m: serde_json::Value = serde_json::from_str(&read(&format!("{s}/manifest.json"))).unwrap();
+        let m: serde_json::Value =
+            serde_json::from_str(&read(&format!("{s}/manifest.json"))).unwrap();
         assert_eq!(m["runs"], 6);
         assert_eq!(m["shard_count"], 2);
         assert_eq!(m["base_seed"], 3);

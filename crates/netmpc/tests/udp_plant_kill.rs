@@ -38,7 +38,10 @@ fn killed_plant_still_gives_an_incomplete_summary() {
     let pid = json(&nodes)["plant"]["pid"].as_u64().unwrap();
     let log = out.join("nodes/plant.jsonl");
     loop {
-        let rows = std::fs::read_to_string(&log).unwrap_or_default().lines().count();
+        let rows = std::fs::read_to_string(&log)
+            .unwrap_or_default()
+            .lines()
+            .count();
         if rows >= 30 {
             break;
         }
@@ -61,7 +64,10 @@ fn killed_plant_still_gives_an_incomplete_summary() {
     assert_eq!(s["udp"]["plant_completed"], false);
     // ...and the summary counts what the log holds.
     let steps = s["steps"].as_u64().unwrap();
-    assert!(steps >= 30 && steps <= logged && steps + 1 >= logged, "steps {steps}, logged {logged}");
+    assert!(
+        steps >= 30 && steps <= logged && steps + 1 >= logged,
+        "steps {steps}, logged {logged}"
+    );
     assert!(out.join("INCOMPLETE").exists());
     assert!(out.join("trace.csv").exists());
 }

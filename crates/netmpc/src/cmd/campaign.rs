@@ -137,7 +137,10 @@ fn read_shard(p: &Path) -> anyhow::Result<Shard> {
     let manifest: Manifest = serde_json::from_str(&text)
         .with_context(|| format!("{}: not a campaign manifest", mp.display()))?;
     if dir.join(netmpc_design::fsio::INCOMPLETE).exists() {
-        bail!("{}: the shard did not complete (INCOMPLETE marker)", dir.display());
+        bail!(
+            "{}: the shard did not complete (INCOMPLETE marker)",
+            dir.display()
+        );
     }
     let rp = dir.join("runs.csv");
     let text =
@@ -153,14 +156,20 @@ fn read_shard(p: &Path) -> anyhow::Result<Shard> {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let cj = args.out.join("campaign.json");
     if let Some(ms) = &args.merge {
-        let shards = ms.iter().map(|m| read_shard(m)).collect::<Result<Vec<_>, _>>()?;
+        let shards = ms
+            .iter()
+            .map(|m| read_shard(m))
+            .collect::<Result<Vec<_>, _>>()?;
         let rows = merge_shards(&shards).map_err(|e| anyhow::anyhow!("--merge: {e}"))?;
         let agg = aggregate(&rows);
         let mut manifest = shards[0].manifest.clone();
         manifest.shard_index = 0;
         manifest.shard_count = 1;
         let dir = RunDir::prepare(&args.out, CAMPAIGN_FILES).with_context(|| {
-            format!("{}: cannot prepare the output directory", args.out.display())
+            format!(
+                "{}: cannot prepare the output directory",
+                args.out.display()
+            )
         })?;
         write_runs_csv(&dir.join("runs.csv"), &rows)?;
         write_json(&cj, &agg)?;
@@ -226,8 +235,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         b.build().context("building the thread pool")?
     };
     netmpc_net::shutdown::install();
-    let mut dir = RunDir::prepare(&args.out, CAMPAIGN_FILES)
-        .with_context(|| format!("{}: cannot prepare the output directory", args.out.display()))?;
+    let mut dir = RunDir::prepare(&args.out, CAMPAIGN_FILES).with_context(|| {
+        format!(
+            "{}: cannot prepare the output directory",
+            args.out.display()
+        )
+    })?;
     let start = std::time::Instant::now();
     let res =
         pool.install(|| run_campaign(&design, &scenario, args.seed, &runs, opts, &|| bar.inc(1)));

@@ -14,8 +14,8 @@
 //! parallel work.
 use crate::cmd::simulate::ncs_options;
 use anyhow::Context;
-use netmpc_design::fsio::fmt_f64;
 use netmpc_design::artifact::DesignArtifact;
+use netmpc_design::fsio::fmt_f64;
 use netmpc_sim::campaign::run_seed;
 use netmpc_sim::ndc::compare::{run_pair, Comparison, PairRun, SchemeMetrics, Trace};
 use netmpc_sim::ndc::{NdcSettings, QpMethod};
@@ -85,8 +85,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     let design = DesignArtifact::load(&args.design)?;
     let scenario = load_scenario(&args.scenario)?;
-    let dir = netmpc_design::fsio::RunDir::prepare(&args.out, COMPARE_FILES)
-        .with_context(|| format!("{}: cannot prepare the output directory", args.out.display()))?;
+    let dir =
+        netmpc_design::fsio::RunDir::prepare(&args.out, COMPARE_FILES).with_context(|| {
+            format!(
+                "{}: cannot prepare the output directory",
+                args.out.display()
+            )
+        })?;
     let base = args.seed.unwrap_or(scenario.seed);
     let ncs_opts = ncs_options(args.precision.as_deref(), scenario.precision, &args.wire);
     let method = QpMethod::from_name(&args.ndc_solver).expect("clap checked the value");

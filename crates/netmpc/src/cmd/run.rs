@@ -386,9 +386,12 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         stop(&mut procs[i], Duration::from_secs(5));
     }
     // A failed (e.g. killed) plant: still merge what its log holds, marked incomplete.
-    let plant_failed = plant_status
-        .filter(|st| !st.success())
-        .map(|st| format!("the plant process failed ({st}); see {}", nodes_dir.display()));
+    let plant_failed = plant_status.filter(|st| !st.success()).map(|st| {
+        format!(
+            "the plant process failed ({st}); see {}",
+            nodes_dir.display()
+        )
+    });
     let incomplete = plant_failed.clone().or_else(|| {
         plant_status
             .is_none()
@@ -505,7 +508,10 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         dir.display()
     );
     if let Some(why) = plant_failed {
-        bail!("{why} (summary.json holds the {} logged samples, marked incomplete)", summary.steps);
+        bail!(
+            "{why} (summary.json holds the {} logged samples, marked incomplete)",
+            summary.steps
+        );
     }
     if plant_status.is_none() {
         bail!("the run was interrupted before the plant finished");

@@ -129,8 +129,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         check_trace_size(steps, args.trace_every, n, m, args.force)?;
     }
     netmpc_net::shutdown::install();
-    let mut dir = netmpc_design::fsio::RunDir::prepare(&args.out, RUN_FILES)
-        .with_context(|| format!("{}: cannot prepare the output directory", args.out.display()))?;
+    let mut dir =
+        netmpc_design::fsio::RunDir::prepare(&args.out, RUN_FILES).with_context(|| {
+            format!(
+                "{}: cannot prepare the output directory",
+                args.out.display()
+            )
+        })?;
     let seed = args.seed.unwrap_or(scenario.seed);
     let opts = ncs_options(args.precision.as_deref(), scenario.precision, &args.wire);
     let output = netmpc_sim::run::OutputOptions {
