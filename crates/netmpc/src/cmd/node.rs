@@ -135,7 +135,9 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
     let auth = a.auth.mode()?;
     let design = load_design(&a.design)?;
     let sc = netmpc_sim::scenario::load_scenario(&a.scenario)?;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    // Removed again if this command fails before writing into it.
+    let out_dir = netmpc_design::fsio::DirGuard::create(&a.out)
+        .with_context(|| format!("creating {}", a.out.display()))?;
     let log = a.out.join("plant.jsonl");
     let _ = std::fs::remove_file(&log);
     let opts = PlantOptions {
@@ -177,13 +179,16 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
     let summary = merge(&cfg, &run.rows, &[], Some(&mut w))?;
     w.commit()?;
     summary.save(&a.out.join("summary.json"))?;
+    out_dir.keep();
     Ok(ExitCode::SUCCESS)
 }
 
 fn controller(a: ControllerArgs) -> anyhow::Result<ExitCode> {
     let auth = a.auth.mode()?;
     let design = load_design(&a.design)?;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    // Removed again if this command fails before writing into it.
+    let out_dir = netmpc_design::fsio::DirGuard::create(&a.out)
+        .with_context(|| format!("creating {}", a.out.display()))?;
     let precision = if a.precision == "f32" {
         Precision::F32
     } else {
@@ -209,6 +214,7 @@ fn controller(a: ControllerArgs) -> anyhow::Result<ExitCode> {
         a.ready_file.as_deref(),
     )?;
     let run = node.run(&shutdown::requested)?;
+    out_dir.keep();
     if run.sync.is_none() {
         eprintln!("netmpc node controller: clock sync with the plant did not complete");
         return Ok(ExitCode::from(3));

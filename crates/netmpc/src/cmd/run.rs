@@ -180,7 +180,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let dir = &a.out;
     // Logs and counters of an earlier run in the same directory must not be merged.
     let _ = std::fs::remove_dir_all(dir.join("nodes"));
-    std::fs::create_dir_all(dir.join("nodes"))
+    // Removed again (when still empty) if the command fails.
+    let out_dir = netmpc_design::fsio::DirGuard::create(&dir.join("nodes"))
         .with_context(|| format!("creating {}", dir.display()))?;
     let auth_args: Vec<String> = if a.insecure_no_auth {
         vec!["--insecure-no-auth".into()]
@@ -336,6 +337,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         }
     };
     procs = started;
+    out_dir.keep();
     // Supervise: wait for the plant to finish its samples; apply the controller fault.
     let wall_of = |plant_s: f64| epoch + (plant_s / a.speed * 1e9) as i64;
     let deadline = wall_of(duration) + 20_000_000_000 + (a.preroll * 1e9) as i64;
