@@ -114,7 +114,7 @@ impl PlantNode {
             None => None,
         };
         let (n, m) = (self.plant.n(), self.plant.m());
-        let mut rows = Vec::with_capacity(self.cfg.steps as usize);
+        let mut rows = Vec::with_capacity(self.cfg.steps.min(1 << 20) as usize);
         let mut x = vec![0.0; n];
         let mut u = vec![0.0; m];
         let mut meas = Vec::with_capacity(128);

@@ -150,6 +150,13 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
         log: Some(log),
     };
     let mut node = plant_node(&design, &sc, a.listen, a.controller, &auth, &opts)?;
+    anyhow::ensure!(
+        node.cfg.steps <= netmpc_sim::limits::MAX_STEPS,
+        "{}: {} samples, more than the limit of {} per run (docs/guarantees.md)",
+        a.scenario.display(),
+        node.cfg.steps,
+        netmpc_sim::limits::MAX_STEPS
+    );
     let base = node.time_base();
     let addr = node.io.local_addr()?;
     ready::announce(
