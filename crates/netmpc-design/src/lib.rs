@@ -4,7 +4,9 @@
 //! syntheses of the terminal laws and one-step controllable sequences, solver-free
 //! certificates, and the `DESIGN.json` artifact.
 pub mod artifact;
+pub mod budget;
 pub mod certify;
+pub mod fsio;
 pub mod matrix;
 pub mod model;
 pub mod model_file;

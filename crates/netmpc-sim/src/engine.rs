@@ -226,6 +226,9 @@ impl Engine {
         let mut y = vec![0.0; n];
         let mut w = vec![0.0; n];
         for t in 0..self.cfg.steps {
+            if crate::stop::requested() {
+                break; // SIGINT/SIGTERM: run_scheme reports RunError::Interrupted
+            }
             x.copy_from_slice(self.plant.state());
             // 2. sensor (measurement noise, if any, on what it sees)
             y.copy_from_slice(&x);

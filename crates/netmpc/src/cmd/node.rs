@@ -140,7 +140,9 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
     let auth = a.auth.mode()?;
     let design = load_design(&a.design)?;
     let sc = netmpc_sim::scenario::load_scenario(&a.scenario)?;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    // Removed again if this command fails before writing into it.
+    let out_dir = netmpc_design::fsio::DirGuard::create(&a.out)
+        .with_context(|| format!("creating {}", a.out.display()))?;
     let log = a.out.join("plant.jsonl");
     let _ = std::fs::remove_file(&log);
     let opts = PlantOptions {
@@ -154,6 +156,13 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
         ncs: a.comp.resolve(Some(&sc)),
     };
     let mut node = plant_node(&design, &sc, a.listen, a.controller, &auth, &opts)?;
+    anyhow::ensure!(
+        node.cfg.steps <= netmpc_sim::limits::MAX_STEPS,
+        "{}: {} samples, more than the limit of {} per run (docs/guarantees.md)",
+        a.scenario.display(),
+        node.cfg.steps,
+        netmpc_sim::limits::MAX_STEPS
+    );
     let base = node.time_base();
     let addr = node.io.local_addr()?;
     ready::announce(
@@ -182,14 +191,18 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
     let mut w = TraceWriter::create(&a.out.join("trace.csv"), n, m)?;
     let mut summary = merge(&cfg, &run.rows, &[], Some(&mut w))?;
     summary.compensation = Some(a.comp.resolve(Some(&sc)).compensation_label().to_string());
+    w.commit()?;
     summary.save(&a.out.join("summary.json"))?;
+    out_dir.keep();
     Ok(ExitCode::SUCCESS)
 }
 
 fn controller(a: ControllerArgs) -> anyhow::Result<ExitCode> {
     let auth = a.auth.mode()?;
     let design = load_design(&a.design)?;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    // Removed again if this command fails before writing into it.
+    let out_dir = netmpc_design::fsio::DirGuard::create(&a.out)
+        .with_context(|| format!("creating {}", a.out.display()))?;
     let mut ncs = a.comp.resolve(None);
     ncs.precision = if a.precision == "f32" {
         Precision::F32
@@ -216,6 +229,7 @@ fn controller(a: ControllerArgs) -> anyhow::Result<ExitCode> {
         a.ready_file.as_deref(),
     )?;
     let run = node.run(&shutdown::requested)?;
+    out_dir.keep();
     if run.sync.is_none() {
         eprintln!("netmpc node controller: clock sync with the plant did not complete");
         return Ok(ExitCode::from(3));
