@@ -77,14 +77,14 @@ fn unconstrained_optimum_is_the_lq_law() {
     }
 }
 
-/// FISTA (the default solver) and Clarabel agree on the robot QP at the paper's initial
+/// FISTA and Clarabel agree on the robot QP at the paper's initial
 /// error, where the torque bounds are active.
 #[test]
 fn fista_and_clarabel_agree_on_the_robot_qp() {
     let m = robot();
     let d = NdcDesign::from_vertices(&m.vertices, &m.input, NdcSettings::default()).unwrap();
     let mut g = vec![0.0; d.qp.dim()];
-    let mut f = BoxQp::new(&d.qp.h, &d.qp.ubar, QpSettings::default()).unwrap();
+    let mut f = BoxQp::new(&d.qp.h, &d.qp.ubar, QpSettings::for_method(QpMethod::Fista)).unwrap();
     let mut c = BoxQp::new(
         &d.qp.h,
         &d.qp.ubar,

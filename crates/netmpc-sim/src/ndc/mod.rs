@@ -42,6 +42,7 @@
 // Dense linear algebra reads best with explicit index loops.
 #![allow(clippy::needless_range_loop)]
 
+pub mod active_set;
 pub mod actuator;
 pub mod codec;
 pub mod compare;
@@ -52,6 +53,7 @@ pub mod roles;
 pub mod tape;
 pub mod terminal;
 
+pub use active_set::{ActiveSetSettings, DualActiveSet};
 pub use actuator::{ActuatorBranch, NdcActuator};
 pub use condense::{CondensedQp, NominalModel};
 pub use controller::{NdcController, NdcStats, Offer, StepOutcome};
@@ -91,7 +93,7 @@ pub struct NdcSettings {
     /// Length of the controller's record of applied inputs, in samples (default 256).
     /// A measurement older than `history - Nc - delta_ca` samples is not used.
     pub history: usize,
-    /// QP solver (default FISTA, chosen by measuring; see `docs/results.md`).
+    /// QP solver (default the dual active set, chosen by measuring; see `BENCHMARKS.md`).
     pub qp: QpSettings,
 }
 
@@ -118,11 +120,7 @@ impl NdcSettings {
         self
     }
     pub fn qp_method(mut self, method: QpMethod) -> Self {
-        self.qp.method = method;
-        if matches!(method, QpMethod::Clarabel | QpMethod::ClarabelRebuild) {
-            self.qp.tol = 1e-8;
-            self.qp.max_iter = 100;
-        }
+        self.qp = QpSettings::for_method(method);
         self
     }
     pub fn weights(mut self, q: f64, r: f64) -> Self {

@@ -5,6 +5,11 @@
 //!   the box as `[I; -I] U + s = [ubar; ubar]`, `s in NonnegativeConeT(2 Nc m)`. The solver
 //!   object is built once and only `q` is updated per sample (`presolve_enable = false`,
 //!   `input_sparse_dropzeros = false`), or rebuilt every solve ([`QpMethod::ClarabelRebuild`]).
+//! - [`QpMethod::ActiveSet`] (the default): the dual active-set method of DAQP (Arnström,
+//!   Bemporad & Axehill 2022) on `H^{-1}` from the Cholesky factor, with recursive `LDL'`
+//!   updates of the working-set matrix, warm-started from the working set of the shifted
+//!   previous sequence ([`crate::ndc::active_set`]). Exact up to round-off once the working
+//!   set is right; typically one iteration in the receding horizon.
 //! - [`QpMethod::Fista`]: accelerated projected gradient (Beck & Teboulle 2009) with
 //!   gradient-based adaptive restart (O'Donoghue & Candès 2015), step `1/L`,
 //!   `L = lambda_max(H)`; the box projection is a clamp. Warm-started from the shifted
@@ -12,6 +17,7 @@
 //!
 //! Which one the controller uses was chosen by measuring (`docs/results.md`, section
 //! "NCS-MPC vs MPC-NDC"). The outcome of a solve is a [`QpStatus`], never an error.
+use crate::ndc::active_set::{ActiveSetSettings, DualActiveSet};
 use crate::ndc::NdcError;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -39,8 +45,10 @@ pub enum QpMethod {
     Clarabel,
     /// Clarabel, rebuilt every solve (for the measurement).
     ClarabelRebuild,
-    /// Accelerated projected gradient with restart (default after measuring).
+    /// Accelerated projected gradient with restart.
     Fista,
+    /// Dual active set (DAQP formulation), warm-started (default after measuring).
+    ActiveSet,
 }
 
 impl QpMethod {
@@ -49,6 +57,7 @@ impl QpMethod {
             "clarabel" => Some(Self::Clarabel),
             "clarabel-rebuild" => Some(Self::ClarabelRebuild),
             "fista" => Some(Self::Fista),
+            "active-set" => Some(Self::ActiveSet),
             _ => None,
         }
     }
@@ -57,28 +66,46 @@ impl QpMethod {
             Self::Clarabel => "clarabel",
             Self::ClarabelRebuild => "clarabel-rebuild",
             Self::Fista => "fista",
+            Self::ActiveSet => "active-set",
         }
     }
 }
 
-/// Solver settings (documented defaults).
+/// Solver settings (documented defaults, per method: [`QpSettings::for_method`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct QpSettings {
     pub method: QpMethod,
-    /// FISTA: gradient-map tolerance (default `1e-7`). Clarabel: gap/feasibility tolerances
-    /// (default `1e-8`).
+    /// Active set: primal feasibility tolerance on the bounds (default `1e-9`; the other
+    /// tolerances are the [`ActiveSetSettings`] defaults). FISTA: gradient-map tolerance
+    /// (default `1e-7`). Clarabel: gap/feasibility tolerances (default `1e-8`).
     pub tol: f64,
-    /// Iteration limit (default FISTA 20000, Clarabel 100).
+    /// Iteration limit (default active set 500, FISTA 20000, Clarabel 100).
     pub max_iter: u32,
 }
 
-impl Default for QpSettings {
-    fn default() -> Self {
+impl QpSettings {
+    /// The documented defaults of `method`.
+    pub fn for_method(method: QpMethod) -> Self {
+        let (tol, max_iter) = match method {
+            QpMethod::ActiveSet => {
+                let a = ActiveSetSettings::default();
+                (a.primal_tol, a.max_iter)
+            }
+            QpMethod::Fista => (1e-7, 20_000),
+            QpMethod::Clarabel | QpMethod::ClarabelRebuild => (1e-8, 100),
+        };
         Self {
-            method: QpMethod::Fista,
-            tol: 1e-7,
-            max_iter: 20_000,
+            method,
+            tol,
+            max_iter,
         }
+    }
+}
+
+impl Default for QpSettings {
+    /// The dual active-set solver with its defaults.
+    fn default() -> Self {
+        Self::for_method(QpMethod::ActiveSet)
     }
 }
 
@@ -98,6 +125,7 @@ pub struct BoxQp {
     d: usize,
     lipschitz: f64,
     clarabel: Option<DefaultSolver<f64>>,
+    active: Option<DualActiveSet>,
     p_csc: CscMatrix<f64>,
     a_csc: CscMatrix<f64>,
     b: Vec<f64>,
@@ -178,6 +206,7 @@ impl BoxQp {
             d,
             lipschitz: lmax,
             clarabel: None,
+            active: None,
             p_csc,
             a_csc,
             b,
@@ -187,6 +216,14 @@ impl BoxQp {
         };
         if qp.settings.method == QpMethod::Clarabel {
             qp.clarabel = Some(qp.build_clarabel(&vec![0.0; d])?);
+        }
+        if qp.settings.method == QpMethod::ActiveSet {
+            let s = ActiveSetSettings {
+                primal_tol: qp.settings.tol,
+                max_iter: qp.settings.max_iter,
+                ..Default::default()
+            };
+            qp.active = Some(DualActiveSet::new(h, ubar, s)?);
         }
         Ok(qp)
     }
@@ -240,7 +277,8 @@ impl BoxQp {
         r
     }
 
-    /// Solve for the linear term `g`, warm-started from `u` (FISTA; Clarabel ignores it),
+    /// Solve for the linear term `g`, warm-started from `u` (FISTA: the start point; active
+    /// set: the bounds `u` sits on; Clarabel ignores it),
     /// writing the solution into `u`. On a non-`Solved` status `u` still holds a point of
     /// the box (the last iterate, clamped), but the caller should use its fallback.
     pub fn solve(&mut self, g: &[f64], u: &mut [f64]) -> QpOutcome {
@@ -252,6 +290,13 @@ impl BoxQp {
         }
         match self.settings.method {
             QpMethod::Fista => self.fista(g, u),
+            QpMethod::ActiveSet => match self.active.as_mut() {
+                Some(a) => a.solve(g, u),
+                None => QpOutcome {
+                    status: QpStatus::NumericalError,
+                    iterations: 0,
+                },
+            },
             QpMethod::Clarabel | QpMethod::ClarabelRebuild => self.clarabel_solve(g, u),
         }
     }
@@ -387,14 +432,12 @@ mod tests {
         let ubar = [1.0, 1.0, 1.0, 1.0];
         let exact = [-1.0, 0.5, -0.1, 0.2];
         for method in [
+            QpMethod::ActiveSet,
             QpMethod::Fista,
             QpMethod::Clarabel,
             QpMethod::ClarabelRebuild,
         ] {
-            let settings = QpSettings {
-                method,
-                ..Default::default()
-            };
+            let settings = QpSettings::for_method(method);
             let mut qp = BoxQp::new(&h, &ubar, settings).unwrap();
             let mut u = [0.0; 4];
             let o = qp.solve(&g, &mut u);
@@ -420,7 +463,7 @@ mod tests {
             let g: Vec<f64> = (0..d)
                 .map(|i| ((i as f64 + seed as f64) * 1.7).sin() * 3.0)
                 .collect();
-            let mut f = BoxQp::new(&h, &ubar, QpSettings::default()).unwrap();
+            let mut f = BoxQp::new(&h, &ubar, QpSettings::for_method(QpMethod::Fista)).unwrap();
             let mut c = BoxQp::new(
                 &h,
                 &ubar,
@@ -464,7 +507,7 @@ mod tests {
             &[1.0, 1.0],
             QpSettings {
                 max_iter: 1,
-                ..Default::default()
+                ..QpSettings::for_method(QpMethod::Fista)
             },
         )
         .unwrap();

@@ -41,9 +41,9 @@ pub struct Args {
     /// Base seed (default: the scenario's seed). With `--runs 1` it is the run seed.
     #[arg(long)]
     pub seed: Option<u64>,
-    /// MPC-NDC QP solver: fista (default, chosen by measuring), clarabel (built once,
-    /// `update_q`), clarabel-rebuild.
-    #[arg(long, value_parser = ["fista", "clarabel", "clarabel-rebuild"], default_value = "fista")]
+    /// MPC-NDC QP solver: active-set (default, chosen by measuring), fista, clarabel
+    /// (built once, `update_q`), clarabel-rebuild.
+    #[arg(long, value_parser = ["active-set", "fista", "clarabel", "clarabel-rebuild"], default_value = "active-set")]
     pub ndc_solver: String,
     /// MPC-NDC sequence length N_c (paper: 33).
     #[arg(long, default_value_t = 33)]
