@@ -179,10 +179,14 @@ impl DualActiveSet {
         if g.len() != d || u.len() != d || g.iter().any(|v| !v.is_finite()) {
             return Self::outcome(QpStatus::NumericalError, 0);
         }
-        // Unconstrained optimum U^u = -H^{-1} g.
-        for i in 0..d {
-            let row = &self.hinv[i * d..(i + 1) * d];
-            self.xu[i] = -row.iter().zip(g).map(|(a, b)| a * b).sum::<f64>();
+        // Unconstrained optimum U^u = -H^{-1} g, as axpys over the (symmetric) columns:
+        // independent lanes, so it vectorises.
+        self.xu.iter_mut().for_each(|v| *v = 0.0);
+        for (j, gj) in g.iter().enumerate() {
+            let col = &self.hinv[j * d..(j + 1) * d];
+            for (xi, hij) in self.xu.iter_mut().zip(col) {
+                *xi -= hij * gj;
+            }
         }
         // Initial working set from the start point.
         self.w_idx.clear();
