@@ -115,7 +115,7 @@ fn ndc_qp_solvers_on_the_paper_trace() {
             });
             println!(
                 "{:<10} rep {rep}: p50 {:.2} us, p99 {:.2} us, max {:.1} us, mean {:.2} us; \
-                 iterations mean {mean_it:.2}, max {max_it}; not solved {}; \
+                 iterations mean {mean_it:.3}, max {max_it}; not solved {}; \
                  objective gap {}",
                 method.name(),
                 pct(&ns, 0.5) as f64 / 1e3,
