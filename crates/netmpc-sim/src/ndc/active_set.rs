@@ -6,8 +6,9 @@
 //! embedded quadratic programming using recursive LDL' updates", IEEE TAC 67(8), 2022),
 //! specialised to a box. With the Cholesky factor `H = R'R` and `v = R U + R^{-T} g`, the
 //! QP is the least-distance problem `min 1/2 ||v||^2 s.t. M v <= d` with
-//! `M = A R^{-1}` (their eq. (4)); its dual is `min 1/2 lambda' M M' lambda + d' lambda`,
-//! `lambda >= 0`, solved by a primal active-set method on `lambda` (their Algorithm 1).
+//! `M = A R^{-1}`, `d = b + M R^{-T} g`; its dual is
+//! `min 1/2 lambda' M M' lambda + d' lambda`, `lambda >= 0`, solved by a primal
+//! active-set method on `lambda` (the paper's dual active-set algorithm).
 //! For the box, the rows of `A` are `+-e_i'`, so `M_W M_W' = S_W (H^{-1})_WW S_W` with the
 //! signs `S_W` of the working set `W`: the only constant data the rows need is
 //! `H^{-1} = R^{-1} R^{-T}`, computed once per design.
@@ -19,12 +20,12 @@
 //!    `U = U^u - (H^{-1})_{:W} mu_W`, with `U_W = s_W ubar_W` exactly);
 //! 2. if some `lambda*_k = s_k mu_k < -dual_tol`, step `lambda <- lambda + alpha
 //!    (lambda* - lambda)` to the first multiplier that hits zero and drop that row from
-//!    `W` (Algorithm 1, the "dual infeasible" branch);
+//!    `W` (the algorithm's "dual infeasible" branch);
 //! 3. otherwise accept `lambda = lambda*`, form the primal point and add the most violated
 //!    bound (violation above `primal_tol`), or stop: primal and dual feasible is optimal.
 //!
 //! The factor `(H^{-1})_WW = L D L'` is kept across iterations: adding a row borders it
-//! (one forward substitution, `O(|W|^2)`, DAQP section 4.1); removing row `p` applies the
+//! (one forward substitution, `O(|W|^2)`, as in DAQP); removing row `p` applies the
 //! rank-one update `L22 D2 L22' + d_p l l'` to the trailing block (Gill, Golub, Murray &
 //! Saunders 1974, method C1) and shifts the rows, also `O(|W|^2)`.
 //!
@@ -155,6 +156,13 @@ impl DualActiveSet {
 
     pub fn settings(&self) -> &ActiveSetSettings {
         &self.settings
+    }
+
+    /// Bytes of the solver's dense data and workspace (`H^{-1}`, the factor, vectors).
+    pub fn state_bytes(&self) -> usize {
+        let f = std::mem::size_of::<f64>();
+        let d = self.d;
+        (2 * d * d + 8 * d) * f + d * (std::mem::size_of::<usize>() + 1)
     }
 
     /// Size of the working set at the end of the last solve.

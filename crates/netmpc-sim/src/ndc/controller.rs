@@ -111,8 +111,8 @@ impl NdcController {
     }
 
     /// Bytes of controller state: condensed `H` and `F`, the input record, the sequence,
-    /// the measurement and the workspace (dense data only; a Clarabel solver object, when
-    /// used, is extra and not counted).
+    /// the measurement, the workspace and the active-set solver's data (dense data only; a
+    /// Clarabel solver object, when used, is extra and not counted).
     pub fn state_bytes(&self) -> usize {
         let f = std::mem::size_of::<f64>();
         let d = self.design.qp.dim();
@@ -123,6 +123,7 @@ impl NdcController {
             + (self.seq.len() + self.warm.len() + self.g.len() + self.sol.len()) * f
             + (self.newest_x.len() + self.xp.len() + self.tmp.len() + self.ubuf.len()) * f
             + 2 * std::mem::size_of::<Option<Tick>>()
+            + self.qp.solver_bytes()
     }
 
     /// Offer a received measurement `(stamp, x)` at controller time `now`.

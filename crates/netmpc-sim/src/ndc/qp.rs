@@ -246,6 +246,12 @@ impl BoxQp {
         &self.settings
     }
 
+    /// Bytes of solver data beyond `H` and the FISTA vectors: the active set's `H^{-1}`,
+    /// factor and workspace (0 for FISTA; a Clarabel solver object is not counted).
+    pub fn solver_bytes(&self) -> usize {
+        self.active.as_ref().map_or(0, |a| a.state_bytes())
+    }
+
     /// Dimension `Nc m`.
     pub fn dim(&self) -> usize {
         self.d
