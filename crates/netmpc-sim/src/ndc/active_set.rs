@@ -180,8 +180,9 @@ impl DualActiveSet {
     }
 
     /// Solve for `g`, warm-started from the working set of `u` (module docs); the
-    /// solution is written into `u`. On `MaxIter` / `NumericalError`, `u` holds the last
-    /// primal point clamped into the box.
+    /// solution is written into `u`. On `MaxIter` / `NumericalError` (after a valid `g`),
+    /// `u` holds the last primal point (at first the unconstrained optimum) clamped into
+    /// the box; on invalid `g` or lengths `u` is left alone.
     pub fn solve(&mut self, g: &[f64], u: &mut [f64]) -> QpOutcome {
         let d = self.d;
         if g.len() != d || u.len() != d || g.iter().any(|v| !v.is_finite()) {
@@ -196,6 +197,7 @@ impl DualActiveSet {
                 *xi -= hij * gj;
             }
         }
+        self.x.copy_from_slice(&self.xu);
         // Initial working set from the start point.
         self.w_idx.clear();
         self.w_sign.clear();
