@@ -267,3 +267,31 @@ proptest! {
         }
     }
 }
+
+/// Through the controller (its shifted-sequence warm start), on the nominal robot model
+/// from the paper's initial error: every solve ends `Solved`, and once the working set
+/// settles each sample needs exactly one iteration.
+#[test]
+fn controller_warm_start_needs_one_iteration_in_steady_state() {
+    use netmpc_sim::ndc::NdcController;
+    let m = robot();
+    let d = NdcDesign::from_vertices(&m.vertices, &m.input, NdcSettings::default()).unwrap();
+    let model = d.model.clone();
+    let mut c = NdcController::new(d).unwrap();
+    let (mut x, mut tmp) = (E0.to_vec(), vec![0.0; 5]);
+    let mut iters = Vec::new();
+    for t in 0..400u64 {
+        c.offer(t, t, &x);
+        let o = c.compute(t).unwrap();
+        assert_eq!(o.status, QpStatus::Solved, "t = {t}");
+        iters.push(o.iterations);
+        let u = c.sequence().0[..2].to_vec();
+        model.step(&mut x, &u, &mut tmp);
+    }
+    assert!(
+        iters[0] > 1,
+        "the cold first solve should change the working set"
+    );
+    assert!(iters[200..].iter().all(|&i| i == 1), "{:?}", &iters[200..]);
+    assert_eq!(c.stats().infeasible_solves, 0);
+}
