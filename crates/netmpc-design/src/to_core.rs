@@ -600,6 +600,11 @@ pub mod timing {
         pub design_bytes_f32: usize,
         pub actuator_state_bytes_f64: usize,
         pub actuator_state_bytes_f32: usize,
+        /// The predictive controller step (`compensation = predict`, playback `d = 0`),
+        /// f64, on measurements `predictive_age` samples old: prediction over that many
+        /// samples included.
+        pub predictive: Percentiles,
+        pub predictive_age: u32,
     }
 
     fn fam(f: Family) -> FamilyId {
@@ -656,8 +661,10 @@ pub mod timing {
     >(
         d: &CoreDesign<T, NX, NU, NV, NS>,
         xs: &[Vec<T>],
+        settings: ControllerSettings<T>,
+        age: u32,
     ) -> Result<Timed, CoreLoadError> {
-        let mut ctl = Controller::<T, NX, NU, NV>::new(d, ControllerSettings::default())
+        let mut ctl = Controller::<T, NX, NU, NV>::new(d, settings)
             .map_err(|e| CoreLoadError::Invalid(e.to_string()))?;
         let mut ns = Vec::with_capacity(xs.len());
         let mut targets = Vec::with_capacity(xs.len());
@@ -669,8 +676,8 @@ pub mod timing {
         }
         for (q, x) in xs.iter().enumerate() {
             let t = (q + 1000) as u32;
-            let meas =
-                Measurement::new(t, x).map_err(|e| CoreLoadError::Invalid(format!("{e:?}")))?;
+            let meas = Measurement::new(t - age, x)
+                .map_err(|e| CoreLoadError::Invalid(format!("{e:?}")))?;
             let t0 = Instant::now();
             let out = ctl.step(d, t, Some(meas));
             let dt = t0.elapsed().as_nanos() as u64;
@@ -703,8 +710,16 @@ pub mod timing {
             .iter()
             .map(|i| i.x.iter().map(|v| *v as f32).collect())
             .collect();
-        let t64 = time_controller(&*d64, &xs64)?;
-        let t32 = time_controller(&*d32, &xs32)?;
+        let t64 = time_controller(&*d64, &xs64, ControllerSettings::default(), 0)?;
+        let t32 = time_controller(&*d32, &xs32, ControllerSettings::default(), 0)?;
+        let predictive_age = d64.mati.saturating_sub(1);
+        let pred = ControllerSettings::default()
+            .compensation(netmpc_core::predict::Compensation::Predict)
+            .prediction(
+                netmpc_core::predict::PredictionSettings::default()
+                    .delivery(netmpc_core::predict::Delivery::Playback(0)),
+            );
+        let tp = time_controller(&*d64, &xs64, pred, predictive_age)?;
         // lookup + SOCP only, with the paper's selection (IOD first), design radii
         let mut solver = OnlineSolver::<f64, NX, NU, NV>::default();
         let mut socp_ns = Vec::with_capacity(xs64.len());
@@ -770,6 +785,8 @@ pub mod timing {
         let mut ns32 = t32.ns;
         let p64 = percentiles(&mut ns64);
         let p32 = percentiles(&mut ns32);
+        let mut nsp = tp.ns;
+        let ppred = percentiles(&mut nsp);
         let pcl = percentiles(&mut cl_ns);
         let pso = percentiles(&mut socp_ns);
         Ok(OnlineBenchReport {
@@ -802,6 +819,8 @@ pub mod timing {
             design_bytes_f32: CoreDesign::<f32, NX, NU, NV, NS>::storage_bytes(),
             actuator_state_bytes_f64: core::mem::size_of::<Actuator<f64, NU>>(),
             actuator_state_bytes_f32: core::mem::size_of::<Actuator<f32, NU>>(),
+            predictive: ppred,
+            predictive_age,
         })
     }
 }
