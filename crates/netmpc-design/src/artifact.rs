@@ -292,9 +292,10 @@ impl DesignArtifact {
         Ok(a)
     }
 
-    /// Write as pretty JSON (atomically: temp file then rename).
+    /// Write as pretty JSON with its content hash (`crate::load::to_json_with_hash`),
+    /// atomically: temp file then rename.
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
-        let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
+        let text = crate::load::to_json_with_hash(self).map_err(std::io::Error::other)?;
         let tmp = path.with_extension("json.tmp");
         std::fs::write(&tmp, text)?;
         std::fs::rename(&tmp, path)

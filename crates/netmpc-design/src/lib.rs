@@ -5,6 +5,7 @@
 //! certificates, and the `DESIGN.json` artifact.
 pub mod artifact;
 pub mod certify;
+pub mod load;
 pub mod matrix;
 pub mod model;
 pub mod model_file;

@@ -20,6 +20,7 @@ pub mod radii;
 pub mod report;
 pub mod sampling;
 pub mod sequence;
+pub mod structure;
 pub mod terminal;
 
 pub use report::{CertReport, CertifySettings, Check, ClaimMismatch};
@@ -33,7 +34,11 @@ use sequence::FamilyScaled;
 /// reported as a violated `structure` check.
 pub fn certify(a: &DesignArtifact, s: &CertifySettings) -> CertReport {
     let mut checks = Vec::new();
-    if let Err(msg) = a.check_structure().and_then(|_| check_input(a)) {
+    if let Err(msg) = a
+        .check_structure()
+        .and_then(|_| check_input(a))
+        .and_then(|_| structure::check_scalars(a))
+    {
         checks.push(Check::certified("structure", false, -1.0, msg));
         return CertReport { checks };
     }
