@@ -143,7 +143,11 @@ pub fn plant_node(
         epoch_ns: o.epoch_ns,
         preroll_ns: o.preroll_ns,
         hold_limit: o.hold_limit.unwrap_or(a.model.network.mati as u64),
-        input_set: a.model.input.clone(),
+        input_set: netmpc_sim::scenario::InputLimits::resolve(
+            sc.input_limits.as_ref(),
+            &a.model.input,
+        )
+        .set,
         escape_sets: vec![
             a.dd.sets.last().cloned().unwrap_or_default(),
             a.iod.sets.last().cloned().unwrap_or_default(),

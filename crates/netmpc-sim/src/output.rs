@@ -169,6 +169,12 @@ pub struct Summary {
     pub rejected: BTreeMap<String, u64>,
     pub controller_state_bytes: u64,
     pub actuator_state_bytes: u64,
+    /// How the design was checked at load (`netmpc_design::load`); set by the CLI.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub design_check: Option<netmpc_design::load::LoadRecord>,
+    /// The physical input limits `input_violations` counts against, and their source.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub input_limits: Option<crate::scenario::InputLimits>,
 }
 
 impl Summary {

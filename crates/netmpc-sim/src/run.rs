@@ -224,7 +224,8 @@ pub fn build_engine(
     let cfg = EngineConfig {
         steps,
         sampling_time: tc,
-        input_set: a.model.input.clone(),
+        input_set: crate::scenario::InputLimits::resolve(sc.input_limits.as_ref(), &a.model.input)
+            .set,
         escape_sets: vec![
             a.dd.sets.last().expect("checked").clone(),
             a.iod.sets.last().expect("checked").clone(),
@@ -277,7 +278,7 @@ pub fn run_scheme(
         path: path.display().to_string(),
         source,
     };
-    let summary = match out_dir {
+    let mut summary = match out_dir {
         None => engine.run(&mut |_: &StepRecord| {}),
         Some(dir) => {
             let tp = dir.join("trace.csv");
@@ -297,6 +298,10 @@ pub fn run_scheme(
             s
         }
     };
+    summary.input_limits = Some(crate::scenario::InputLimits::resolve(
+        sc.input_limits.as_ref(),
+        &a.model.input,
+    ));
     let path = engine.plant().path().map(<[PathPoint]>::to_vec);
     if let (Some(dir), Some(p)) = (out_dir, &path) {
         let pp = dir.join("robot_path.csv");

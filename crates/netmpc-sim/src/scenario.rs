@@ -12,6 +12,9 @@ use crate::plant::{AlphaPolicy, ReferenceProfile};
 use std::path::{Path, PathBuf};
 use toml::Value;
 
+mod limits;
+pub use limits::InputLimits;
+
 /// Why a scenario file was rejected.
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
@@ -213,6 +216,8 @@ pub struct Scenario {
     pub sampling_time: Option<f64>,
     pub precision: Precision,
     pub plant: PlantSpec,
+    /// The plant's physical input limits (`[plant] u_max`/`u_radius`), if given.
+    pub input_limits: Option<netmpc_design::model::InputSet>,
     pub sc: ChannelSource,
     pub ca: ChannelSource,
 }
@@ -296,7 +301,9 @@ pub fn parse_scenario(text: &str, file: &str, dir: &Path) -> Result<Scenario, Sc
             }
         }
     };
-    let plant = c.plant(c.table(c.req(&root, "", "plant", "the simulated plant")?, "plant")?)?;
+    let plant_t = c.table(c.req(&root, "", "plant", "the simulated plant")?, "plant")?;
+    let (plant_t, input_limits) = c.input_limits(plant_t)?;
+    let plant = c.plant(&plant_t)?;
     let (sc, ca) = match root.get("channel") {
         None => (ChannelSource::ideal(), ChannelSource::ideal()),
         Some(v) => {
@@ -322,6 +329,7 @@ pub fn parse_scenario(text: &str, file: &str, dir: &Path) -> Result<Scenario, Sc
         sampling_time,
         precision,
         plant,
+        input_limits,
         sc,
         ca,
     })

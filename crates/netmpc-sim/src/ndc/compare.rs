@@ -141,7 +141,8 @@ fn run_one(
     let cfg = EngineConfig {
         steps,
         sampling_time: tc,
-        input_set: a.model.input.clone(),
+        input_set: crate::scenario::InputLimits::resolve(sc.input_limits.as_ref(), &a.model.input)
+            .set,
         escape_sets: vec![
             a.dd.sets.last().expect("checked").clone(),
             a.iod.sets.last().expect("checked").clone(),

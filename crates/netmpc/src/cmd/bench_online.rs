@@ -6,7 +6,6 @@
 //! `max_objective_gap`, `controller_state_bytes`, and more; see
 //! `netmpc_design::to_core::timing::OnlineBenchReport`).
 use anyhow::Context;
-use netmpc_design::artifact::DesignArtifact;
 use netmpc_design::to_core::timing;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -24,13 +23,15 @@ pub struct Args {
     /// Seed of the state sampler.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    #[arg(long, help = super::UNVERIFIED_HELP)]
+    pub unverified: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.steps == 0 {
         anyhow::bail!("--steps must be at least 1");
     }
-    let a = DesignArtifact::load(&args.design)?;
+    let a = super::load_design(&args.design, args.unverified)?.artifact;
     let cl = args.clarabel_steps.unwrap_or(args.steps);
     let report = timing::run(&a, args.steps, cl, args.seed)
         .with_context(|| format!("{}: cannot run the online benchmark", args.design.display()))?;

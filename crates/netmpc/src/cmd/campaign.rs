@@ -9,7 +9,6 @@
 //! from it.
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
-use netmpc_design::artifact::DesignArtifact;
 use netmpc_sim::campaign::{aggregate, parse_runs_csv, run_campaign, runs_header, shard_runs};
 use netmpc_sim::scenario::load_scenario;
 use std::io::Write;
@@ -56,6 +55,8 @@ pub struct Args {
     /// Worker threads (default: rayon's, one per core).
     #[arg(long)]
     pub threads: Option<usize>,
+    #[arg(long, help = super::UNVERIFIED_HELP)]
+    pub unverified: bool,
 }
 
 fn parse_shard(s: &str) -> anyhow::Result<(u64, u64)> {
@@ -100,7 +101,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let (Some(dp), Some(sp)) = (&args.design, &args.scenario) else {
         bail!("DESIGN and --scenario are required");
     };
-    let design = DesignArtifact::load(dp)?;
+    let netmpc_design::load::LoadedDesign {
+        artifact: design,
+        record: design_check,
+    } = super::load_design(dp, args.unverified)?;
     let scenario = load_scenario(sp)?;
     let (si, sn) = match &args.shard {
         Some(s) => parse_shard(s)?,
@@ -146,6 +150,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         o.insert("shard".into(), format!("{si}/{sn}").into());
         o.insert("scenario".into(), sp.display().to_string().into());
         o.insert("design".into(), dp.display().to_string().into());
+        o.insert(
+            "design_check".into(),
+            serde_json::to_value(&design_check)?,
+        );
         o.insert("wall_seconds".into(), wall.into());
         o.insert(
             "replay".into(),

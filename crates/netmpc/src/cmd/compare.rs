@@ -14,7 +14,6 @@
 //! parallel work.
 use crate::cmd::simulate::ncs_options;
 use anyhow::Context;
-use netmpc_design::artifact::DesignArtifact;
 use netmpc_sim::campaign::run_seed;
 use netmpc_sim::ndc::compare::{run_pair, Comparison, PairRun, SchemeMetrics, Trace};
 use netmpc_sim::ndc::{NdcSettings, QpMethod};
@@ -61,13 +60,18 @@ pub struct Args {
     /// Skip the figures.
     #[arg(long)]
     pub no_plots: bool,
+    #[arg(long, help = super::UNVERIFIED_HELP)]
+    pub unverified: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.runs == 0 {
         anyhow::bail!("--runs must be at least 1");
     }
-    let design = DesignArtifact::load(&args.design)?;
+    let netmpc_design::load::LoadedDesign {
+        artifact: design,
+        record: design_check,
+    } = super::load_design(&args.design, args.unverified)?;
     let scenario = load_scenario(&args.scenario)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
@@ -102,7 +106,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let pair = first.expect("runs >= 1");
     let cmp = pair.comparison(&settings, tc);
     let jp = args.out.join("comparison.json");
-    std::fs::write(&jp, serde_json::to_string_pretty(&cmp)? + "\n")
+    let mut cmp_json = serde_json::to_value(&cmp)?;
+    if let serde_json::Value::Object(o) = &mut cmp_json {
+        o.insert("design_check".into(), serde_json::to_value(&design_check)?);
+    }
+    std::fs::write(&jp, serde_json::to_string_pretty(&cmp_json)? + "\n")
         .with_context(|| format!("{}: cannot write", jp.display()))?;
     let (n, m) = (
         design.model.vertices[0].phi.nrows(),

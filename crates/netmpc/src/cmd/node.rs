@@ -1,6 +1,7 @@
 //! `netmpc node plant|controller`: one real-time UDP node (docs/network.md, "Nodes").
 use anyhow::Context;
 use netmpc_design::artifact::DesignArtifact;
+use netmpc_design::load::LoadRecord;
 use netmpc_net::node::controller::ControllerNodeConfig;
 use netmpc_net::node::merge::{merge, MergeConfig};
 use netmpc_net::setup::{controller_node, plant_node, AuthMode, PlantOptions};
@@ -84,6 +85,8 @@ pub struct PlantArgs {
     pub out: PathBuf,
     #[arg(long)]
     pub ready_file: Option<PathBuf>,
+    #[arg(long, help = super::UNVERIFIED_HELP)]
+    pub unverified: bool,
 }
 
 #[derive(clap::Args)]
@@ -112,6 +115,8 @@ pub struct ControllerArgs {
     pub out: PathBuf,
     #[arg(long)]
     pub ready_file: Option<PathBuf>,
+    #[arg(long, help = super::UNVERIFIED_HELP)]
+    pub unverified: bool,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -122,8 +127,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     }
 }
 
-fn load_design(p: &Path) -> anyhow::Result<DesignArtifact> {
-    DesignArtifact::load(p).with_context(|| format!("loading design {}", p.display()))
+fn load_design(p: &Path, unverified: bool) -> anyhow::Result<(DesignArtifact, LoadRecord)> {
+    let d = super::load_design(p, unverified)?;
+    Ok((d.artifact, d.record))
 }
 
 fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {
@@ -133,7 +139,7 @@ fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {
 
 fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
     let auth = a.auth.mode()?;
-    let design = load_design(&a.design)?;
+    let (design, design_check) = load_design(&a.design, a.unverified)?;
     let sc = netmpc_sim::scenario::load_scenario(&a.scenario)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let log = a.out.join("plant.jsonl");
@@ -174,14 +180,19 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
         m,
     };
     let mut w = TraceWriter::create(&a.out.join("trace.csv"), n, m)?;
-    let summary = merge(&cfg, &run.rows, &[], Some(&mut w))?;
+    let mut summary = merge(&cfg, &run.rows, &[], Some(&mut w))?;
+    summary.design_check = Some(design_check);
+    summary.input_limits = Some(netmpc_sim::scenario::InputLimits::resolve(
+        sc.input_limits.as_ref(),
+        &design.model.input,
+    ));
     summary.save(&a.out.join("summary.json"))?;
     Ok(ExitCode::SUCCESS)
 }
 
 fn controller(a: ControllerArgs) -> anyhow::Result<ExitCode> {
     let auth = a.auth.mode()?;
-    let design = load_design(&a.design)?;
+    let (design, _) = load_design(&a.design, a.unverified)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let precision = if a.precision == "f32" {
         Precision::F32

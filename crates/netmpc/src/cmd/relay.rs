@@ -44,6 +44,9 @@ pub struct Args {
     /// Take the sampling period from a design artifact.
     #[arg(long)]
     pub design: Option<PathBuf>,
+    /// With --design: use it even if its load checks fail.
+    #[arg(long, requires = "design")]
+    pub unverified: bool,
     /// Use the simulator's channel model of this scenario (with --link) instead of
     /// --delay/--loss/--duplicate/--reorder/--window; --outage still applies.
     #[arg(long, requires = "link")]
@@ -89,8 +92,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let mut period = a.period;
     let design = match &a.design {
         Some(p) => Some(
-            netmpc_design::artifact::DesignArtifact::load(p)
-                .with_context(|| format!("loading design {}", p.display()))?,
+            super::load_design(p, a.unverified)?.artifact,
         ),
         None => None,
     };

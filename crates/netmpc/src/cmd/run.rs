@@ -13,7 +13,6 @@
 //! node's and relay's packet counters, `clock` with the offset/RTT estimates and `udp`
 //! with the run settings), and the raw logs in `DIR/nodes/`.
 use anyhow::{bail, Context};
-use netmpc_design::artifact::DesignArtifact;
 use netmpc_net::clock::NodeClock;
 use netmpc_net::node::log::{read_rows, ControllerRow, PlantRow};
 use netmpc_net::node::merge::{merge, MergeConfig};
@@ -63,6 +62,10 @@ pub struct Args {
     /// Samples without a command before the plant's zero fallback (default: the MATI).
     #[arg(long)]
     pub hold_limit: Option<u64>,
+    /// Use the design even if its load checks fail (passed on to every node); recorded
+    /// as `design_check` in summary.json.
+    #[arg(long)]
+    pub unverified: bool,
 }
 
 struct Proc {
@@ -155,8 +158,10 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         a.speed.is_finite() && a.speed > 0.0,
         "--speed must be positive"
     );
-    let design = DesignArtifact::load(&a.design)
-        .with_context(|| format!("loading design {}", a.design.display()))?;
+    let netmpc_design::load::LoadedDesign {
+        artifact: design,
+        record: design_check,
+    } = super::load_design(&a.design, a.unverified)?;
     let sc = netmpc_sim::scenario::load_scenario(&a.scenario)?;
     let tc = design.model.sampling_time;
     let duration = a.duration.unwrap_or(sc.duration).min(sc.duration);
@@ -234,6 +239,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             v.push("--outage".into());
             v.push(o.clone());
         }
+        if a.unverified {
+            v.push("--unverified".into());
+        }
         v
     };
     let mut procs: Vec<Proc> = Vec::new();
@@ -279,6 +287,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             plant_args.extend([s(&"--hold-limit"), s(&h)]);
         }
         plant_args.extend(auth_args.iter().cloned());
+        if a.unverified {
+            plant_args.push("--unverified".into());
+        }
         let mut ctrl_args = vec![
             s(&"node"),
             s(&"controller"),
@@ -297,6 +308,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             nodes_dir.display().to_string(),
         ];
         ctrl_args.extend(auth_args.iter().cloned());
+        if a.unverified {
+            ctrl_args.push("--unverified".into());
+        }
         let mut plant = spawn(&exe, dir, "plant", plant_args)?;
         let mut ctrl = spawn(&exe, dir, "controller", ctrl_args)?;
         let vp = wait_ready(&mut plant, t)?;
@@ -405,6 +419,11 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     };
     let mut w = TraceWriter::create(&dir.join("trace.csv"), n, m)?;
     let mut summary = merge(&cfg, &plant_rows, &ctrl_rows, Some(&mut w))?;
+    summary.design_check = Some(design_check);
+    summary.input_limits = Some(netmpc_sim::scenario::InputLimits::resolve(
+        sc.input_limits.as_ref(),
+        &design.model.input,
+    ));
     // Split the command bits as `netmpc simulate` does (the header part here includes
     // the 16-byte tag).
     let tag_len = if a.insecure_no_auth {

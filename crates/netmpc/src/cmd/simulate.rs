@@ -3,7 +3,6 @@
 //! `DIR/summary.json`, the robot's `DIR/robot_path.csv`, and the figures (PNG and SVG).
 use anyhow::Context;
 use netmpc_core::codec::ScalarWidth;
-use netmpc_design::artifact::DesignArtifact;
 use netmpc_sim::ncs_roles::NcsOptions;
 use netmpc_sim::output::Summary;
 use netmpc_sim::scenario::{load_scenario, Precision};
@@ -40,6 +39,8 @@ pub struct Args {
     /// Skip the figures.
     #[arg(long)]
     pub no_plots: bool,
+    #[arg(long, help = super::UNVERIFIED_HELP)]
+    pub unverified: bool,
 }
 
 /// Options of the NCS-MPC roles from the command line and the scenario.
@@ -59,14 +60,16 @@ pub fn ncs_options(precision: Option<&str>, scenario: Precision, wire: &str) -> 
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let design = DesignArtifact::load(&args.design)?;
+    let loaded = super::load_design(&args.design, args.unverified)?;
+    let design = loaded.artifact;
     let scenario = load_scenario(&args.scenario)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
     let seed = args.seed.unwrap_or(scenario.seed);
     let opts = ncs_options(args.precision.as_deref(), scenario.precision, &args.wire);
     let start = std::time::Instant::now();
-    let out = netmpc_sim::run::run_ncs(&design, &scenario, seed, opts, Some(&args.out))?;
+    let mut out = netmpc_sim::run::run_ncs(&design, &scenario, seed, opts, Some(&args.out))?;
+    out.summary.design_check = Some(loaded.record);
     let wall = start.elapsed().as_secs_f64();
     let sp = args.out.join("summary.json");
     out.summary
