@@ -88,7 +88,7 @@ pub struct LoadedDesign {
 pub enum LoadError {
     #[error(transparent)]
     Artifact(#[from] ArtifactError),
-    #[error("{path}: unusable design: {msg}")]
+    #[error("{path}: unusable design (check `structure` failed, refused even with --unverified): {msg}")]
     Structure { path: String, msg: String },
     #[error("{path}: design refused: {} load check(s) failed: {}; run `netmpc verify {path}` for the full report, re-run `netmpc design`, or pass --unverified to use it anyway (recorded in the results)", failed.len(), details.join("; "))]
     Rejected {
@@ -161,6 +161,24 @@ pub fn to_json_with_hash(a: &DesignArtifact) -> Result<String, serde_json::Error
     Ok(format!("{{\n  \"{HASH_FIELD}\": \"{h}\"{sep}{rest}"))
 }
 
+/// The content-hash check of a design file's text: `(outcome, recomputed, stored)`.
+/// `Err` when the text is not JSON or the stored hash is not a string.
+pub fn check_hash(text: &str) -> Result<(HashCheck, String, Option<String>), String> {
+    let value: Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
+    let computed = content_hash(&value);
+    let stored = match value.get(HASH_FIELD) {
+        None => None,
+        Some(Value::String(s)) => Some(s.clone()),
+        Some(_) => return Err(format!("field `{HASH_FIELD}` must be a string")),
+    };
+    let check = match &stored {
+        None => HashCheck::Missing,
+        Some(s) if s.eq_ignore_ascii_case(&computed) => HashCheck::Ok,
+        Some(_) => HashCheck::Mismatch,
+    };
+    Ok((check, computed, stored))
+}
+
 /// The fast check: every certified check, no sampling (module docs). Returns the
 /// report, the unsupported stored claims and the failed check names.
 pub fn fast_check(a: &DesignArtifact) -> (CertReport, Vec<ClaimMismatch>, Vec<String>) {
@@ -192,24 +210,11 @@ pub fn load_verified(path: &Path, policy: LoadPolicy) -> Result<LoadedDesign, Lo
         source,
     })?;
     let artifact = DesignArtifact::from_json(&text).map_err(|e| at_path(e, &p))?;
-    let value: Value = serde_json::from_str(&text).map_err(|e| ArtifactError::Parse {
-        path: p.clone(),
-        msg: e.to_string(),
-    })?;
-    let computed = content_hash(&value);
-    let stored = value
-        .get(HASH_FIELD)
-        .map(|h| h.as_str().map(str::to_string).ok_or(()))
-        .transpose()
-        .map_err(|_| LoadError::Structure {
+    let (hash_check, computed, stored) =
+        check_hash(&text).map_err(|msg| LoadError::Structure {
             path: p.clone(),
-            msg: format!("field `{HASH_FIELD}` must be a string"),
+            msg,
         })?;
-    let hash_check = match &stored {
-        None => HashCheck::Missing,
-        Some(s) if s.eq_ignore_ascii_case(&computed) => HashCheck::Ok,
-        Some(_) => HashCheck::Mismatch,
-    };
     let (report, mismatches, mut failed) = fast_check(&artifact);
     if let Some(c) = report.get("structure").filter(|c| !c.holds()) {
         return Err(LoadError::Structure {

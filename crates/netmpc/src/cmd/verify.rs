@@ -7,6 +7,7 @@
 //! checks without a counterexample never fail verification: they are measurements,
 //! not guarantees. A counterexample found by sampling does fail it.
 use netmpc_design::artifact::{ClaimStatus, DesignArtifact};
+use netmpc_design::load::HashCheck;
 use netmpc_design::certify::{certify, CertReport, CertifySettings, ClaimMismatch};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -39,6 +40,8 @@ struct JsonOut<'a> {
     violated: usize,
     report: &'a CertReport,
     stored_claim_mismatches: &'a [ClaimMismatch],
+    content_hash: &'a str,
+    hash_check: HashCheck,
 }
 
 fn status_str(s: ClaimStatus) -> &'static str {
@@ -52,12 +55,17 @@ fn status_str(s: ClaimStatus) -> &'static str {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     // The error names the file and the problem (ArtifactError).
     let art = DesignArtifact::load(&args.design)?;
+    // The content hash (docs/design-format.md): a mismatch fails verification; a
+    // missing hash (a file from an older netmpc) is reported, and refused at load.
+    let text = std::fs::read_to_string(&args.design)?;
+    let (hash_check, computed, _) = netmpc_design::load::check_hash(&text)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", args.design.display()))?;
     let settings = CertifySettings::default()
         .with_samples(args.samples)
         .with_seed(args.seed);
     let report = certify(&art, &settings);
     let mismatches = report.compare_with_stored(&art.claims);
-    let verified = report.all_hold() && mismatches.is_empty();
+    let verified = report.all_hold() && mismatches.is_empty() && hash_check != HashCheck::Mismatch;
     let (nc, ne, nv) = (
         report.count(ClaimStatus::Certified),
         report.count(ClaimStatus::Empirical),
@@ -72,6 +80,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             violated: nv,
             report: &report,
             stored_claim_mismatches: &mismatches,
+            content_hash: &computed,
+            hash_check,
         };
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
@@ -105,6 +115,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 m.problem
             );
         }
+        println!(
+            "content hash {computed}: {}",
+            match hash_check {
+                HashCheck::Ok => "matches the stored content_hash",
+                HashCheck::Missing =>
+                    "the file has no content_hash (commands that use the design refuse it without --unverified)",
+                HashCheck::Mismatch =>
+                    "MISMATCH: the stored content_hash differs, the file was edited after `netmpc design`",
+            }
+        );
         println!(
             "note: empirical checks are measurements (sampling, simulation), not guarantees; they fail verification only when they find a counterexample"
         );
