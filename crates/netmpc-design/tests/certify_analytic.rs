@@ -141,17 +141,17 @@ fn sampled_checks_are_deterministic_and_can_be_disabled() {
 fn ball_input_uses_the_sound_bound_or_falls_back_to_sampling() {
     let mut a = analytic_design(4);
     a.model.input = InputSet::Ball { u_radius: 1.0 };
-    // Triangle bound (sqrt(128) + 0.1)^2 / 130 > 1 although the true max is 129.61 / 130:
-    // containment is only sampled, so the delay claim is empirical.
+    // Triangle bound (sqrt(128) + 0.1)^2 / 130 > 1 although the true max is 129.61 / 130.
+    // With one input the ball is the interval [-1, 1] and is enumerated exactly: the
+    // containment and the delay claim are certified with the exact margin.
     let r = certify(&a, &settings());
     assert!(r.all_hold(), "{:#?}", r.failures());
-    assert_eq!(
-        r.get("dd.increment.contains").unwrap().status,
-        ClaimStatus::Empirical
-    );
+    let c = r.get("dd.increment.contains").unwrap();
+    assert_eq!(c.status, ClaimStatus::Certified);
+    assert!((c.margin - (1.0 - 129.61 / 130.0)).abs() < 1e-12);
     assert_eq!(
         r.get("dd.delay_robust").unwrap().status,
-        ClaimStatus::Empirical
+        ClaimStatus::Certified
     );
     // With D = 131 I the sound bound holds: certified again (radii need recomputing, so
     // only the containment is asserted).
@@ -159,6 +159,5 @@ fn ball_input_uses_the_sound_bound_or_falls_back_to_sampling() {
     let r = certify(&a, &settings());
     let c = r.get("dd.increment.contains").unwrap();
     assert_eq!(c.status, ClaimStatus::Certified);
-    let bound = (128f64.sqrt() + 0.1).powi(2) / 131.0;
-    assert!((c.margin - (1.0 - bound)).abs() < 1e-12);
+    assert!((c.margin - (1.0 - 129.61 / 131.0)).abs() < 1e-12);
 }

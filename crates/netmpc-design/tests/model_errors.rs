@@ -583,6 +583,14 @@ fn network_conditions() {
         K::NetworkCondition,
         "network.tau_c_max",
     );
+    // mati = 1 leaves no tau_max >= 1 with 2 tau_max <= mati: the parser says so (the
+    // design used to fail later with an SDP search over an empty range).
+    let e = expect(
+        &edit("mati = 10", "mati = 1").replacen("tau_c_max = 1", "tau_c_max = 0", 1),
+        K::NetworkCondition,
+        "network.mati",
+    );
+    assert!(e.to_string().contains("mati must be >= 2"), "{e}");
     // Large values do not overflow the checks.
     let big = edit("mati = 10", "mati = 4294967295").replacen(
         "tau_c_max = 1",

@@ -87,3 +87,66 @@ fn robot_full_design() {
     assert_eq!(out.artifact.dd.sets.len(), 51);
     assert_eq!(out.artifact.iod.sets.len(), 51);
 }
+
+/// With `tau_c_max = 0` the tau_max search error names the range it searched and the
+/// conditions, not "every h >= tau_c_max = 0" next to "h in [1, ..]".
+#[test]
+fn tau_max_search_error_reads_correctly_with_tau_c_max_0() {
+    // x1 is unstable (5x per sample) and not actuated: no terminal law exists.
+    let text = r#"
+name = "unstabilizable"
+sampling_time = 0.1
+u_radius = 1.0
+x_max = [2.0, 1.0]
+[[vertex]]
+phi = [[5.0, 0.0], [0.0, 5.0]]
+g = [[0.0], [0.001]]
+[[vertex]]
+phi = [[5.0, 0.0], [0.0, 5.0]]
+g = [[0.0], [0.002]]
+[network]
+mati = 4
+tau_c_max = 0
+[design]
+horizon = 2
+"#;
+    let m = netmpc_design::model_file::parse_model(text, "unstabilizable.toml").unwrap();
+    match design(&m, &settings(), &|_| {}) {
+        Err(DesignError::Step { step, reason, .. }) => {
+            assert!(step.contains("h in [1, 2]"), "{step}");
+            assert!(!reason.contains("h >= tau_c_max"), "{reason}");
+            assert!(reason.contains("every h in [1, 2]"), "{reason}");
+            assert!(reason.contains("tau_c_max = 0") && reason.contains("mati = 4"), "{reason}");
+        }
+        other => panic!("expected a step error, got {other:?}"),
+    }
+}
+
+/// The design summary reports the margins `verify` reports (one definition).
+#[test]
+fn summary_margins_are_the_verify_margins() {
+    let m = textbook(3);
+    let out = design(&m, &DesignSettings::default(), &|_| {}).expect("design");
+    let claims = &out.artifact.claims;
+    let text = out.summary.to_text();
+    for f in &out.summary.families {
+        let fam = f.family.as_str();
+        let lmi = claims
+            .iter()
+            .find(|c| c.name == format!("{fam}.terminal.lmi"))
+            .expect("terminal claim");
+        assert_eq!(f.terminal_margin, lmi.margin, "{fam}");
+        assert_eq!(f.margin_source, "verify");
+        let step_min = claims
+            .iter()
+            .filter(|c| {
+                c.name
+                    .strip_prefix(&format!("{fam}.seq.step"))
+                    .is_some_and(|r| r.parse::<usize>().is_ok())
+            })
+            .map(|c| c.margin)
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(f.min_sequence_margin, step_min, "{fam}");
+        assert!(text.contains(&format!("({fam}.terminal.lmi)")), "{text}");
+    }
+}

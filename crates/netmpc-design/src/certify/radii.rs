@@ -166,7 +166,14 @@ fn increment_containment(
     };
     let x_vertices = box_vertices(&sc.xbar);
     let mut gmax = f64::NEG_INFINITY;
-    match &sc.input {
+    // A ball in one dimension is the interval [-r, r]: enumerate it exactly like a box.
+    let input = match &sc.input {
+        InputSet::Ball { u_radius } if sc.m == 1 => InputSet::Box {
+            u_max: vec![*u_radius],
+        },
+        other => other.clone(),
+    };
+    match &input {
         InputSet::Box { u_max } => {
             let u_vertices = box_vertices(u_max);
             for j in 0..sc.a.len() {

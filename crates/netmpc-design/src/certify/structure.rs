@@ -28,9 +28,9 @@ pub fn check_scalars(a: &DesignArtifact) -> Result<(), String> {
             net.tau_c_max, net.mati
         ));
     }
-    if a.tau_max == 0 || a.tau_max > net.mati {
+    if a.tau_max > net.mati {
         return Err(format!(
-            "tau_max = {} must be in [1, mati = {}]",
+            "tau_max = {} must not exceed mati = {}",
             a.tau_max, net.mati
         ));
     }
@@ -134,5 +134,18 @@ mod tests {
         assert!(e.contains("increment_shape is 3x3"), "{e}");
         let e = structure_error(|a| a.iod.synthesis_margin = -1.0);
         assert!(e.contains("synthesis_margin"), "{e}");
+    }
+
+    /// A one-input ball is the interval [-r, r]: its increment containment is
+    /// enumerated exactly (certified), not sampled.
+    #[test]
+    fn one_dimensional_ball_increment_is_certified() {
+        let mut a = analytic_design(3);
+        a.model.input = crate::model::InputSet::Ball { u_radius: 1.0 };
+        let r = certify(&a, &CertifySettings::default().with_samples(10));
+        let c = r.get("dd.increment.contains").expect("claim");
+        assert_eq!(c.status, crate::artifact::ClaimStatus::Certified, "{}", c.detail);
+        let d = r.get("dd.delay_robust").expect("claim");
+        assert_eq!(d.status, crate::artifact::ClaimStatus::Certified, "{}", d.detail);
     }
 }

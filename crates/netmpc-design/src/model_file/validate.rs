@@ -169,6 +169,12 @@ fn read_network(root: &TableReader<'_>) -> Result<Network, ModelError> {
     })?;
     let mati = net.req_int("mati", "the MATI taubar in samples (paper step 1.1.2)")?;
     let mati = to_u32(at, &net.field("mati"), mati, 1)?;
+    if mati < 2 {
+        return Err(at.network(
+            net.field("mati"),
+            format!("mati = {mati} is too small: the DD bound tau_max is at least 1 sample and paper (24) needs 2 tau_max <= mati, so mati must be >= 2"),
+        ));
+    }
     let tcm = net.req_int(
         "tau_c_max",
         "the bound taubar_c on the controller-to-actuator delay, in samples",

@@ -323,7 +323,7 @@ fn design_inner(
         }
     }
     let count = |s: ClaimStatus| artifact.claims.iter().filter(|c| c.status == s).count();
-    let summary = DesignSummary {
+    let mut summary = DesignSummary {
         model: model.name.clone(),
         tau_max,
         tau_max_source: tau_src.into(),
@@ -346,6 +346,7 @@ fn design_inner(
             count(ClaimStatus::Violated),
         ],
     };
+    summary.use_verify_margins(&artifact.claims);
     Ok(DesignOutcome { artifact, summary })
 }
 
@@ -415,8 +416,8 @@ fn dd_terminal(ctx: &Ctx) -> Result<(Terminal, u32, &'static str), DesignError> 
                     return Err(DesignError::Step {
                         step: format!("tau_max search (dd terminal synthesis for h in [{lo}, {hi}])"),
                         reason: format!(
-                            "the descriptor LK synthesis is infeasible for every h >= tau_c_max = {} allowed by (23)-(24) and every eps in {grid:?}",
-                            net.tau_c_max
+                            "the descriptor LK synthesis is infeasible for every h in [{lo}, {hi}] (the tau_max allowed by (23) tau_max >= tau_c_max = {}, tau_max >= 1, and (24) 2 tau_max <= mati = {}) and every eps in {grid:?}",
+                            net.tau_c_max, net.mati
                         ),
                         largest: below,
                     });
@@ -681,5 +682,6 @@ fn family_summary(
             .iter()
             .cloned()
             .fold(f64::INFINITY, f64::min),
+        margin_source: "synthesis".into(),
     }
 }

@@ -1,5 +1,5 @@
 //! The readable design summary (also written as JSON by `netmpc design --summary-json`).
-use crate::artifact::{FamilyId, SolveRecord};
+use crate::artifact::{Claim, FamilyId, SolveRecord};
 use serde::{Deserialize, Serialize};
 
 /// Aggregate of the SDPs of one stage.
@@ -41,6 +41,12 @@ pub struct FamilySummary {
     pub terminal_margin: f64,
     /// Smallest LMI eigenvalue margin over the sequence SDPs (scaled problem).
     pub min_sequence_margin: f64,
+    /// `"verify"` when the two margins above are the re-checked ones of `netmpc verify`
+    /// (`F.terminal.lmi` and the minimum of `F.seq.stepI`, see
+    /// [`DesignSummary::use_verify_margins`]); `"synthesis"` (the SDPs' own eigenvalue
+    /// margins) when the design was not certified.
+    #[serde(default)]
+    pub margin_source: String,
 }
 
 /// The whole summary.
@@ -106,6 +112,31 @@ fn stage_of(step: &str) -> String {
 }
 
 impl DesignSummary {
+    /// Report the margins `netmpc verify` reports (`F.terminal.lmi`, min over
+    /// `F.seq.stepI`) instead of the synthesis' own, so that both tools show one number.
+    pub fn use_verify_margins(&mut self, claims: &[Claim]) {
+        for f in &mut self.families {
+            let fam = f.family.as_str();
+            let term = format!("{fam}.terminal.lmi");
+            let step = format!("{fam}.seq.step");
+            let t = claims.iter().find(|c| c.name == term).map(|c| c.margin);
+            let s = claims
+                .iter()
+                .filter(|c| {
+                    c.name
+                        .strip_prefix(&step)
+                        .is_some_and(|r| r.parse::<usize>().is_ok())
+                })
+                .map(|c| c.margin)
+                .reduce(f64::min);
+            if let (Some(t), Some(s)) = (t, s) {
+                f.terminal_margin = t;
+                f.min_sequence_margin = s;
+                f.margin_source = "verify".into();
+            }
+        }
+    }
+
     /// Human-readable multi-line text.
     pub fn to_text(&self) -> String {
         use std::fmt::Write;
@@ -149,11 +180,20 @@ impl DesignSummary {
                 "  cond(P_0) / cond(P_N)    {:.3e} / {:.3e}",
                 f.cond_p0, f.cond_pn
             );
-            let _ = writeln!(
-                s,
-                "  min LMI margin           terminal {:.3e}, sequence {:.3e}",
-                f.terminal_margin, f.min_sequence_margin
-            );
+            if f.margin_source == "verify" {
+                let fam = f.family.as_str();
+                let _ = writeln!(
+                    s,
+                    "  min margin (as verify)   terminal {:.3e} ({fam}.terminal.lmi), sequence {:.3e} (min {fam}.seq.stepI)",
+                    f.terminal_margin, f.min_sequence_margin
+                );
+            } else {
+                let _ = writeln!(
+                    s,
+                    "  min LMI margin (synth.)  terminal {:.3e}, sequence {:.3e}",
+                    f.terminal_margin, f.min_sequence_margin
+                );
+            }
         }
         let _ = writeln!(s, "\nconditions:");
         for c in &self.conditions {
