@@ -288,3 +288,56 @@ fn campaign_compare_and_bench_check_the_design_too() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("design refused"), "{}", stderr(&o));
 }
+
+/// `examples/textbook/within-bounds.toml` states which commands are uncertified and
+/// why; `simulate` agrees (every uncertified step is `age_beyond_margin`).
+#[test]
+fn within_bounds_example_states_what_simulate_reports() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let sc = root.join("examples/textbook/within-bounds.toml");
+    let text = std::fs::read_to_string(&sc).unwrap();
+    assert!(
+        !text.contains("largest\n#   certified measurement age")
+            && !text.contains("largest certified measurement age"),
+        "the example claims a certified measurement age"
+    );
+    assert!(text.contains("age_beyond_margin"));
+    let d = tmp("within");
+    let design = root.join("crates/netmpc-design/tests/fixtures/designs/textbook.json");
+    let o = simulate(&design, &sc, &d.join("out"), &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = json(&d.join("out/summary.json"));
+    let unc = s["uncertified_steps"].as_u64().unwrap();
+    assert!(unc > 0, "the example says some commands are uncertified");
+    assert_eq!(
+        s["rejected"]["controller.uncertified:age_beyond_margin"].as_u64(),
+        Some(unc),
+        "{}",
+        s["rejected"]
+    );
+    assert_eq!(s["input_violations"], 0);
+    assert_eq!(s["escapes"], 0);
+}
+
+/// `verify` rejects designs whose scalars make no sense (it used to pass
+/// `sampling_time = -0.1`), naming the field.
+#[test]
+fn verify_rejects_bad_scalars() {
+    let d = tmp("scalars");
+    let base = netmpc_design::certify::analytic::analytic_design(3);
+    let cases: Vec<(&str, Box<dyn Fn(&mut DesignArtifact)>)> = vec![
+        ("sampling_time", Box::new(|a: &mut DesignArtifact| a.model.sampling_time = -0.1)),
+        ("tau_max", Box::new(|a: &mut DesignArtifact| a.tau_max = 1000)),
+        ("mati", Box::new(|a: &mut DesignArtifact| a.model.network.mati = 1)),
+    ];
+    for (field, edit) in cases {
+        let mut a = base.clone();
+        edit(&mut a);
+        let p = d.join(format!("{field}.json"));
+        a.save(&p).unwrap();
+        let o = bin().arg("verify").arg(&p).arg("--quiet").output().unwrap();
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(!o.status.success(), "{field}: verified");
+        assert!(out.contains("structure") && out.contains(field), "{field}: {out}");
+    }
+}
