@@ -88,7 +88,9 @@ pub struct LoadedDesign {
 pub enum LoadError {
     #[error(transparent)]
     Artifact(#[from] ArtifactError),
-    #[error("{path}: unusable design (check `structure` failed, refused even with --unverified): {msg}")]
+    #[error(
+        "{path}: unusable design (check `structure` failed, refused even with --unverified): {msg}"
+    )]
     Structure { path: String, msg: String },
     #[error("{path}: design refused: {} load check(s) failed: {}; run `netmpc verify {path}` for the full report, re-run `netmpc design`, or pass --unverified to use it anyway (recorded in the results)", failed.len(), details.join("; "))]
     Rejected {
@@ -141,7 +143,9 @@ fn write_canonical(v: &Value, top: bool, out: &mut String) {
 
 /// BLAKE3 (lowercase hex) of [`canonical_json`].
 pub fn content_hash(v: &Value) -> String {
-    blake3::hash(canonical_json(v).as_bytes()).to_hex().to_string()
+    blake3::hash(canonical_json(v).as_bytes())
+        .to_hex()
+        .to_string()
 }
 
 /// Pretty JSON of an artifact with its content hash as the first field. The hash is
@@ -182,9 +186,7 @@ pub fn check_hash(text: &str) -> Result<(HashCheck, String, Option<String>), Str
 /// The fast check: every certified check, no sampling (module docs). Returns the
 /// report, the unsupported stored claims and the failed check names.
 pub fn fast_check(a: &DesignArtifact) -> (CertReport, Vec<ClaimMismatch>, Vec<String>) {
-    let settings = CertifySettings::default()
-        .with_samples(0)
-        .with_sim_steps(0);
+    let settings = CertifySettings::default().with_samples(0).with_sim_steps(0);
     let report = certify(a, &settings);
     // Stored empirical claims are sampled ones, not re-run here.
     let mismatches: Vec<ClaimMismatch> = report
@@ -210,11 +212,10 @@ pub fn load_verified(path: &Path, policy: LoadPolicy) -> Result<LoadedDesign, Lo
         source,
     })?;
     let artifact = DesignArtifact::from_json(&text).map_err(|e| at_path(e, &p))?;
-    let (hash_check, computed, stored) =
-        check_hash(&text).map_err(|msg| LoadError::Structure {
-            path: p.clone(),
-            msg,
-        })?;
+    let (hash_check, computed, stored) = check_hash(&text).map_err(|msg| LoadError::Structure {
+        path: p.clone(),
+        msg,
+    })?;
     let (report, mismatches, mut failed) = fast_check(&artifact);
     if let Some(c) = report.get("structure").filter(|c| !c.holds()) {
         return Err(LoadError::Structure {
@@ -297,7 +298,8 @@ mod tests {
 
     #[test]
     fn canonical_form_ignores_key_order_and_the_hash() {
-        let a: Value = serde_json::from_str(r#"{"b": [1, 2.5], "a": {"y": 1, "x": null}}"#).unwrap();
+        let a: Value =
+            serde_json::from_str(r#"{"b": [1, 2.5], "a": {"y": 1, "x": null}}"#).unwrap();
         let b: Value = serde_json::from_str(
             r#"{"content_hash": "zz", "a": {"x": null, "y": 1}, "b": [1, 2.5]}"#,
         )
@@ -313,14 +315,22 @@ mod tests {
         let d = load_verified(&p, LoadPolicy::Verified).unwrap();
         assert_eq!(d.record.hash_check, HashCheck::Ok);
         assert!(d.record.verified && d.record.failed.is_empty());
-        assert_eq!(d.record.stored_hash.as_deref(), Some(&*d.record.content_hash));
+        assert_eq!(
+            d.record.stored_hash.as_deref(),
+            Some(&*d.record.content_hash)
+        );
         // A harmless-looking edit (the generator string) breaks only the hash.
         let text = std::fs::read_to_string(&p).unwrap();
         let edited = text.replacen("\"generator\": \"", "\"generator\": \"x", 1);
         assert_ne!(text, edited);
         std::fs::write(&p, edited).unwrap();
-        let e = load_verified(&p, LoadPolicy::Verified).unwrap_err().to_string();
-        assert!(e.contains("content_hash") && e.contains("--unverified"), "{e}");
+        let e = load_verified(&p, LoadPolicy::Verified)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("content_hash") && e.contains("--unverified"),
+            "{e}"
+        );
         let d = load_verified(&p, LoadPolicy::Unverified).unwrap();
         assert_eq!(d.record.hash_check, HashCheck::Mismatch);
         assert_eq!(d.record.failed, vec!["content_hash".to_string()]);
@@ -333,7 +343,9 @@ mod tests {
         a.dd.sets[1] *= 1.05;
         let p = tmp("tampered.json");
         a.save(&p).unwrap(); // a fresh hash: only the certificates catch it
-        let e = load_verified(&p, LoadPolicy::Verified).unwrap_err().to_string();
+        let e = load_verified(&p, LoadPolicy::Verified)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("dd.seq"), "{e}");
         let d = load_verified(&p, LoadPolicy::Unverified).unwrap();
         assert!(d.record.failed.iter().any(|f| f.starts_with("dd.seq")));
@@ -345,7 +357,9 @@ mod tests {
         a.model.sampling_time = -0.1;
         let p = tmp("neg_tc.json");
         a.save(&p).unwrap();
-        let e = load_verified(&p, LoadPolicy::Unverified).unwrap_err().to_string();
+        let e = load_verified(&p, LoadPolicy::Unverified)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("sampling_time"), "{e}");
     }
 }

@@ -116,7 +116,10 @@ horizon = 2
             assert!(step.contains("h in [1, 2]"), "{step}");
             assert!(!reason.contains("h >= tau_c_max"), "{reason}");
             assert!(reason.contains("every h in [1, 2]"), "{reason}");
-            assert!(reason.contains("tau_c_max = 0") && reason.contains("mati = 4"), "{reason}");
+            assert!(
+                reason.contains("tau_c_max = 0") && reason.contains("mati = 4"),
+                "{reason}"
+            );
         }
         other => panic!("expected a step error, got {other:?}"),
     }

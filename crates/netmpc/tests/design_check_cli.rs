@@ -35,10 +35,7 @@ delay = { dist = "uniform", min = 0, max = 1 }
 
 fn scenario(d: &Path, extra_plant: &str) -> PathBuf {
     let p = d.join("s.toml");
-    let text = SCENARIO.replace(
-        "[channel.sc]",
-        &format!("{extra_plant}\n[channel.sc]"),
-    );
+    let text = SCENARIO.replace("[channel.sc]", &format!("{extra_plant}\n[channel.sc]"));
     std::fs::write(&p, text).unwrap();
     p
 }
@@ -95,8 +92,14 @@ fn simulate_refuses_designs_that_fail_their_checks() {
         a.save(&p).unwrap();
         let o = simulate(&p, &sc, &d.join(format!("out-{name}")), &[]);
         let e = stderr(&o);
-        assert!(!o.status.success(), "{name}: simulate accepted a tampered design");
-        assert!(e.contains(claim), "{name}: error does not name {claim:?}: {e}");
+        assert!(
+            !o.status.success(),
+            "{name}: simulate accepted a tampered design"
+        );
+        assert!(
+            e.contains(claim),
+            "{name}: error does not name {claim:?}: {e}"
+        );
         assert!(!e.contains("panicked"), "{name}: {e}");
         assert!(
             !d.join(format!("out-{name}/summary.json")).exists(),
@@ -158,7 +161,10 @@ fn an_edited_file_is_refused_by_its_hash() {
     assert!(o.status.success(), "{}", stderr(&o));
     let s = json(&d.join("out/summary.json"));
     assert_eq!(s["design_check"]["hash_check"], "mismatch");
-    assert_eq!(s["design_check"]["failed"], serde_json::json!(["content_hash"]));
+    assert_eq!(
+        s["design_check"]["failed"],
+        serde_json::json!(["content_hash"])
+    );
     // A file without a hash is refused too.
     let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
     v.as_object_mut().unwrap().remove("content_hash");
@@ -176,7 +182,8 @@ fn an_edited_file_is_refused_by_its_hash() {
 #[test]
 fn design_writes_a_hash_that_verify_and_load_accept() {
     let d = tmp("design");
-    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/textbook/kothare_antenna.toml");
+    let model =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/textbook/kothare_antenna.toml");
     let p = d.join("design.json");
     let o = bin()
         .args(["design", "--quiet"])
@@ -198,7 +205,10 @@ fn design_writes_a_hash_that_verify_and_load_accept() {
 fn scenario_input_limits_count_violations_of_a_wrong_design() {
     let d = tmp("limits");
     // The design claims |u| <= 200; the real plant takes |u| <= 2 (the model file).
-    let (_, a, _) = tampered().into_iter().find(|(n, ..)| *n == "u_max").unwrap();
+    let (_, a, _) = tampered()
+        .into_iter()
+        .find(|(n, ..)| *n == "u_max")
+        .unwrap();
     let p = d.join("wide.json");
     a.save(&p).unwrap();
     let sc = scenario(&d, "u_max = [2.0]");
@@ -249,7 +259,10 @@ fn campaign_compare_and_bench_check_the_design_too() {
     assert!(o.status.success(), "{}", stderr(&o));
     let c = json(&d.join("c-ok/campaign.json"));
     assert_eq!(c["design_check"]["verified"], true, "{c}");
-    assert_eq!(c["design_check"]["content_hash"], json(&fixture())["content_hash"]);
+    assert_eq!(
+        c["design_check"]["content_hash"],
+        json(&fixture())["content_hash"]
+    );
     let compare = |design: &Path, out: &str| {
         bin()
             .arg("compare")
@@ -280,7 +293,13 @@ fn campaign_compare_and_bench_check_the_design_too() {
     let o = bin()
         .args(["node", "controller", "--design"])
         .arg(&badp)
-        .args(["--listen", "127.0.0.1:0", "--plant", "127.0.0.1:9", "--insecure-no-auth"])
+        .args([
+            "--listen",
+            "127.0.0.1:0",
+            "--plant",
+            "127.0.0.1:9",
+            "--insecure-no-auth",
+        ])
         .arg("--out")
         .arg(d.join("node"))
         .output()
@@ -326,9 +345,18 @@ fn verify_rejects_bad_scalars() {
     let d = tmp("scalars");
     let base = netmpc_design::certify::analytic::analytic_design(3);
     let cases: Vec<(&str, Box<dyn Fn(&mut DesignArtifact)>)> = vec![
-        ("sampling_time", Box::new(|a: &mut DesignArtifact| a.model.sampling_time = -0.1)),
-        ("tau_max", Box::new(|a: &mut DesignArtifact| a.tau_max = 1000)),
-        ("mati", Box::new(|a: &mut DesignArtifact| a.model.network.mati = 1)),
+        (
+            "sampling_time",
+            Box::new(|a: &mut DesignArtifact| a.model.sampling_time = -0.1),
+        ),
+        (
+            "tau_max",
+            Box::new(|a: &mut DesignArtifact| a.tau_max = 1000),
+        ),
+        (
+            "mati",
+            Box::new(|a: &mut DesignArtifact| a.model.network.mati = 1),
+        ),
     ];
     for (field, edit) in cases {
         let mut a = base.clone();
@@ -338,6 +366,9 @@ fn verify_rejects_bad_scalars() {
         let o = bin().arg("verify").arg(&p).arg("--quiet").output().unwrap();
         let out = String::from_utf8_lossy(&o.stdout);
         assert!(!o.status.success(), "{field}: verified");
-        assert!(out.contains("structure") && out.contains(field), "{field}: {out}");
+        assert!(
+            out.contains("structure") && out.contains(field),
+            "{field}: {out}"
+        );
     }
 }

@@ -144,8 +144,18 @@ mod tests {
         a.model.input = crate::model::InputSet::Ball { u_radius: 1.0 };
         let r = certify(&a, &CertifySettings::default().with_samples(10));
         let c = r.get("dd.increment.contains").expect("claim");
-        assert_eq!(c.status, crate::artifact::ClaimStatus::Certified, "{}", c.detail);
+        assert_eq!(
+            c.status,
+            crate::artifact::ClaimStatus::Certified,
+            "{}",
+            c.detail
+        );
         let d = r.get("dd.delay_robust").expect("claim");
-        assert_eq!(d.status, crate::artifact::ClaimStatus::Certified, "{}", d.detail);
+        assert_eq!(
+            d.status,
+            crate::artifact::ClaimStatus::Certified,
+            "{}",
+            d.detail
+        );
     }
 }

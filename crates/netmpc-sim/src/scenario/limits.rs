@@ -48,7 +48,6 @@ impl InputLimits {
     }
 }
 
-
 impl Cx<'_> {
     /// Read `u_max`/`u_radius` from `[plant]` and return the table without them.
     pub(super) fn input_limits(
@@ -71,7 +70,9 @@ impl Cx<'_> {
                     return Err(self.invalid("plant.u_max", "must not be empty".into()));
                 }
                 if let Some((i, x)) = u.iter().enumerate().find(|(_, x)| **x <= 0.0) {
-                    return Err(self.invalid(&format!("plant.u_max[{i}]"), format!("{x} must be > 0")));
+                    return Err(
+                        self.invalid(&format!("plant.u_max[{i}]"), format!("{x} must be > 0"))
+                    );
                 }
                 Some(InputSet::Box { u_max: u })
             }

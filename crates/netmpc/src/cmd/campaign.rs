@@ -150,10 +150,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         o.insert("shard".into(), format!("{si}/{sn}").into());
         o.insert("scenario".into(), sp.display().to_string().into());
         o.insert("design".into(), dp.display().to_string().into());
-        o.insert(
-            "design_check".into(),
-            serde_json::to_value(&design_check)?,
-        );
+        o.insert("design_check".into(), serde_json::to_value(&design_check)?);
         o.insert("wall_seconds".into(), wall.into());
         o.insert(
             "replay".into(),

@@ -91,9 +91,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     shutdown::install();
     let mut period = a.period;
     let design = match &a.design {
-        Some(p) => Some(
-            super::load_design(p, a.unverified)?.artifact,
-        ),
+        Some(p) => Some(super::load_design(p, a.unverified)?.artifact),
         None => None,
     };
     if let Some(d) = &design {

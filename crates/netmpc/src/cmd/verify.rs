@@ -7,8 +7,8 @@
 //! checks without a counterexample never fail verification: they are measurements,
 //! not guarantees. A counterexample found by sampling does fail it.
 use netmpc_design::artifact::{ClaimStatus, DesignArtifact};
-use netmpc_design::load::HashCheck;
 use netmpc_design::certify::{certify, CertReport, CertifySettings, ClaimMismatch};
+use netmpc_design::load::HashCheck;
 use serde::Serialize;
 use std::path::PathBuf;
 use std::process::ExitCode;
