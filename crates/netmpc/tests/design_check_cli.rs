@@ -344,7 +344,8 @@ fn within_bounds_example_states_what_simulate_reports() {
 fn verify_rejects_bad_scalars() {
     let d = tmp("scalars");
     let base = netmpc_design::certify::analytic::analytic_design(3);
-    let cases: Vec<(&str, Box<dyn Fn(&mut DesignArtifact)>)> = vec![
+    type Edit = Box<dyn Fn(&mut DesignArtifact)>;
+    let cases: Vec<(&str, Edit)> = vec![
         (
             "sampling_time",
             Box::new(|a: &mut DesignArtifact| a.model.sampling_time = -0.1),
