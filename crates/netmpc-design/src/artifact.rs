@@ -333,9 +333,10 @@ impl DesignArtifact {
         Ok(a)
     }
 
-    /// Write as pretty JSON (atomically, [`crate::fsio::write_atomic`]).
+    /// Write as pretty JSON with its content hash (`crate::load::to_json_with_hash`),
+    /// atomically ([`crate::fsio::write_atomic`]).
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
-        let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
+        let text = crate::load::to_json_with_hash(self).map_err(std::io::Error::other)?;
         crate::fsio::write_atomic(path, text.as_bytes())
     }
 

@@ -7,6 +7,7 @@ pub mod artifact;
 pub mod budget;
 pub mod certify;
 pub mod fsio;
+pub mod load;
 pub mod matrix;
 pub mod model;
 pub mod model_file;

@@ -223,6 +223,12 @@ pub struct Summary {
     /// Chattering: share of samples with an input on the boundary of U (ratio >= 1 - 1e-6).
     #[serde(default)]
     pub saturated_fraction: f64,
+    /// How the design was checked at load (`netmpc_design::load`); set by the CLI.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub design_check: Option<netmpc_design::load::LoadRecord>,
+    /// The physical input limits `input_violations` counts against, and their source.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub input_limits: Option<crate::scenario::InputLimits>,
 }
 
 impl Summary {

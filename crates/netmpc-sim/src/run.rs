@@ -274,7 +274,8 @@ pub fn build_engine(
     let cfg = EngineConfig {
         steps,
         sampling_time: tc,
-        input_set: a.model.input.clone(),
+        input_set: crate::scenario::InputLimits::resolve(sc.input_limits.as_ref(), &a.model.input)
+            .set,
         escape_sets: vec![
             a.dd.sets.last().expect("checked").clone(),
             a.iod.sets.last().expect("checked").clone(),
@@ -375,7 +376,7 @@ pub fn run_scheme_with(
         path: path.display().to_string(),
         source,
     };
-    let summary = match out_dir {
+    let mut summary = match out_dir {
         Some(dir) if output.trace_every > 0 => {
             let tp = dir.join("trace.csv");
             let mut w = TraceWriter::create(&tp, n, m)
@@ -403,6 +404,10 @@ pub fn run_scheme_with(
     if crate::stop::requested() {
         return Err(RunError::Interrupted);
     }
+    summary.input_limits = Some(crate::scenario::InputLimits::resolve(
+        sc.input_limits.as_ref(),
+        &a.model.input,
+    ));
     let path = engine.plant().path().map(<[PathPoint]>::to_vec);
     if let (Some(dir), Some(p)) = (out_dir, &path) {
         let pp = dir.join("robot_path.csv");

@@ -15,6 +15,9 @@ use netmpc_core::predict::{Compensation, NominalModel};
 use std::path::{Path, PathBuf};
 use toml::Value;
 
+mod limits;
+pub use limits::InputLimits;
+
 /// Why a scenario file was rejected.
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
@@ -216,6 +219,8 @@ pub struct Scenario {
     pub sampling_time: Option<f64>,
     pub precision: Precision,
     pub plant: PlantSpec,
+    /// The plant's physical input limits (`[plant] u_max`/`u_radius`), if given.
+    pub input_limits: Option<netmpc_design::model::InputSet>,
     pub sc: ChannelSource,
     pub ca: ChannelSource,
     /// `[scheme]` delay-compensation options (unset fields keep the defaults of
@@ -346,7 +351,9 @@ pub fn parse_scenario(text: &str, file: &str, dir: &Path) -> Result<Scenario, Sc
             }
         }
     };
-    let plant = c.plant(c.table(c.req(&root, "", "plant", "the simulated plant")?, "plant")?)?;
+    let plant_t = c.table(c.req(&root, "", "plant", "the simulated plant")?, "plant")?;
+    let (plant_t, input_limits) = c.input_limits(plant_t)?;
+    let plant = c.plant(&plant_t)?;
     let (sc, ca) = match root.get("channel") {
         None => (ChannelSource::ideal(), ChannelSource::ideal()),
         Some(v) => {
@@ -376,6 +383,7 @@ pub fn parse_scenario(text: &str, file: &str, dir: &Path) -> Result<Scenario, Sc
         sampling_time,
         precision,
         plant,
+        input_limits,
         sc,
         ca,
         compensation,

@@ -11,7 +11,6 @@
 //! completely or marked `INCOMPLETE` (`netmpc_design::fsio::RunDir`).
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
-use netmpc_design::artifact::DesignArtifact;
 use netmpc_design::fsio::{write_atomic, AtomicFile, RunDir};
 use netmpc_sim::campaign::{
     aggregate, parse_runs_csv, run_campaign, runs_header, shard_runs, RunRow,
@@ -67,6 +66,8 @@ pub struct Args {
     /// Worker threads (default: rayon's, one per core).
     #[arg(long)]
     pub threads: Option<usize>,
+    #[arg(long, help = super::UNVERIFIED_HELP)]
+    pub unverified: bool,
 }
 
 fn parse_shard(s: &str) -> anyhow::Result<(u64, u64)> {
@@ -195,7 +196,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.runs == 0 {
         bail!("--runs 0: a campaign needs at least one run");
     }
-    let design = DesignArtifact::load(dp)?;
+    let netmpc_design::load::LoadedDesign {
+        artifact: design,
+        record: design_check,
+    } = super::load_design(dp, args.unverified)?;
     let scenario = load_scenario(sp)?;
     let (si, sn) = match &args.shard {
         Some(s) => parse_shard(s)?,
@@ -272,6 +276,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         o.insert("shard".into(), format!("{si}/{sn}").into());
         o.insert("scenario".into(), sp.display().to_string().into());
         o.insert("design".into(), dp.display().to_string().into());
+        o.insert("design_check".into(), serde_json::to_value(&design_check)?);
         o.insert("wall_seconds".into(), wall.into());
         o.insert(
             "replay".into(),

@@ -18,7 +18,6 @@
 //! parallel work.
 use crate::cmd::simulate::ncs_options;
 use anyhow::Context;
-use netmpc_design::artifact::DesignArtifact;
 use netmpc_design::fsio::fmt_f64;
 use netmpc_sim::campaign::run_seed;
 use netmpc_sim::ndc::compare::{run_pair, Comparison, PairRun, SchemeMetrics, Trace};
@@ -66,6 +65,8 @@ pub struct Args {
     /// Skip the figures.
     #[arg(long)]
     pub no_plots: bool,
+    #[arg(long, help = super::UNVERIFIED_HELP)]
+    pub unverified: bool,
 }
 
 /// Files of a comparison directory (an earlier run's are removed first).
@@ -88,7 +89,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.runs == 0 {
         anyhow::bail!("--runs must be at least 1");
     }
-    let design = DesignArtifact::load(&args.design)?;
+    let netmpc_design::load::LoadedDesign {
+        artifact: design,
+        record: design_check,
+    } = super::load_design(&args.design, args.unverified)?;
     let scenario = load_scenario(&args.scenario)?;
     let dir =
         netmpc_design::fsio::RunDir::prepare(&args.out, COMPARE_FILES).with_context(|| {
@@ -131,7 +135,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let pair = first.expect("runs >= 1");
     let cmp = pair.comparison(&settings, tc);
     let jp = args.out.join("comparison.json");
-    write_text(&jp, &(serde_json::to_string_pretty(&cmp)? + "\n"))?;
+    let mut cmp_json = serde_json::to_value(&cmp)?;
+    if let serde_json::Value::Object(o) = &mut cmp_json {
+        o.insert("design_check".into(), serde_json::to_value(&design_check)?);
+    }
+    write_text(&jp, &(serde_json::to_string_pretty(&cmp_json)? + "\n"))?;
     let (n, m) = (
         design.model.vertices[0].phi.nrows(),
         design.model.vertices[0].g.ncols(),

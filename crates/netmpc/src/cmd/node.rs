@@ -2,6 +2,7 @@
 use crate::cmd::compensation::CompensationArgs;
 use anyhow::Context;
 use netmpc_design::artifact::DesignArtifact;
+use netmpc_design::load::LoadRecord;
 use netmpc_net::node::controller::ControllerNodeConfig;
 use netmpc_net::node::merge::{merge, MergeConfig};
 use netmpc_net::setup::{controller_node, plant_node, AuthMode, PlantOptions};
@@ -87,6 +88,8 @@ pub struct PlantArgs {
     pub out: PathBuf,
     #[arg(long)]
     pub ready_file: Option<PathBuf>,
+    #[arg(long, help = super::UNVERIFIED_HELP)]
+    pub unverified: bool,
 }
 
 #[derive(clap::Args)]
@@ -117,6 +120,8 @@ pub struct ControllerArgs {
     pub out: PathBuf,
     #[arg(long)]
     pub ready_file: Option<PathBuf>,
+    #[arg(long, help = super::UNVERIFIED_HELP)]
+    pub unverified: bool,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -127,8 +132,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     }
 }
 
-fn load_design(p: &Path) -> anyhow::Result<DesignArtifact> {
-    DesignArtifact::load(p).with_context(|| format!("loading design {}", p.display()))
+fn load_design(p: &Path, unverified: bool) -> anyhow::Result<(DesignArtifact, LoadRecord)> {
+    let d = super::load_design(p, unverified)?;
+    Ok((d.artifact, d.record))
 }
 
 fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {
@@ -138,7 +144,7 @@ fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {
 
 fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
     let auth = a.auth.mode()?;
-    let design = load_design(&a.design)?;
+    let (design, design_check) = load_design(&a.design, a.unverified)?;
     let sc = netmpc_sim::scenario::load_scenario(&a.scenario)?;
     // Removed again if this command fails before writing into it.
     let out_dir = netmpc_design::fsio::DirGuard::create(&a.out)
@@ -191,6 +197,11 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
     let mut w = TraceWriter::create(&a.out.join("trace.csv"), n, m)?;
     let mut summary = merge(&cfg, &run.rows, &[], Some(&mut w))?;
     summary.compensation = Some(a.comp.resolve(Some(&sc)).compensation_label().to_string());
+    summary.design_check = Some(design_check);
+    summary.input_limits = Some(netmpc_sim::scenario::InputLimits::resolve(
+        sc.input_limits.as_ref(),
+        &design.model.input,
+    ));
     w.commit()?;
     summary.save(&a.out.join("summary.json"))?;
     out_dir.keep();
@@ -199,7 +210,7 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
 
 fn controller(a: ControllerArgs) -> anyhow::Result<ExitCode> {
     let auth = a.auth.mode()?;
-    let design = load_design(&a.design)?;
+    let (design, _) = load_design(&a.design, a.unverified)?;
     // Removed again if this command fails before writing into it.
     let out_dir = netmpc_design::fsio::DirGuard::create(&a.out)
         .with_context(|| format!("creating {}", a.out.display()))?;

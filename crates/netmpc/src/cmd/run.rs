@@ -14,7 +14,6 @@
 //! with the run settings), and the raw logs in `DIR/nodes/`.
 use crate::cmd::compensation::CompensationArgs;
 use anyhow::{bail, Context};
-use netmpc_design::artifact::DesignArtifact;
 use netmpc_net::clock::NodeClock;
 use netmpc_net::node::log::{read_rows, ControllerRow, PlantRow};
 use netmpc_net::node::merge::{merge, MergeConfig};
@@ -66,6 +65,10 @@ pub struct Args {
     /// Samples without a command before the plant's zero fallback (default: the MATI).
     #[arg(long)]
     pub hold_limit: Option<u64>,
+    /// Use the design even if its load checks fail (passed on to every node); recorded
+    /// as `design_check` in summary.json.
+    #[arg(long)]
+    pub unverified: bool,
 }
 
 struct Proc {
@@ -158,8 +161,10 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         a.speed.is_finite() && a.speed > 0.0,
         "--speed must be positive"
     );
-    let design = DesignArtifact::load(&a.design)
-        .with_context(|| format!("loading design {}", a.design.display()))?;
+    let netmpc_design::load::LoadedDesign {
+        artifact: design,
+        record: design_check,
+    } = super::load_design(&a.design, a.unverified)?;
     let sc = netmpc_sim::scenario::load_scenario(&a.scenario)?;
     let tc = design.model.sampling_time;
     let duration = a.duration.unwrap_or(sc.duration).min(sc.duration);
@@ -244,6 +249,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             v.push("--outage".into());
             v.push(o.clone());
         }
+        if a.unverified {
+            v.push("--unverified".into());
+        }
         v
     };
     let mut procs: Vec<Proc> = Vec::new();
@@ -291,6 +299,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         let comp = CompensationArgs::flags(&a.comp.resolve(Some(&sc)));
         plant_args.extend(comp.iter().cloned());
         plant_args.extend(auth_args.iter().cloned());
+        if a.unverified {
+            plant_args.push("--unverified".into());
+        }
         let mut ctrl_args = vec![
             s(&"node"),
             s(&"controller"),
@@ -310,6 +321,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         ];
         ctrl_args.extend(comp.iter().cloned());
         ctrl_args.extend(auth_args.iter().cloned());
+        if a.unverified {
+            ctrl_args.push("--unverified".into());
+        }
         let mut plant = spawn(&exe, dir, "plant", plant_args)?;
         let mut ctrl = spawn(&exe, dir, "controller", ctrl_args)?;
         let vp = wait_ready(&mut plant, t)?;
@@ -434,6 +448,11 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let mut w = TraceWriter::create(&dir.join("trace.csv"), n, m)?;
     let mut summary = merge(&cfg, &plant_rows, &ctrl_rows, Some(&mut w))?;
     summary.compensation = Some(a.comp.resolve(Some(&sc)).compensation_label().to_string());
+    summary.design_check = Some(design_check);
+    summary.input_limits = Some(netmpc_sim::scenario::InputLimits::resolve(
+        sc.input_limits.as_ref(),
+        &design.model.input,
+    ));
     w.commit()?;
     // Split the command bits as `netmpc simulate` does (the header part here includes
     // the 16-byte tag).

@@ -4,7 +4,6 @@
 use anyhow::Context;
 use netmpc_core::codec::ScalarWidth;
 use netmpc_core::predict::Compensation;
-use netmpc_design::artifact::DesignArtifact;
 use netmpc_sim::ncs_roles::NcsOptions;
 use netmpc_sim::output::Summary;
 use netmpc_sim::scenario::{load_scenario, Precision, Scenario};
@@ -56,6 +55,8 @@ pub struct Args {
     /// Write a trace estimated beyond the size limit (docs/guarantees.md).
     #[arg(long)]
     pub force: bool,
+    #[arg(long, help = super::UNVERIFIED_HELP)]
+    pub unverified: bool,
 }
 
 /// The stale files of an earlier run in a run directory (removed before a new run).
@@ -139,7 +140,8 @@ pub fn ncs_options(
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let design = DesignArtifact::load(&args.design)?;
+    let loaded = super::load_design(&args.design, args.unverified)?;
+    let design = loaded.artifact;
     let scenario = load_scenario(&args.scenario)?;
     let tc = design.model.sampling_time;
     let steps = scenario.steps(tc);
@@ -167,7 +169,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         trace_every: if args.no_trace { 0 } else { args.trace_every },
     };
     let start = std::time::Instant::now();
-    let out = match netmpc_sim::run::run_ncs_with(
+    let mut out = match netmpc_sim::run::run_ncs_with(
         &design,
         &scenario,
         seed,
@@ -183,6 +185,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         Err(e) => return Err(e.into()),
     };
+    out.summary.design_check = Some(loaded.record);
     let wall = start.elapsed().as_secs_f64();
     let sp = args.out.join("summary.json");
     out.summary
