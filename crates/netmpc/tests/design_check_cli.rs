@@ -323,7 +323,10 @@ fn within_bounds_example_states_what_simulate_reports() {
     assert!(text.contains("age_beyond_margin"));
     let d = tmp("within");
     let design = root.join("crates/netmpc-design/tests/fixtures/designs/textbook.json");
-    let o = simulate(&design, &sc, &d.join("out"), &[]);
+    // The statement is about the paper's scheme as printed (the predictive scheme's
+    // commands with a positive prediction age are uncertified for want of a certified
+    // predictive margin, as the example says too).
+    let o = simulate(&design, &sc, &d.join("out"), &["--compensation", "none"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let s = json(&d.join("out/summary.json"));
     let unc = s["uncertified_steps"].as_u64().unwrap();

@@ -105,7 +105,13 @@ fn design_hash(p: &Path) -> anyhow::Result<String> {
     Ok(v.as_ref()
         .and_then(|v| v.get("content_hash"))
         .and_then(|c| c.as_str())
-        .map(str::to_string)
+        .map(|c| {
+            if c.starts_with("blake3:") {
+                c.to_string()
+            } else {
+                format!("blake3:{c}")
+            }
+        })
         .unwrap_or(h))
 }
 
