@@ -24,6 +24,9 @@ pub struct Manifest {
     /// Core precision and wire width.
     pub precision: String,
     pub wire: String,
+    /// `"none"` (the paper's scheme) or `"predict"` (delay compensation).
+    #[serde(default)]
+    pub compensation: String,
 }
 
 impl Manifest {
@@ -37,6 +40,8 @@ impl Manifest {
             Some("shard_count")
         } else if self.base_seed != o.base_seed {
             Some("base_seed")
+        } else if self.compensation != o.compensation {
+            Some("compensation")
         } else if self.design_hash != o.design_hash {
             Some("design_hash")
         } else if self.scenario_hash != o.scenario_hash {
@@ -159,6 +164,7 @@ mod tests {
             scenario_hash: "blake3:bb".into(),
             precision: "f64".into(),
             wire: "f32".into(),
+            compensation: "predict".into(),
         };
         let rows = shard_runs(k, i, n)
             .into_iter()

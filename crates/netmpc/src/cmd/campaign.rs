@@ -217,6 +217,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.runs
         );
     }
+    let opts = super::simulate::ncs_options(
+        args.precision.as_deref(),
+        &scenario,
+        &args.wire,
+        args.compensation.as_deref(),
+    );
     let manifest = Manifest {
         netmpc_version: env!("CARGO_PKG_VERSION").into(),
         runs: args.runs,
@@ -230,14 +236,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             .clone()
             .unwrap_or_else(|| format!("{:?}", scenario.precision).to_lowercase()),
         wire: args.wire.clone(),
+        compensation: opts.compensation_label().into(),
     };
     let runs = shard_runs(args.runs, si, sn);
-    let opts = super::simulate::ncs_options(
-        args.precision.as_deref(),
-        &scenario,
-        &args.wire,
-        args.compensation.as_deref(),
-    );
     let bar = ProgressBar::new(runs.len() as u64);
     bar.set_style(
         ProgressStyle::with_template(
