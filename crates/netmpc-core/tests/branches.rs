@@ -113,21 +113,22 @@ fn assert_admissible(o: &Out) {
     }
 }
 
-/// The controller's handling of the SOCP it ran: if `Solved`, the result is feasible and
-/// optimal ([`assert_socp_optimal`]) and returns `true`; otherwise the fallback is sent,
-/// admissible and uncertified (`SolverFallback`), and returns `false`. The solver's own
-/// convergence on these instances is asserted by `socp_solves_controller_instances`.
-fn check_socp(o: &Out, x: &[f64], scale: f64) -> bool {
+/// The controller's handling of an SOCP that must be solved: every SOCP of the scripted
+/// scenario is a small, strictly feasible instance on which the solver converges (f64 and
+/// f32, see `socp_solves_controller_instances`), so anything but `Solved` is a failure
+/// here, not an accepted fallback. The result is feasible and optimal
+/// ([`assert_socp_optimal`]), no fallback is reported, and the command is admissible. The
+/// fallback path itself is tested by `solver_fallback_is_uncertified_but_admissible`.
+fn assert_socp_solved(o: &Out, x: &[f64], scale: f64) {
     let rep = o.socp.expect("an SOCP report");
-    if rep.status == SocpStatus::Solved {
-        assert_socp_optimal(o, x, scale);
-        assert!(!has(o, Reason::SolverFallback));
-        true
-    } else {
-        assert!(has(o, Reason::SolverFallback) && !o.certified, "{o:?}");
-        assert_admissible(o);
-        false
-    }
+    assert_eq!(
+        rep.status,
+        SocpStatus::Solved,
+        "the solver must converge on this instance: {o:?}"
+    );
+    assert_socp_optimal(o, x, scale);
+    assert!(!has(o, Reason::SolverFallback), "{o:?}");
+    assert_admissible(o);
 }
 
 /// The SOCP result at `x` with target `target` and cap `c = 1 - R*scale` is feasible
@@ -216,9 +217,8 @@ fn controller_every_branch() {
             index: 0
         }
     );
-    let solved = check_socp(&o, &x, 1.0);
-    assert_eq!(o.certified, solved, "{o:?}");
-    assert_admissible(&o);
+    assert_socp_solved(&o, &x, 1.0);
+    assert!(o.certified, "{o:?}");
 
     // t = 3: x in T_0^DD, in no IOD set: 1.1.3.2a, u = K_DD x.
     let x = [2.5, 0.0];
@@ -234,9 +234,8 @@ fn controller_every_branch() {
     let o = c.step(&d, 4, [meas(4, x)]);
     assert_eq!(o.branch, Branch::S1_1_3_2b);
     assert_eq!(o.selection.index(), Some(2));
-    let solved = check_socp(&o, &x, 1.0);
-    assert_eq!(o.certified, solved, "{o:?}");
-    assert_admissible(&o);
+    assert_socp_solved(&o, &x, 1.0);
+    assert!(o.certified, "{o:?}");
     assert_eq!(c.buffer().unwrap().stamp, 4);
 
     // t = 5: three arrive (newest, an older one, a duplicate of the newest): the newest
@@ -280,8 +279,8 @@ fn controller_every_branch() {
     assert_eq!(o.loss, Some(LossCause::NoPacket));
     assert_eq!(o.age, Some(3));
     assert_eq!(o.socp.unwrap().target, d.t_sup);
-    let solved = check_socp(&o, &[0.2, 0.1], 1.5);
-    assert_eq!(o.certified, solved, "{o:?}");
+    assert_socp_solved(&o, &[0.2, 0.1], 1.5);
+    assert!(o.certified, "{o:?}");
     assert_eq!(o.command.unwrap().stamp, 5, "t_u is the stamp of x_{{-1}}");
     assert!(o.buffer_updated);
     assert_eq!(c.buffer().unwrap().u[..2], cmd_u(&o));
@@ -342,14 +341,14 @@ fn controller_every_branch() {
     // stored command (DD, i > 0: min(h_d, tau_max) = 2), then beyond it.
     let o = c.step(&d, 13, [meas(13, [0.0, 2.5])]);
     assert_eq!(o.branch, Branch::S1_1_3_2b);
-    let solved = check_socp(&o, &[0.0, 2.5], 1.0);
-    assert_eq!(o.certified, solved);
+    assert_socp_solved(&o, &[0.0, 2.5], 1.0);
+    assert!(o.certified, "{o:?}");
     let o = c.step(&d, 14, []);
     assert_eq!(
         (o.branch, o.age, o.certified),
-        (Branch::S1_2_2, Some(2), solved)
+        (Branch::S1_2_2, Some(2), true)
     );
-    assert_eq!(has(&o, Reason::HeldUncertified), !solved);
+    assert!(!has(&o, Reason::HeldUncertified), "{o:?}");
     let o = c.step(&d, 15, []);
     assert_eq!(
         (o.branch, o.age, o.certified),
@@ -371,8 +370,8 @@ fn controller_every_branch() {
     assert_eq!(o.loss, Some(LossCause::StaleAtMati));
     assert_eq!(o.branch, Branch::S1_2_1_1);
     assert_eq!(o.age, Some(2));
-    let solved = check_socp(&o, &[0.2, 0.1], 1.0);
-    assert_eq!(o.certified, solved);
+    assert_socp_solved(&o, &[0.2, 0.1], 1.0);
+    assert!(o.certified, "{o:?}");
 
     // Counters add up.
     let k = c.counters();
@@ -420,18 +419,25 @@ fn has_f32(o: &ControllerOutcome<f32, 2>, r: Reason) -> bool {
     o.reasons.contains(r)
 }
 
-/// The same branches in f32 (the state machines are generic over the scalar).
+/// The same branches in f32 (the state machines are generic over the scalar). The f32
+/// solver converges on these instances (`socp_solves_controller_instances`), so every
+/// SOCP here must be `Solved` and its command certified.
 #[test]
 fn controller_in_f32() {
     let d = design_g::<f32>(U_MAX);
     let mut c = Controller::<f32, 2, 2, 2>::new(&d, ControllerSettings::default()).unwrap();
     let m = |t: u32, x: [f32; 2]| Measurement::<f32, 2>::new(t, &x).unwrap();
+    let solved_f32 = |o: &ControllerOutcome<f32, 2>| {
+        let rep = o.socp.expect("an SOCP report");
+        assert_eq!(rep.status, SocpStatus::Solved, "f32 solver: {o:?}");
+        assert!(!has_f32(o, Reason::SolverFallback), "{o:?}");
+        assert!(o.certified, "{o:?}");
+    };
     let o = c.step(&d, 1, [m(1, [0.2, 0.1])]);
     assert_eq!((o.branch, o.certified), (Branch::S1_1_3_1a, true));
     let o = c.step(&d, 2, [m(2, [0.8, 0.3])]);
     assert_eq!(o.branch, Branch::S1_1_3_1b);
-    let solved = o.socp.unwrap().status == SocpStatus::Solved;
-    assert_eq!(o.certified, solved, "{o:?}");
+    solved_f32(&o);
     let u = o.command.unwrap();
     let s = (0..2)
         .map(|j| {
@@ -443,21 +449,18 @@ fn controller_in_f32() {
             )
         })
         .fold(0.0, f64::max);
-    assert!(!solved || s <= 1.0 - R + 1e-5, "s = {s}");
+    assert!(s <= 1.0 - R + 1e-5, "s = {s}");
     // DD, i > 0 (the box is active at this optimum: see `f32_socp_with_active_box`).
     let o = c.step(&d, 3, [m(3, [0.0, 2.5])]);
     assert_eq!(o.branch, Branch::S1_1_3_2b);
-    let solved = o.socp.unwrap().status == SocpStatus::Solved;
-    assert_eq!(o.certified, solved, "{o:?}");
-    assert_eq!(has_f32(&o, Reason::SolverFallback), !solved);
+    solved_f32(&o);
     assert!(o.command.unwrap().u().iter().all(|v| v.abs() <= 2.0));
     let o = c.step(&d, 4, []);
-    assert_eq!((o.branch, o.certified), (Branch::S1_2_2, solved));
+    assert_eq!((o.branch, o.certified), (Branch::S1_2_2, true));
     c.step(&d, 5, [m(5, [0.2, 0.1])]);
     let o = c.step(&d, 6, []);
-    let solved = o.socp.unwrap().status == SocpStatus::Solved;
-    assert_eq!((o.branch, o.certified), (Branch::S1_2_1_1, solved), "{o:?}");
-    assert_eq!(has_f32(&o, Reason::SolverFallback), !solved);
+    assert_eq!(o.branch, Branch::S1_2_1_1, "{o:?}");
+    solved_f32(&o);
 }
 
 /// The solver converges on every SOCP instance the scripted scenario produces (f64 and
@@ -468,11 +471,15 @@ fn controller_in_f32() {
 fn socp_solves_controller_instances() {
     let cases: [(u32, [f64; 2]); 3] = [(1, [0.8, 0.3]), (1, [0.0, 2.5]), (1, [0.2, 0.1])];
     let mut failures = Vec::new();
+    // How many SOCPs of each kind were checked: the assertions below sit in branches, so
+    // the test also asserts that each branch was reached (it must not pass vacuously).
+    let (mut f64_direct, mut f64_resend, mut f32_direct, mut f32_resend) = (0, 0, 0, 0);
     for (k, (stamp, x)) in cases.iter().enumerate() {
         let d = design();
         let mut c = Ctl::new(&d, ControllerSettings::default()).unwrap();
         let o = c.step(&d, *stamp, [meas(*stamp, *x)]);
         if let Some(rep) = o.socp {
+            f64_direct += 1;
             if rep.status != SocpStatus::Solved {
                 failures.push(format!("f64 case {k}: {:?}", rep));
             } else {
@@ -483,6 +490,7 @@ fn socp_solves_controller_instances() {
         for lost in 1..=2u32 {
             let o = c.step(&d, stamp + lost, []);
             if o.branch == Branch::S1_2_1_1 {
+                f64_resend += 1;
                 let rep = o.socp.unwrap();
                 if rep.status != SocpStatus::Solved {
                     failures.push(format!("f64 case {k} 1.2.1.1 age {:?}: {:?}", o.age, rep));
@@ -497,19 +505,30 @@ fn socp_solves_controller_instances() {
         let xf = [x[0] as f32, x[1] as f32];
         let o = cf.step(&df, *stamp, [Measurement::new(*stamp, &xf).unwrap()]);
         if let Some(rep) = o.socp {
+            f32_direct += 1;
             if rep.status != SocpStatus::Solved {
                 failures.push(format!("f32 case {k}: {:?}", rep));
             }
         }
         let o = cf.step(&df, stamp + 1, []);
-        if o.branch == Branch::S1_2_1_1 && o.socp.unwrap().status != SocpStatus::Solved {
-            failures.push(format!("f32 case {k} 1.2.1.1: {:?}", o.socp.unwrap()));
+        if o.branch == Branch::S1_2_1_1 {
+            f32_resend += 1;
+            if o.socp.unwrap().status != SocpStatus::Solved {
+                failures.push(format!("f32 case {k} 1.2.1.1: {:?}", o.socp.unwrap()));
+            }
         }
     }
     assert!(
         failures.is_empty(),
         "solver did not converge:\n{}",
         failures.join("\n")
+    );
+    // Cases 0 and 1 lie in T_i, i > 0 (an SOCP each); case 2 lies in T_0^IOD, so only
+    // it reaches 1.2.1.1 (at ages 2 and 3 in f64, age 2 in f32).
+    assert_eq!(
+        (f64_direct, f64_resend, f32_direct, f32_resend),
+        (2, 2, 2, 1),
+        "SOCP instances reached (f64 direct, f64 1.2.1.1, f32 direct, f32 1.2.1.1)"
     );
 }
 

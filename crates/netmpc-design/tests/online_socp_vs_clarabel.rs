@@ -3,15 +3,26 @@
 //! in `T_i \ T_{i-1}` of random sets of both families, 10 % of them within 1e-9 of the
 //! boundary of `T_i`, targets `T_{i-1}`, and all three tightening variants.
 //!
-//! Checks: the objective `J = s^2` agrees within 1e-6 relative (objectives, not `u`: the
-//! optimum is flat, DEPENDENCY-NOTES); the core's `u` satisfies (27) and `u in U` within
-//! 1e-9 (f64), evaluated independently with nalgebra; every returned `u` is in U; the
-//! fallback is used only where the core says so (and on real designs in at most 1 % of the
-//! instances). f32 is checked on the same instances with looser bounds (objective within
-//! 1e-3, constraints within 1e-5). Instances that Clarabel ends as `AlmostSolved` at these
-//! tight tolerances (about 0.3 %) are counted in `ref_failed`, not compared; the floors on
-//! `compared` bound them. On real designs the lookup by bisection must agree with the linear
-//! scan unless the design violates nesting (counted).
+//! Checks: the objective `J = s^2` agrees within [`REL_GAP_MAX`] relative (objectives, not
+//! `u`: the optimum is flat, DEPENDENCY-NOTES); the core's `u` satisfies (27) and `u in U`
+//! within 1e-9 (f64), evaluated independently with nalgebra; every returned `u` is in U;
+//! the fallback is used only where the core says so, and at most [`FALLBACK_PER_MILLE`]
+//! per thousand instances. f32 is checked on the same instances with looser bounds
+//! (objective within [`F32_REL_GAP_MAX`], constraints within 1e-5). Instances that Clarabel
+//! ends as `AlmostSolved` at these tight tolerances are counted, bounded
+//! ([`ALMOST_SOLVED_PERCENT`]) and still compared, with [`ALMOST_REL_GAP_MAX`]; any other
+//! Clarabel status fails. Every drawn instance is accounted for (compared, `AlmostSolved`,
+//! core fallback, or in `T_0`). On real designs the lookup by bisection must agree with the
+//! linear scan unless the design violates nesting (counted). A missing fixture fails.
+//!
+//! The bounds are about 10x the figures measured with
+//! `cargo test --release -p netmpc-design --test online_socp_vs_clarabel -- --nocapture`
+//! (2026-12-15; the instances are seeded, so the run is deterministic): 15,459 compared
+//! (robot 6,998 of 7,000, textbook 3,979 of 4,000, synthetic box 2,992 of 3,000, ball
+//! 1,490 of 1,500); max relative gap of J 2.6e-9 (textbook; robot 1.6e-9, box 2.1e-9,
+//! ball 2.4e-9); `AlmostSolved` 40 (robot 1, textbook 21 = 0.53 %, box 8, ball 10 =
+//! 0.67 %), their gap at most 3.6e-9; core fallbacks 1 (robot, `MaxIter`); max violation of
+//! (27) 0; f32 max relative gap 1.0e-4, f32 fallbacks 10 (at most 0.2 % per design).
 #[path = "support/synthetic_design.rs"]
 mod synthetic_design;
 
@@ -25,15 +36,32 @@ use netmpc_design::to_core::socp_reference::ReferenceSocp;
 use netmpc_design::to_core::{load_core, CoreLoadError};
 use std::path::PathBuf;
 
-fn fixture(name: &str) -> Option<DesignArtifact> {
+/// A checked-in design fixture. A missing or unreadable fixture fails the test: the
+/// comparison on real designs is the point of this file, so it must not pass by skipping.
+/// Largest relative gap of `J` against Clarabel (`Solved`): measured 2.6e-9.
+const REL_GAP_MAX: f64 = 3e-8;
+/// Largest relative gap of `J` against Clarabel's `AlmostSolved` result: measured 3.6e-9.
+const ALMOST_REL_GAP_MAX: f64 = 4e-8;
+/// Largest relative gap of the f32 `J`: measured 1.0e-4.
+const F32_REL_GAP_MAX: f64 = 1e-3;
+/// Clarabel `AlmostSolved`, in percent of the drawn instances: measured at most 0.67 %.
+const ALMOST_SOLVED_PERCENT: usize = 1;
+/// Core fallbacks (f64), per thousand drawn instances: measured 1 in 7,000 (0.14 per mille).
+const FALLBACK_PER_MILLE: usize = 1;
+/// f32 fallbacks, per thousand drawn instances: measured at most 2 per mille.
+const F32_FALLBACK_PER_MILLE: usize = 5;
+
+fn fixture(name: &str) -> DesignArtifact {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fixtures/designs")
         .join(name);
-    if !p.exists() {
-        eprintln!("fixture {} not present: skipped", p.display());
-        return None;
-    }
-    Some(DesignArtifact::load(&p).expect("fixture parses"))
+    assert!(
+        p.exists(),
+        "fixture {} is missing: the comparison on real designs cannot run",
+        p.display()
+    );
+    DesignArtifact::load(&p)
+        .unwrap_or_else(|e| panic!("fixture {} does not load: {e}", p.display()))
 }
 
 fn fam(f: FamilyId) -> Family {
@@ -71,9 +99,15 @@ fn independent_check(
 
 #[derive(Default, Debug)]
 struct Tally {
+    drawn: usize,
     compared: usize,
     core_fallback: usize,
+    /// Clarabel ended `AlmostSolved` (tight tolerances): not compared, counted and bounded.
+    ref_almost_solved: usize,
+    /// Clarabel ended in any other non-`Solved` status: not compared, counted and bounded.
     ref_failed: usize,
+    /// Of the `AlmostSolved` instances, the largest relative gap of J (informative only).
+    almost_max_rel_gap: f64,
     max_rel_gap: f64,
     max_violation: f64,
     f32_max_rel_gap: f64,
@@ -83,20 +117,17 @@ struct Tally {
 }
 
 /// Run `count` instances of design `a` with seed `seed`; asserts per instance.
-fn run_design(
-    a: &DesignArtifact,
-    count: usize,
-    seed: u64,
-    expect_all_solved: bool,
-    expect_nested: bool,
-) -> Tally {
+fn run_design(a: &DesignArtifact, count: usize, seed: u64, expect_nested: bool) -> Tally {
     let d64: Box<DefaultDesign<f64>> = load_core(a).expect("loads into f64 core storage");
     let d32: Box<DefaultDesign<f32>> = load_core(a).expect("loads into f32 core storage");
     let mut s64 = OnlineSolver::<f64, 8, 4, 16>::default();
     let mut s32 = OnlineSolver::<f32, 8, 4, 16>::default();
     let inst: Vec<Instance> = draw_instances(a, count, 0.1, seed);
     assert!(inst.len() >= count * 9 / 10, "could not draw enough states");
-    let mut t = Tally::default();
+    let mut t = Tally {
+        drawn: inst.len(),
+        ..Tally::default()
+    };
     for (q, it) in inst.iter().enumerate() {
         let f = fam(it.family);
         // lookup: bisection agrees with the linear scan; the state lies in T_i \ T_{i-1}
@@ -149,22 +180,37 @@ fn run_design(
         assert!(viol <= 1e-9, "instance {q}: (27) violated by {viol}");
         let mut r = ReferenceSocp::new(a, it.family, k, scale, &it.x).expect("reference builds");
         let rs = r.solve_at(&it.x);
-        if !matches!(rs.status, clarabel::solver::SolverStatus::Solved) {
-            if t.ref_failed < 3 {
-                eprintln!("Clarabel: {:?} on instance {q}", rs.status);
-            }
-            t.ref_failed += 1;
-            continue;
-        }
         let (j_core, j_ref) = (sol.s * sol.s, rs.s * rs.s);
         let rel = (j_core - j_ref).abs() / j_ref.max(1e-12);
-        t.max_rel_gap = t.max_rel_gap.max(rel);
-        assert!(
-            rel <= 1e-6,
-            "instance {q} (family {:?}, k {k}, {tight:?}): J core {j_core:e} vs Clarabel {j_ref:e} (rel {rel:e})",
-            it.family
-        );
-        t.compared += 1;
+        match rs.status {
+            clarabel::solver::SolverStatus::Solved => {
+                assert!(
+                    rel <= REL_GAP_MAX,
+                    "instance {q} (family {:?}, k {k}, {tight:?}): J core {j_core:e} vs Clarabel {j_ref:e} (rel {rel:e})",
+                    it.family
+                );
+                t.max_rel_gap = t.max_rel_gap.max(rel);
+                t.compared += 1;
+            }
+            clarabel::solver::SolverStatus::AlmostSolved => {
+                // Clarabel's reduced-accuracy stop: still compared, with its own bound.
+                assert!(
+                    rel <= ALMOST_REL_GAP_MAX,
+                    "instance {q} (Clarabel AlmostSolved, family {:?}, k {k}, {tight:?}): J core {j_core:e} vs Clarabel {j_ref:e} (rel {rel:e})",
+                    it.family
+                );
+                t.almost_max_rel_gap = t.almost_max_rel_gap.max(rel);
+                t.ref_almost_solved += 1;
+                continue;
+            }
+            other => {
+                if t.ref_failed < 3 {
+                    eprintln!("Clarabel: {other:?} on instance {q}");
+                }
+                t.ref_failed += 1;
+                continue;
+            }
+        }
         // f32 on the same instance
         let x32: Vec<f32> = it.x.iter().map(|v| *v as f32).collect();
         let tight32 = match tight {
@@ -185,7 +231,10 @@ fn run_design(
             );
             let rel32 = (s32_ind * s32_ind - j_ref).abs() / j_ref.max(1e-6);
             t.f32_max_rel_gap = t.f32_max_rel_gap.max(rel32);
-            assert!(rel32 <= 1e-3, "f32 instance {q}: rel gap {rel32:e}");
+            assert!(
+                rel32 <= F32_REL_GAP_MAX,
+                "f32 instance {q}: rel gap {rel32:e}"
+            );
         } else {
             if t.f32_fallback < 5 {
                 eprintln!(
@@ -196,53 +245,65 @@ fn run_design(
             t.f32_fallback += 1;
         }
     }
-    if expect_all_solved {
-        // real designs: K_{k+1} x is a feasible start, so fallbacks must stay rare
-        assert!(
-            t.core_fallback * 100 <= inst.len(),
-            "too many fallbacks: {t:?}"
-        );
-    }
+    check_tally(&t);
     t
+}
+
+/// The bounds that hold for every design (see the module documentation for the measured
+/// figures they are derived from).
+fn check_tally(t: &Tally) {
+    assert_eq!(
+        t.compared + t.ref_almost_solved + t.ref_failed + t.core_fallback + t.skipped_in_t0,
+        t.drawn,
+        "every instance is accounted for: {t:?}"
+    );
+    assert_eq!(t.ref_failed, 0, "Clarabel failed outright: {t:?}");
+    assert!(
+        t.ref_almost_solved * 100 <= t.drawn * ALMOST_SOLVED_PERCENT,
+        "too many Clarabel AlmostSolved: {t:?}"
+    );
+    assert!(
+        t.core_fallback * 1000 <= t.drawn * FALLBACK_PER_MILLE,
+        "too many core fallbacks: {t:?}"
+    );
+    assert!(
+        t.f32_fallback * 1000 <= t.drawn * F32_FALLBACK_PER_MILLE,
+        "too many f32 fallbacks: {t:?}"
+    );
+    assert!(t.compared > 0 && t.max_violation <= 1e-9, "{t:?}");
 }
 
 #[test]
 fn synthetic_box_design_matches_clarabel() {
     let a = synthetic_design::synthetic_artifact(7, false);
-    let t = run_design(&a, 3000, 1, false, true);
+    let t = run_design(&a, 3000, 1, true);
     eprintln!("synthetic box: {t:?}");
-    assert!(t.compared >= 2700, "{t:?}");
-    assert!(t.f32_fallback <= 30, "{t:?}");
+    assert!(t.compared >= 2950, "{t:?}");
 }
 
 #[test]
 fn synthetic_ball_design_matches_clarabel() {
     let a = synthetic_design::synthetic_artifact(11, true);
     assert!(matches!(a.model.input, InputSet::Ball { .. }));
-    let t = run_design(&a, 1500, 2, false, true);
+    let t = run_design(&a, 1500, 2, true);
     eprintln!("synthetic ball: {t:?}");
-    assert!(t.compared >= 1350, "{t:?}");
-    assert!(t.f32_fallback <= 15, "{t:?}");
+    assert!(t.compared >= 1470, "{t:?}");
 }
 
 #[test]
 fn robot_fixture_matches_clarabel() {
-    let Some(a) = fixture("robot.json") else {
-        return;
-    };
-    let t = run_design(&a, 7000, 3, true, false);
+    let a = fixture("robot.json");
+    let t = run_design(&a, 7000, 3, false);
     eprintln!("robot fixture: {t:?}");
-    assert!(t.compared >= 6000, "{t:?}");
+    assert!(t.compared >= 6900, "{t:?}");
 }
 
 #[test]
 fn textbook_fixture_matches_clarabel() {
-    let Some(a) = fixture("textbook.json") else {
-        return;
-    };
-    let t = run_design(&a, 4000, 4, true, false);
+    let a = fixture("textbook.json");
+    let t = run_design(&a, 4000, 4, false);
     eprintln!("textbook fixture: {t:?}");
-    assert!(t.compared >= 3400, "{t:?}");
+    assert!(t.compared >= 3940, "{t:?}");
 }
 
 #[test]
