@@ -225,6 +225,31 @@ pub fn build_plant(
     }
 }
 
+/// The number of samples of scenario `sc` at sampling time `tc`, checked before anything
+/// is allocated or run: at least one, at most [`crate::limits::MAX_STEPS`]. `duration /
+/// tc` saturates (a tiny or subnormal `tc` gives `u64::MAX` samples, refused here), so
+/// every scheme (NCS-MPC, MPC-NDC, the comparison) must go through this check.
+pub fn checked_steps(sc: &Scenario, tc: f64) -> Result<u64, RunError> {
+    let steps = sc.steps(tc);
+    if steps == 0 {
+        return Err(RunError::TooShort {
+            file: sc.file.clone(),
+            duration: sc.duration,
+            tc,
+        });
+    }
+    if steps > crate::limits::MAX_STEPS {
+        return Err(RunError::TooLong {
+            file: sc.file.clone(),
+            duration: sc.duration,
+            tc,
+            steps,
+            max: crate::limits::MAX_STEPS,
+        });
+    }
+    Ok(steps)
+}
+
 /// Build an engine for any scheme (helper E's MPC-NDC roles plug in here).
 pub fn build_engine(
     a: &DesignArtifact,
@@ -243,23 +268,7 @@ pub fn build_engine(
             });
         }
     }
-    let steps = sc.steps(tc);
-    if steps == 0 {
-        return Err(RunError::TooShort {
-            file: sc.file.clone(),
-            duration: sc.duration,
-            tc,
-        });
-    }
-    if steps > crate::limits::MAX_STEPS {
-        return Err(RunError::TooLong {
-            file: sc.file.clone(),
-            duration: sc.duration,
-            tc,
-            steps,
-            max: crate::limits::MAX_STEPS,
-        });
-    }
+    let steps = checked_steps(sc, tc)?;
     let (plant, x0) = build_plant(a, sc, seed, record_path)?;
     let spec = |src: &crate::scenario::ChannelSource, dir: &'static str| {
         src.to_spec(tc).map_err(|source| RunError::Replay {

@@ -258,7 +258,9 @@ impl CompensationSpec {
 }
 
 impl Scenario {
-    /// Number of samples for a sampling time `tc`: `round(duration / tc)`.
+    /// Number of samples for a sampling time `tc`: `round(duration / tc)`, saturating
+    /// (`u64::MAX` when the quotient overflows, 0 when it is NaN). Unchecked: runs use
+    /// [`crate::run::checked_steps`], which refuses 0 and more than the step limit.
     pub fn steps(&self, tc: f64) -> u64 {
         (self.duration / tc).round() as u64
     }

@@ -83,3 +83,52 @@ fn absurd_durations_are_refused() {
     assert!(matches!(e, RunError::TooLong { .. }), "{e}");
     assert!(e.to_string().contains("limit"), "{e}");
 }
+
+/// A sampling time so small that `duration / tc` overflows: every scheme refuses the run
+/// before allocating anything per sample (the comparison used to draw its fate tapes
+/// first and abort on "capacity overflow"). The design's structural check refuses such a
+/// `T_c` too; this is the simulator's own guard.
+#[test]
+fn overflowing_step_counts_are_refused_by_every_scheme() {
+    let mut d = design();
+    d.model.sampling_time = 1e-300;
+    let sc = scenario("120");
+    assert!(matches!(
+        netmpc_sim::run::checked_steps(&sc, 1e-300),
+        Err(RunError::TooLong {
+            steps: u64::MAX,
+            ..
+        })
+    ));
+    assert!(matches!(
+        netmpc_sim::run::checked_steps(&sc, f64::MIN_POSITIVE / 4.0),
+        Err(RunError::TooLong { .. })
+    ));
+    let e = run_ncs_with(
+        &d,
+        &sc,
+        1,
+        NcsOptions::default(),
+        None,
+        OutputOptions::default(),
+    )
+    .err()
+    .expect("refused");
+    assert!(matches!(e, RunError::TooLong { .. }), "{e}");
+    let e = netmpc_sim::ndc::compare::run_pair(
+        &d,
+        &sc,
+        1,
+        &netmpc_sim::ndc::NdcSettings::default(),
+        NcsOptions::default(),
+    )
+    .err()
+    .expect("refused");
+    assert!(
+        matches!(
+            e,
+            netmpc_sim::ndc::compare::CompareError::Run(RunError::TooLong { .. })
+        ),
+        "{e}"
+    );
+}

@@ -234,15 +234,8 @@ pub fn run_pair(
             .into());
         }
     }
-    let steps = sc.steps(tc);
-    if steps == 0 {
-        return Err(RunError::TooShort {
-            file: sc.file.clone(),
-            duration: sc.duration,
-            tc,
-        }
-        .into());
-    }
+    // Checked before the fate tapes (one entry per sample) are drawn.
+    let steps = crate::run::checked_steps(sc, tc)?;
     let spec = |src: &crate::scenario::ChannelSource, dir: &'static str| {
         src.to_spec(tc).map_err(|source| RunError::Replay {
             file: sc.file.clone(),
