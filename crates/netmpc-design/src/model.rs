@@ -124,6 +124,27 @@ pub struct DesignOptions {
     pub solver: SolverTolerances,
 }
 
+/// Smallest accepted sampling time `T_c` in seconds (1 ns). Below it no real loop runs, and
+/// a run's step count `duration / T_c` becomes absurd (or overflows).
+pub const SAMPLING_TIME_MIN: f64 = 1e-9;
+/// Largest accepted sampling time `T_c` in seconds (1e6 s, about 11.6 days).
+pub const SAMPLING_TIME_MAX: f64 = 1e6;
+
+/// `T_c` is finite and within `[SAMPLING_TIME_MIN, SAMPLING_TIME_MAX]` seconds; `Err` is the
+/// reason (without the field name). Checked when a model file is read and in a design's
+/// structural check (`certify::structure`).
+pub fn check_sampling_time(ts: f64) -> Result<(), String> {
+    if !ts.is_finite() || ts <= 0.0 {
+        return Err(format!("{ts} must be a finite number of seconds > 0"));
+    }
+    if !(SAMPLING_TIME_MIN..=SAMPLING_TIME_MAX).contains(&ts) {
+        return Err(format!(
+            "{ts:e} s is outside the accepted range [{SAMPLING_TIME_MIN:e}, {SAMPLING_TIME_MAX:e}] s"
+        ));
+    }
+    Ok(())
+}
+
 /// A validated plant: polytopic vertices, input set, operating region, network bounds
 /// and design options.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -448,6 +448,19 @@ fn dimension_errors() {
     );
 }
 
+/// Positive but absurd sampling times are refused when the model is read (the structural
+/// check of a design refuses them too): `duration / T_c` would overflow a run's step count.
+#[test]
+fn absurd_sampling_times() {
+    for bad in ["1e-300", "5e-10", "2e6"] {
+        expect(
+            &edit("sampling_time = 0.1", &format!("sampling_time = {bad}")),
+            K::InvalidValue,
+            "sampling_time",
+        );
+    }
+}
+
 #[test]
 fn non_finite_numbers() {
     expect(

@@ -9,12 +9,8 @@ use crate::matrix::Mat;
 /// `Err` names the field and the reason.
 pub fn check_scalars(a: &DesignArtifact) -> Result<(), String> {
     let md = &a.model;
-    let ts = md.sampling_time;
-    if !ts.is_finite() || ts <= 0.0 {
-        return Err(format!(
-            "model.sampling_time = {ts} must be a finite number of seconds > 0"
-        ));
-    }
+    crate::model::check_sampling_time(md.sampling_time)
+        .map_err(|e| format!("model.sampling_time = {e}"))?;
     let net = &md.network;
     if net.mati < 2 {
         return Err(format!(
@@ -122,6 +118,22 @@ mod tests {
         assert!(e.contains("sampling_time"), "{e}");
         let e = structure_error(|a| a.model.sampling_time = f64::NAN);
         assert!(e.contains("sampling_time"), "{e}");
+        // absurd but positive: `duration / T_c` would overflow the step count
+        let e = structure_error(|a| a.model.sampling_time = 1e-300);
+        assert!(e.contains("sampling_time = 1e-300 s is outside"), "{e}");
+        let e = structure_error(|a| a.model.sampling_time = 5e-10);
+        assert!(e.contains("sampling_time = 5e-10 s is outside"), "{e}");
+        let e = structure_error(|a| a.model.sampling_time = 2e6);
+        assert!(e.contains("sampling_time = 2e6 s is outside"), "{e}");
+        for ok in [
+            crate::model::SAMPLING_TIME_MIN,
+            1.0,
+            crate::model::SAMPLING_TIME_MAX,
+        ] {
+            let mut a = analytic_design(3);
+            a.model.sampling_time = ok;
+            assert_eq!(check_scalars(&a), Ok(()), "T_c = {ok}");
+        }
         let e = structure_error(|a| a.tau_max = 1000);
         assert!(e.contains("tau_max = 1000"), "{e}");
         let e = structure_error(|a| a.model.network.mati = 1);

@@ -47,6 +47,7 @@ pub fn parse_model(text: &str, origin: &str) -> Result<Model, ModelError> {
         "the sampling time T_c in seconds, e.g. `sampling_time = 0.01`",
     )?;
     positive(at, "sampling_time", tc)?;
+    crate::model::check_sampling_time(tc).map_err(|e| at.invalid("sampling_time", e))?;
     let x_max = root.opt_vec("x_max")?.ok_or_else(|| {
         at.missing(
             "x_max",
