@@ -4,6 +4,26 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+/// `println!` to stdout that ignores a failed write instead of panicking: stdout may be a
+/// pipe closed early (`netmpc verify D.json | head -1`). Every command writes its stdout
+/// through this macro or [`out!`] (never `println!`/`print!`, which panic on a closed pipe);
+/// the exit status still reports the command's own result.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
+/// `print!` to stdout that ignores a failed write, like [`outln!`].
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let mut lock = std::io::stdout().lock();
+        let _ = write!(lock, $($arg)*).and_then(|()| lock.flush());
+    }};
+}
+
 mod cmd;
 #[allow(dead_code)]
 mod plots;

@@ -169,3 +169,63 @@ fn shipped_fixtures_verify_and_tampered_copies_fail() {
         assert!(!o.status.success(), "{name}: scaled P_{i} verified");
     }
 }
+
+/// `netmpc verify D.json | head -1`: stdout closed by the reader must not panic ("failed
+/// printing to stdout: Broken pipe"); the exit status still reports the verification.
+/// Two variants: the read end closed before the first write (deterministic: every write
+/// fails with EPIPE, since verification takes far longer than the spawn), and closed after
+/// the first line, as `head -1` does.
+#[test]
+fn closed_stdout_is_not_a_panic() {
+    use std::io::{BufRead, BufReader};
+    use std::process::Stdio;
+    let p = write(&analytic_design(4), "pipe.json");
+    for read_first_line in [false, true] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_netmpc"))
+            .arg("verify")
+            .arg(&p)
+            .args(["--samples", "200"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("run netmpc");
+        let stdout = child.stdout.take().unwrap();
+        if read_first_line {
+            let mut first = String::new();
+            BufReader::new(stdout).read_line(&mut first).unwrap();
+            assert!(!first.is_empty(), "no first line");
+        } else {
+            drop(stdout);
+        }
+        // the read end is closed here (dropped)
+        let o = child.wait_with_output().expect("wait");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !err.contains("panicked") && !err.contains("Broken pipe"),
+            "read_first_line = {read_first_line}: {err}"
+        );
+        assert!(
+            o.status.success(),
+            "read_first_line = {read_first_line}: {:?} {err}",
+            o.status
+        );
+    }
+}
+
+/// A design with `sampling_time = 1e-300` used to pass `verify` (and `simulate` then
+/// refused or `compare` aborted): the structural check refuses it, naming the field.
+#[test]
+fn absurd_sampling_time_fails_verification() {
+    let mut a = analytic_design(4);
+    a.model.sampling_time = 1e-300;
+    let p = write(&a, "tiny-tc.json");
+    let o = verify(&p, &[]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{out}\n{err}");
+    assert!(
+        format!("{out}{err}").contains("sampling_time = 1e-300 s is outside"),
+        "{out}\n{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}

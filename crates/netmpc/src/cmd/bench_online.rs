@@ -35,6 +35,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let cl = args.clarabel_steps.unwrap_or(args.steps);
     let report = timing::run(&a, args.steps, cl, args.seed)
         .with_context(|| format!("{}: cannot run the online benchmark", args.design.display()))?;
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    outln!("{}", serde_json::to_string_pretty(&report)?);
     Ok(ExitCode::SUCCESS)
 }

@@ -163,7 +163,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     let mp = args.out.join("comparison.md");
     write_text(&mp, &md)?;
-    print!("{md}");
+    out!("{md}");
     if !args.no_plots {
         let (names, unames) = crate::plots::common::axis_labels(&design);
         let runs = [
@@ -178,10 +178,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             &unames,
             &design.model.input,
         )?;
-        println!("figures: {}", figs.join(", "));
+        outln!("figures: {}", figs.join(", "));
     }
     dir.finish()?;
-    println!("results in {}", args.out.display());
+    outln!("results in {}", args.out.display());
     Ok(ExitCode::SUCCESS)
 }
 

@@ -104,7 +104,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         netmpc_design::fsio::write_atomic(p, text.as_bytes())
             .with_context(|| format!("writing {}", p.display()))?;
     }
-    println!("{}", out.summary.to_text());
-    println!("wrote {}", args.output.display());
+    outln!("{}", out.summary.to_text());
+    outln!("wrote {}", args.output.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -525,7 +525,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         &dir.join("nodes.json"),
         (serde_json::to_string_pretty(&nodes)? + "\n").as_bytes(),
     )?;
-    println!(
+    outln!(
         "netmpc run: {} samples, iae {:.4}, input violations {}, data-loss steps {}, \
          controller offline {} -> {}",
         summary.steps,

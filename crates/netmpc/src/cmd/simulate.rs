@@ -10,14 +10,6 @@ use netmpc_sim::scenario::{load_scenario, Precision, Scenario};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// `println!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
-macro_rules! outln {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
-    }};
-}
-
 #[derive(clap::Args)]
 pub struct Args {
     /// Design artifact (DESIGN.json) written by `netmpc design`.

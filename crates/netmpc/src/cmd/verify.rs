@@ -83,7 +83,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             content_hash: &computed,
             hash_check,
         };
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        outln!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         let w = report
             .checks
@@ -92,30 +92,30 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             .max()
             .unwrap_or(5)
             .max(5);
-        println!("{:<w$}  {:<9}  {:>13}", "check", "status", "margin");
+        outln!("{:<w$}  {:<9}  {:>13}", "check", "status", "margin");
         for c in &report.checks {
             if args.quiet && c.holds() {
                 continue;
             }
-            println!(
+            outln!(
                 "{:<w$}  {:<9}  {:>13.6e}",
                 c.name,
                 status_str(c.status),
                 c.margin
             );
             if !c.holds() {
-                println!("{:<w$}    {}", "", c.detail);
+                outln!("{:<w$}    {}", "", c.detail);
             }
         }
         for m in &mismatches {
-            println!(
+            outln!(
                 "stored claim {:?} ({}): {}",
                 m.name,
                 status_str(m.stored),
                 m.problem
             );
         }
-        println!(
+        outln!(
             "content hash {computed}: {}",
             match hash_check {
                 HashCheck::Ok => "matches the stored content_hash",
@@ -125,10 +125,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                     "MISMATCH: the stored content_hash differs, the file was edited after `netmpc design`",
             }
         );
-        println!(
+        outln!(
             "note: empirical checks are measurements (sampling, simulation), not guarantees; they fail verification only when they find a counterexample"
         );
-        println!(
+        outln!(
             "{}: {} — {nc} certified, {ne} empirical, {nv} violated, {} stored claims ({} unsupported)",
             if verified { "VERIFIED" } else { "FAILED" },
             args.design.display(),
