@@ -37,21 +37,79 @@ pub fn readable(sock: &UdpSocket, timeout: Duration) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::time::Instant;
 
-    #[test]
-    fn timeout_is_precise_and_data_wakes() {
+    fn idle_socket() -> UdpSocket {
         let a = UdpSocket::bind("127.0.0.1:0").unwrap();
         a.set_nonblocking(true).unwrap();
-        let t0 = std::time::Instant::now();
-        assert!(!readable(&a, Duration::from_micros(1500)));
-        let dt = t0.elapsed();
-        // The point of this module: well below the 4 ms scheduler tick.
+        a
+    }
+
+    /// The logic, with bounds that hold on a loaded machine: an idle socket is reported
+    /// not readable, never before the timeout and well within a generous bound (no hang);
+    /// a zero timeout returns at once.
+    #[test]
+    fn timeout_returns_false_never_early() {
+        let a = idle_socket();
+        for _ in 0..5 {
+            let t0 = Instant::now();
+            assert!(!readable(&a, Duration::from_micros(1500)));
+            let dt = t0.elapsed();
+            assert!(dt >= Duration::from_micros(1500), "returned early: {dt:?}");
+            assert!(dt < Duration::from_secs(2), "timeout not honoured: {dt:?}");
+        }
+        let t0 = Instant::now();
+        assert!(!readable(&a, Duration::ZERO));
+        assert!(t0.elapsed() < Duration::from_secs(2));
+    }
+
+    /// The point of this module: a wait well below the 4 ms scheduler tick that
+    /// `SO_RCVTIMEO` rounds to. Load delays single wake-ups, so the bound is on the best
+    /// of many waits: a tick-rounded wait would never come in under 4 ms.
+    #[test]
+    fn timeout_is_finer_than_the_scheduler_tick() {
+        let a = idle_socket();
+        let best = (0..50)
+            .map(|_| {
+                let t0 = Instant::now();
+                assert!(!readable(&a, Duration::from_micros(1500)));
+                t0.elapsed()
+            })
+            .min()
+            .unwrap();
         assert!(
-            dt >= Duration::from_micros(1500) && dt < Duration::from_millis(3),
-            "{dt:?}"
+            best >= Duration::from_micros(1500) && best < Duration::from_millis(4),
+            "best of 50 waits of 1.5 ms: {best:?}"
         );
+    }
+
+    /// Readiness ends the wait, not the timeout: a datagram already queued, and one sent
+    /// while waiting, return `true` long before a 20 s timeout; once drained, the socket
+    /// is idle again.
+    #[test]
+    fn data_wakes_the_wait() {
+        let a = idle_socket();
         let b = UdpSocket::bind("127.0.0.1:0").unwrap();
-        b.send_to(b"x", a.local_addr().unwrap()).unwrap();
-        assert!(readable(&a, Duration::from_millis(500)));
+        let to = a.local_addr().unwrap();
+        let long = Duration::from_secs(20);
+        b.send_to(b"x", to).unwrap();
+        let t0 = Instant::now();
+        assert!(readable(&a, long));
+        assert!(t0.elapsed() < Duration::from_secs(10), "{:?}", t0.elapsed());
+        let mut buf = [0u8; 8];
+        assert_eq!(a.recv_from(&mut buf).unwrap().0, 1);
+        assert!(!readable(&a, Duration::from_millis(1)), "drained socket");
+        // sent from another thread while this one waits
+        let sender = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(20));
+            b.send_to(b"y", to).unwrap();
+        });
+        let t0 = Instant::now();
+        assert!(readable(&a, long));
+        let dt = t0.elapsed();
+        sender.join().unwrap();
+        assert!(dt < Duration::from_secs(10), "woke by timeout? {dt:?}");
+        assert_eq!(a.recv_from(&mut buf).unwrap().0, 1);
+        assert_eq!(&buf[..1], b"y");
     }
 }
