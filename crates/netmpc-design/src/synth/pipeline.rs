@@ -234,7 +234,14 @@ fn design_inner(
         let (mut best, recs) = best_over_eps(&spec, &first);
         ctx.record(recs);
         if best.is_none() {
-            let (b, recs) = best_over_eps(&spec, &settings.eps_grid);
+            // The grid without the value just found infeasible (a repeated probe).
+            let rest: Vec<f64> = settings
+                .eps_grid
+                .iter()
+                .copied()
+                .filter(|e| !first.contains(e))
+                .collect();
+            let (b, recs) = best_over_eps(&spec, &rest);
             ctx.record(recs);
             best = b;
         }

@@ -1,52 +1,33 @@
 //! `tau_max` search (paper "iteratively solving (10)-(11)"; THEORY-NOTES §2): the largest
 //! integer `h` for which the DD synthesis is feasible for some `eps` of a small grid,
 //! capped by (23) `tau_c_max <= h` and (24) `2 h <= mati`. Feasibility is searched from
-//! the cap downwards by bisection; the `eps` grid of each `h` is solved in parallel.
+//! the cap downwards by bisection; the `eps` grid of each `h` is
+//! tried in order (see [`best_over_eps`]).
 use super::terminal_dd::{solve_dd, DdSolution, DdSpec};
 use crate::artifact::SolveRecord;
-use rayon::prelude::*;
 
-/// Best (largest `sigma`) feasible DD solution over the `eps` grid at `h`, and all
-/// solve records.
+/// The first feasible DD solution over the `eps` grid at `h`, in the grid's order, and
+/// the solve records of every value tried.
 ///
-/// The grid is solved in chunks of `rayon::current_num_threads()` values, in the given
-/// order, and stops at the first chunk with a feasible value (the default grid lists
-/// the values most often feasible first).
+/// The grid is solved one value at a time and stops at the first feasible value (the
+/// default grid lists the values most often feasible first). The result does not depend
+/// on the number of worker threads; the parallelism of the design is across its branches
+/// (`tau_max` search and IOD family), which already occupy the cores, so solving a second
+/// `eps` alongside only cost a solve whose result was thrown away.
 pub fn best_over_eps(base: &DdSpec, eps_grid: &[f64]) -> (Option<DdSolution>, Vec<SolveRecord>) {
-    let chunk = rayon::current_num_threads().max(1);
     let mut recs = Vec::new();
-    let mut best: Option<DdSolution> = None;
-    for part in eps_grid.chunks(chunk) {
-        let res: Vec<_> = part
-            .par_iter()
-            .map(|&eps| {
-                let mut s = base.clone();
-                s.eps = eps;
-                solve_dd(&s)
-            })
-            .collect();
-        collect(res, &mut recs, &mut best);
-        if best.is_some() {
-            break;
-        }
-    }
-    (best, recs)
-}
-
-type DdResult = Result<DdSolution, (crate::synth::sdp::SolveStatus, SolveRecord)>;
-
-fn collect(res: Vec<DdResult>, recs: &mut Vec<SolveRecord>, best: &mut Option<DdSolution>) {
-    for r in res {
-        match r {
+    for &eps in eps_grid {
+        let mut s = base.clone();
+        s.eps = eps;
+        match solve_dd(&s) {
             Ok(sol) => {
                 recs.push(sol.record.clone());
-                if !matches!(best.as_ref(), Some(b) if b.sigma >= sol.sigma) {
-                    *best = Some(sol);
-                }
+                return (Some(sol), recs);
             }
             Err((_, rec)) => recs.push(rec),
         }
     }
+    (None, recs)
 }
 
 /// Outcome of the search.
