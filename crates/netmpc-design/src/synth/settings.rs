@@ -8,8 +8,9 @@ pub struct DesignSettings {
     /// `None` = the machine's available parallelism.
     pub threads: Option<usize>,
     /// `eps` grid of the descriptor synthesis (`P3 = eps P2`). Default
-    /// `[10, 3, 30, 1, 0.3]`, tried in that order in chunks of the thread count, stopping
-    /// at the first feasible chunk (at fast sampling the feasible `eps` are large).
+    /// `[10, 3, 30, 1, 0.3]`, tried one at a time in that order, stopping at the first
+    /// feasible value, whatever the thread count (at fast sampling the feasible `eps` are
+    /// large).
     pub eps_grid: Vec<f64>,
     /// Strictness `delta` of every `< 0` LMI in the scaled problem, recorded as the
     /// family's `synthesis_margin`. Default `1e-6`.
