@@ -67,7 +67,7 @@ pub struct SetRef {
     pub index: usize,
 }
 
-/// The input set U (paper (4), THEORY-NOTES section 1).
+/// The input set U (paper (4), docs/theory.md, "Conventions").
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum InputBound<T, const NU: usize> {
     /// `|u_k| <= u_max[k]` (first `m` entries used).
@@ -190,7 +190,7 @@ pub struct FamilySets<T, const NX: usize, const NU: usize, const NV: usize, cons
     radii: [[T; NV]; NS],
     /// DD: `tau_max`; IOD: `mati - 1`.
     pub delay_bound: u32,
-    /// The delay `h_d` actually charged by the construction (THEORY-NOTES section 3).
+    /// The delay `h_d` actually charged by the construction (docs/theory.md, "One-step controllable sequences").
     pub certified_delay_margin: u32,
     /// `rho_{i,j}`: prediction-error tightening per unit of prediction age when `T_i` is
     /// the target (`docs/theory.md`, "Delay compensation"): `||L_i' Phi_j D_p^{1/2}|| +

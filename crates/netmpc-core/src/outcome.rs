@@ -28,7 +28,7 @@ pub enum Branch {
     /// nearest (smallest `x'P_N x`). Always feasible, never certified.
     S1_1_3_Outside,
     /// 1.2.1.1: data loss, `x_{-1} in T_0^DD or T_0^IOD`: SOCP with `x_{-1}`, target
-    /// `T_sup`, age-aware tightening (THEORY-NOTES section 4).
+    /// `T_sup`, age-aware tightening (docs/theory.md, "Online phase").
     S1_2_1_1,
     /// 1.2.2: data loss, resend `u_{-1}^C`.
     S1_2_2,
@@ -118,7 +118,7 @@ pub enum Reason {
     /// The information age exceeds the certified delay margin of the family used
     /// (`h_d` of the sequence for `i > 0`, the terminal law's delay bound for `i = 0`).
     AgeBeyondMargin = 0,
-    /// A DD command with age `tau > tau_max` (THEORY-NOTES section 4 selection rule).
+    /// A DD command with age `tau > tau_max` (docs/theory.md, "Online phase" selection rule).
     DdAgeBeyondTauMax = 1,
     /// An IOD command with age `tau >= mati`.
     IodAgeAtMati = 2,

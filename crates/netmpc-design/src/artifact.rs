@@ -2,7 +2,7 @@
 //! `docs/design-format.md`. Field names here are fixed: other tools read them.
 //!
 //! Matrices are row-major nested arrays ([`crate::matrix`]). Ellipsoids are
-//! `E(P) = {x : x'Px <= 1}` with `P` the stored shape matrix (THEORY-NOTES section 1).
+//! `E(P) = {x : x'Px <= 1}` with `P` the stored shape matrix (docs/theory.md, "Conventions").
 use crate::matrix::Mat;
 use crate::model::{IncrementModel, InputSet, Vertex};
 use crate::robot::RobotParams;
@@ -56,7 +56,7 @@ pub struct ModelRecord {
 /// How a family's terminal law and set were obtained.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TerminalRecord {
-    /// e.g. `"dd-descriptor-lk"` (THEORY-NOTES section 2, DD synthesis at `h`),
+    /// e.g. `"dd-descriptor-lk"` (docs/theory.md, "Terminal laws", DD synthesis at `h`),
     /// `"iod-razumikhin"` (classical delay-independent), or
     /// `"dd-descriptor-lk@mati-1"` (the DD synthesis used as the IOD law).
     pub construction: String,
@@ -85,7 +85,7 @@ pub struct TerminalRecord {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum TerminalCertificate {
-    /// Discrete descriptor LK synthesis (THEORY-NOTES section 2) at delay `h` with the
+    /// Discrete descriptor LK synthesis (docs/theory.md, "Terminal laws") at delay `h` with the
     /// restriction `P3 = eps P2`: variables `Q` (full), `Pb, Sb, Rb` (symmetric), `S12b`
     /// (full), `Y` (m-by-n), with `K = Y inv(Q)`.
     DescriptorLk {

@@ -1,7 +1,7 @@
 //! The validated plant model: the contract between the model-file parser and every other
 //! part of the toolkit (synthesis, simulation, nodes).
 //!
-//! Conventions (THEORY-NOTES section 1):
+//! Conventions (docs/theory.md, "Conventions"):
 //! - plant `x(t+1) = Phi(a) x(t) + G(a) u(t)`, `(Phi, G)` in the convex hull of the
 //!   vertices (paper (1)-(3));
 //! - time is integer samples; stamps are sample indices;
@@ -61,7 +61,7 @@ pub struct Network {
     pub tau_max: Option<u32>,
 }
 
-/// How the per-step increment set `D` of THEORY-NOTES section 3 is built.
+/// How the per-step increment set `D` of docs/theory.md, "One-step controllable sequences" is built.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum IncrementModel {
@@ -84,7 +84,7 @@ pub struct SequenceOptions {
 }
 
 /// Guaranteed-cost weights of the terminal syntheses, `dV <= -(x'Qc x + u'Rc u)`
-/// (THEORY-NOTES section 2). Diagonal entries.
+/// (docs/theory.md, "Terminal laws"). Diagonal entries.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CostWeights {
     pub qc: Vec<f64>,
@@ -155,7 +155,7 @@ pub struct Model {
     pub sampling_time: f64,
     pub vertices: Vec<Vertex>,
     pub input: InputSet,
-    /// Operating region X_op: `|x_k| <= x_max[k]` (THEORY-NOTES section 1).
+    /// Operating region X_op: `|x_k| <= x_max[k]` (docs/theory.md, "Conventions").
     pub x_max: Vec<f64>,
     pub network: Network,
     pub options: DesignOptions,

@@ -202,7 +202,7 @@ pub fn load_robot(
 }
 
 pub mod socp_reference {
-    //! Reference formulation of the online SOCP (paper (25)-(27), THEORY-NOTES section 4)
+    //! Reference formulation of the online SOCP (paper (25)-(27), docs/theory.md, "Online phase")
     //! for Clarabel, built directly from the artifact (nalgebra Cholesky of `P_k`, not the
     //! core's), used by the tests and by `netmpc bench-online`.
     //!

@@ -1,5 +1,5 @@
 //! CONTROLLER SIDE of the NCS-MPC-Algorithm (paper Section 4, steps 1.1-1.3), with the
-//! explicit age checks of THEORY-NOTES section 4.
+//! explicit age checks of docs/theory.md, "Online phase".
 //!
 //! # Use
 //!
@@ -56,7 +56,7 @@
 //!
 //! # Selection rule and certification
 //!
-//! The paper's rule (IOD first, then DD), plus the explicit age checks of THEORY-NOTES
+//! The paper's rule (IOD first, then DD), plus the explicit age checks of docs/theory.md
 //! section 4. A command is **certified** only if every check passes; every failure is a
 //! [`Reason`] in the outcome and is counted in [`ControllerCounters`]:
 //! - the state was inside a stored set ([`Reason::OutsideSets`]);
@@ -556,7 +556,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
     ) -> Computed<T, NU> {
         let fam = d.family(family);
         let (u, socp, mut reasons) = self.solve_in(d, family, i, x);
-        // Age checks (THEORY-NOTES section 4).
+        // Age checks (docs/theory.md, "Online phase").
         let margin = if i == 0 {
             fam.delay_bound
         } else {
@@ -672,7 +672,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
         if let Some(f0) = in0 {
             // Step 1.2.1: x_{-1} in T_0^DD or T_0^IOD.
             // Step 1.2.1.1: solve (26)-(27) with x_{-1} and target T_sup, age-aware
-            // tightening c_j = 1 - r_{sup,j} a / h_d (THEORY-NOTES section 4).
+            // tightening c_j = 1 - r_{sup,j} a / h_d (docs/theory.md, "Online phase").
             o.branch = Branch::S1_2_1_1;
             o.selection = Selection::In(SetRef {
                 family: f0,
@@ -751,7 +751,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
     }
 }
 
-/// Largest age a command of `family` may have (THEORY-NOTES section 4): DD `tau_max`,
+/// Largest age a command of `family` may have (docs/theory.md, "Online phase"): DD `tau_max`,
 /// IOD `mati - 1`.
 fn family_age_limit<T, const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
     d: &CoreDesign<T, NX, NU, NV, NS>,

@@ -1,4 +1,4 @@
-//! The online problem, paper (25)-(27) in the well-posed form of THEORY-NOTES section 4.
+//! The online problem, paper (25)-(27) in the well-posed form of docs/theory.md, "Online phase".
 //!
 //! For a target set `T_k` (`k = i(t) - 1`, or `T_sup` in step 1.2.1.1):
 //!
@@ -130,7 +130,7 @@ impl<T: Float> SocpSettings<T> {
 /// Which target radii `c_j` to impose.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Tightening<T> {
-    /// `c_j = 1 - r_{k,j}` (paper (27), THEORY-NOTES section 3-4).
+    /// `c_j = 1 - r_{k,j}` (paper (27), docs/theory.md, "One-step controllable sequences" and "Online phase").
     Design,
     /// Age-aware, step 1.2.1.1: `c_j = 1 - r_{k,j} * scale` with `scale = a / h_d`.
     AgeScaled(T),

@@ -7,10 +7,10 @@
 //! comparable. Claim names and statuses are documented in `docs/design-format.md`.
 //!
 //! What is checked:
-//! - terminal laws (THEORY-NOTES §2): [`terminal`];
-//! - one-step controllable sequences (paper 3.2, THEORY-NOTES §3): [`sequence`];
+//! - terminal laws (docs/theory.md, "Terminal laws"): [`terminal`];
+//! - one-step controllable sequences (paper 3.2, docs/theory.md, "One-step controllable sequences"): [`sequence`];
 //! - delay tightening, Proposition 1: [`radii`];
-//! - conditions (21)-(24) and `T_sup` (THEORY-NOTES §4): [`conditions`];
+//! - conditions (21)-(24) and `T_sup` (docs/theory.md, "Online phase"): [`conditions`];
 //! - the prediction-error bound and the predictive margins (`docs/theory.md`, "Delay
 //!   compensation"): [`prediction`] (formulas), [`prediction_checks`];
 //! - sampled one-step feasibility and terminal simulations (empirical): [`sampling`].

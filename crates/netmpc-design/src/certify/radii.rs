@@ -1,4 +1,4 @@
-//! Delay tightening of the sequences (Proposition 1; THEORY-NOTES §3): the stored radii
+//! Delay tightening of the sequences (Proposition 1; docs/theory.md, "One-step controllable sequences"): the stored radii
 //! must be at least `r_{k,j} = h_d ||P_k^(1/2) A_j D^(1/2)||_2`, and for the `global`
 //! increment model `E(D)` must contain every increment `(A_j - I) X_op + B_j U`.
 use super::coords::Scaled;
@@ -120,7 +120,7 @@ pub fn check_radii(
                 name,
                 sound,
                 m,
-                format!("free increment model (heuristic, THEORY-NOTES §3): radii charge h_d = {} but assume the states of the delay window lie in the target set; not a guarantee", f.certified_delay_margin),
+                format!("free increment model (heuristic, docs/theory.md, One-step controllable sequences): radii charge h_d = {} but assume the states of the delay window lie in the target set; not a guarantee", f.certified_delay_margin),
             )),
         }
     }

@@ -4,7 +4,7 @@
 //!
 //! Orientation: with the lower Cholesky factor `P = L L'`, `x'Px = ||L'x||^2`; a point of
 //! the boundary of `E(P)` is `x = L^-T z` with `||z|| = 1`, and the gauge of `y` in
-//! `E(P_{i-1})` is `||L_{i-1}' y||` (THEORY-NOTES writes `||L_{i-1} y||` with `P = L'L`).
+//! `E(P_{i-1})` is `||L_{i-1}' y||` (docs/theory.md writes `||L_{i-1} y||` with `P = L'L`).
 use super::coords::Scaled;
 use super::eig::solve_lower_t;
 use super::report::{CertifySettings, Check};

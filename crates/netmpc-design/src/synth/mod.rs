@@ -5,12 +5,12 @@
 //! - [`sdp`]: the modelling layer over Clarabel (variables, affine matrix expressions,
 //!   PSD / linear / exponential cones, status enum);
 //! - [`logdet`]: `max log det` via exponential cones;
-//! - [`scaling`]: the state scaling every SDP is solved in (THEORY-NOTES §3);
-//! - [`terminal_dd`], [`terminal_iod`], [`terminal`]: the terminal laws (THEORY-NOTES §2);
+//! - [`scaling`]: the state scaling every SDP is solved in (docs/theory.md, "One-step controllable sequences");
+//! - [`terminal_dd`], [`terminal_iod`], [`terminal`]: the terminal laws (docs/theory.md, "Terminal laws");
 //! - [`tau_max`]: the `tau_max` search;
 //! - [`increment`], [`sequence`]: increment models and one-step controllable sequences
-//!   (THEORY-NOTES §3);
-//! - [`conditions`]: (21), (22) and `T_sup` (THEORY-NOTES §4);
+//!   (docs/theory.md, "One-step controllable sequences");
+//! - [`conditions`]: (21), (22) and `T_sup` (docs/theory.md, "Online phase");
 //! - [`prediction`]: the prediction-error bound of the delay-compensated mode and the
 //!   certified predictive margins (`docs/theory.md`, "Delay compensation");
 //! - [`pipeline`], [`settings`], [`summary`]: `design(model, settings, progress)`.

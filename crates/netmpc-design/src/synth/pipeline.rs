@@ -1,7 +1,7 @@
-//! The design pipeline (paper Section 3; THEORY-NOTES §§2-4): from a validated [`Model`]
+//! The design pipeline (paper Section 3; docs/theory.md §§2-4): from a validated [`Model`]
 //! to a [`DesignArtifact`].
 //!
-//! 1. scaling and the global increment ellipsoid (THEORY-NOTES §3);
+//! 1. scaling and the global increment ellipsoid (docs/theory.md, "One-step controllable sequences");
 //! 2. in parallel: the `tau_max` search with the DD synthesis, and the IOD terminal law
 //!    (Razumikhin where feasible, else the DD synthesis at `h = mati - 1`);
 //! 3. in parallel: both sequences, each with its delay budget (see [`budget_of`]);

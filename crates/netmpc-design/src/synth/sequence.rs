@@ -1,5 +1,5 @@
 //! One-step controllable sequences (paper 3.2, Proposition 1; Angeli, Casavola, Franzè,
-//! Mosca 2008; THEORY-NOTES §3), in scaled coordinates.
+//! Mosca 2008; docs/theory.md, "One-step controllable sequences"), in scaled coordinates.
 //!
 //! Step `k -> k+1`: given `W_k` (target `T_k`) and the radii `r_{k,j}`, `c_j = 1 - r_{k,j}`,
 //! maximise `log det W` over `W, Y` subject to

@@ -1,5 +1,5 @@
 //! Turning a terminal synthesis into the family's terminal record and `T_0` (scaled
-//! `W_0`, gain `K_0`), THEORY-NOTES §2 "What is invariant".
+//! `W_0`, gain `K_0`), docs/theory.md, "Terminal laws" "What is invariant".
 use super::linalg::inv_spd;
 use super::scaling::Scaled;
 use super::terminal_dd::DdSolution;
