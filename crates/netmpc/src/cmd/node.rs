@@ -196,12 +196,13 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
     };
     let mut w = TraceWriter::create(&a.out.join("trace.csv"), n, m)?;
     let mut summary = merge(&cfg, &run.rows, &[], Some(&mut w))?;
-    summary.compensation = Some(a.comp.resolve(Some(&sc)).compensation_label().to_string());
-    summary.design_check = Some(design_check);
-    summary.input_limits = Some(netmpc_sim::scenario::InputLimits::resolve(
-        sc.input_limits.as_ref(),
-        &design.model.input,
-    ));
+    super::record_udp_run(
+        &mut summary,
+        &a.comp.resolve(Some(&sc)),
+        design_check,
+        &sc,
+        &design,
+    );
     w.commit()?;
     summary.save(&a.out.join("summary.json"))?;
     out_dir.keep();

@@ -447,12 +447,13 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     };
     let mut w = TraceWriter::create(&dir.join("trace.csv"), n, m)?;
     let mut summary = merge(&cfg, &plant_rows, &ctrl_rows, Some(&mut w))?;
-    summary.compensation = Some(a.comp.resolve(Some(&sc)).compensation_label().to_string());
-    summary.design_check = Some(design_check);
-    summary.input_limits = Some(netmpc_sim::scenario::InputLimits::resolve(
-        sc.input_limits.as_ref(),
-        &design.model.input,
-    ));
+    super::record_udp_run(
+        &mut summary,
+        &a.comp.resolve(Some(&sc)),
+        design_check,
+        &sc,
+        &design,
+    );
     w.commit()?;
     // Split the command bits as `netmpc simulate` does (the header part here includes
     // the 16-byte tag).
