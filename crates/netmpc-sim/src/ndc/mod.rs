@@ -202,3 +202,18 @@ impl NdcDesign {
         self.model.m()
     }
 }
+
+/// Tests: a random symmetric positive definite `M M' + shift I` (`M` uniform in
+/// `[-0.5, 0.5)`, drawn by a seeded LCG), shared by the QP solvers' unit tests.
+#[cfg(test)]
+pub(crate) fn test_spd(d: usize, seed: u64, shift: f64) -> nalgebra::DMatrix<f64> {
+    let mut s = seed;
+    let mut r = || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    let m = nalgebra::DMatrix::from_fn(d, d, |_, _| r());
+    &m * m.transpose() + nalgebra::DMatrix::identity(d, d) * shift
+}
