@@ -3,14 +3,10 @@
 //! The offline half of NCS-MPC (paper Section 3): plant model files, validation, the SDP
 //! syntheses of the terminal laws and one-step controllable sequences, solver-free
 //! certificates, and the `DESIGN.json` artifact.
-pub mod artifact;
+//!
+//! The solver-free parts (model, artifact, certificates, loading) live in `netmpc-artifact`
+//! and are re-exported here under their old paths (`netmpc_design::artifact`, ...).
+pub use netmpc_artifact::{artifact, certify, fsio, load, matrix, model, model_file, robot};
 pub mod budget;
-pub mod certify;
-pub mod fsio;
-pub mod load;
-pub mod matrix;
-pub mod model;
-pub mod model_file;
-pub mod robot;
 pub mod synth;
 pub mod to_core;
