@@ -201,6 +201,14 @@ pub struct FamilySets<T, const NX: usize, const NU: usize, const NV: usize, cons
     /// The largest prediction age `a` for which every stored one-step certificate of the
     /// family still holds with the tightening `a rho_{i,j}` (0: only exact states).
     pub certified_predictive_margin: u32,
+    /// Whether the offline design certified what a command of this family relies on: the
+    /// increment model is `global` and every deterministic claim of the family (terminal
+    /// law, sets, steps, radii) and (21)-(22) is `certified` or `vacuous`, none `marginal`
+    /// (docs/online.md, "Certification"). `false` makes every command of the family
+    /// uncertified ([`crate::outcome::Reason::ClaimNotCertified`]). Hand-built designs
+    /// default to `true` (the builder vouches for its sets); the artifact loader sets it
+    /// from the design's claims.
+    pub claims_certified: bool,
 }
 
 impl<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usize>
@@ -218,6 +226,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usiz
             pred_radii: [[T::zero(); NV]; NS],
             has_prediction_bound: false,
             certified_predictive_margin: 0,
+            claims_certified: true,
         }
     }
     /// Number of stored sets, `N+1`.

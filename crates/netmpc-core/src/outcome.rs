@@ -151,11 +151,15 @@ pub enum Reason {
     PredictionTightening = 12,
     /// The prediction age exceeds the design's bound (`a_max`) or the command record.
     PredictionBeyondHorizon = 13,
+    /// The offline design did not certify the claims this command relies on: the
+    /// family's increment model is `free` (heuristic), or one of its claims (or (21)-(22)
+    /// for the loss branch) is only marginal or empirical (`FamilySets::claims_certified`).
+    ClaimNotCertified = 14,
 }
 
 impl Reason {
     /// Number of reasons.
-    pub const COUNT: usize = 14;
+    pub const COUNT: usize = 15;
     /// Every reason, in declaration order.
     pub const ALL: [Reason; Reason::COUNT] = [
         Reason::AgeBeyondMargin,
@@ -172,6 +176,7 @@ impl Reason {
         Reason::PredictionModelUncertified,
         Reason::PredictionTightening,
         Reason::PredictionBeyondHorizon,
+        Reason::ClaimNotCertified,
     ];
     /// Position in [`Reason::ALL`].
     pub const fn index(self) -> usize {
@@ -194,6 +199,7 @@ impl Reason {
             Reason::PredictionModelUncertified => "prediction_model_uncertified",
             Reason::PredictionTightening => "prediction_tightening",
             Reason::PredictionBeyondHorizon => "prediction_beyond_horizon",
+            Reason::ClaimNotCertified => "claim_not_certified",
         }
     }
 }

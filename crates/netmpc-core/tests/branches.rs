@@ -818,3 +818,39 @@ mod random_scripts {
         }
     }
 }
+
+/// A command is certified only by claims the design certified (issue 17): the same
+/// states and ages as in `controller_every_branch`, with the IOD family marked as not
+/// certified by the design (e.g. the `free` increment model), give uncertified IOD
+/// commands with `ClaimNotCertified`, while the DD family still certifies; a 1.2.1.1
+/// command to a `T_sup` of an uncertified family is uncertified too.
+#[test]
+fn commands_of_an_uncertified_family_are_never_certified() {
+    let mut d = design();
+    d.family_mut(Family::Iod).claims_certified = false;
+    let mut c = Ctl::new(&d, ControllerSettings::default()).unwrap();
+    // x in T_0^IOD: 1.1.3.1a with the IOD law.
+    let o = c.step(&d, 1, [meas(1, [0.2, 0.1])]);
+    assert_eq!(o.branch, Branch::S1_1_3_1a);
+    assert!(!o.certified && has(&o, Reason::ClaimNotCertified), "{o:?}");
+    // x in T_1^IOD \ T_0^IOD: 1.1.3.1b, the SOCP still solves, still uncertified.
+    let o = c.step(&d, 2, [meas(2, [0.8, 0.3])]);
+    assert_eq!(o.branch, Branch::S1_1_3_1b);
+    assert_eq!(o.socp.unwrap().status, SocpStatus::Solved);
+    assert!(!o.certified && has(&o, Reason::ClaimNotCertified), "{o:?}");
+    // Outside IOD, inside DD: certified as before.
+    let o = c.step(&d, 3, [meas(3, [2.9, 0.1])]);
+    assert_eq!(o.selection.family(), Some(Family::Dd), "{o:?}");
+    assert!(o.certified, "{o:?}");
+    assert_eq!(c.counters().reasons[Reason::ClaimNotCertified.index()], 2);
+
+    // T_sup's family (DD here) not certified: 1.2.1.1 is uncertified.
+    let mut d = design();
+    d.family_mut(Family::Dd).claims_certified = false;
+    let mut c = Ctl::new(&d, ControllerSettings::default()).unwrap();
+    let o = c.step(&d, 1, [meas(1, [0.2, 0.1])]);
+    assert!(o.certified, "IOD still certified: {o:?}");
+    let o = c.step(&d, 2, []);
+    assert_eq!(o.branch, Branch::S1_2_1_1);
+    assert!(!o.certified && has(&o, Reason::ClaimNotCertified), "{o:?}");
+}

@@ -158,9 +158,44 @@ pub struct FamilyRecord {
     /// tightened by `a rho_{k-1,j}` (0: only exact states are certified).
     #[serde(default)]
     pub certified_predictive_margin: u32,
+    /// Runs `[a, b]` of sets that are bit-identical copies of `T_{a-1}` (`P`, `K` and radii):
+    /// the sequence stopped growing and repeats the last set (docs/design-format.md,
+    /// "Copies"). The sets stay stored in full so that indices keep their meaning; the
+    /// certificate states one `F.seq.copies` claim for them instead of repeating every
+    /// claim of `T_{a-1}`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub copies: Vec<[usize; 2]>,
 }
 
 impl FamilyRecord {
+    /// The runs of bit-identical copies (`copies` as it must be stored): set `i >= 1` is
+    /// a copy when its `P`, `K` and radii equal those of set `i - 1` bit for bit.
+    pub fn detect_copies(&self) -> Vec<[usize; 2]> {
+        let same = |i: usize| {
+            self.sets[i] == self.sets[i - 1]
+                && self.gains.get(i) == self.gains.get(i - 1)
+                && self.radii.get(i) == self.radii.get(i - 1)
+        };
+        let mut out: Vec<[usize; 2]> = Vec::new();
+        for i in 1..self.sets.len() {
+            if !same(i) {
+                continue;
+            }
+            match out.last_mut() {
+                Some(r) if r[1] + 1 == i => r[1] = i,
+                _ => out.push([i, i]),
+            }
+        }
+        out
+    }
+
+    /// `Some(root)` when set `i` is a copy of the earlier set `root` (the set before its run).
+    pub fn copy_root(&self, i: usize) -> Option<usize> {
+        self.copies
+            .iter()
+            .find(|r| r[0] <= i && i <= r[1])
+            .map(|r| r[0] - 1)
+    }
     /// Number of stored sets (`N+1`).
     pub fn len(&self) -> usize {
         self.sets.len()
@@ -182,12 +217,80 @@ pub struct TSup {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ClaimStatus {
-    /// Re-checked without the solver and holds with the recorded margin.
+    /// Re-checked without the solver and proved with a floating-point error bound
+    /// (docs/theory.md, "Rigorous certificates"), or an exact (integer, bit-identity)
+    /// statement.
     Certified,
+    /// Holds only within the tolerance of the check: the margin does not exceed the
+    /// rounding-error bound (e.g. a non-strict LMI at margin -1e-16). Not a guarantee.
+    Marginal,
     /// Measured (sampling, simulation), not proved.
     Empirical,
+    /// Holds trivially because nothing is claimed (e.g. delay radii with `h_d = 0`).
+    /// Not counted among the substantive claims.
+    Vacuous,
     /// Checked and found false.
     Violated,
+}
+
+impl ClaimStatus {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ClaimStatus::Certified => "certified",
+            ClaimStatus::Marginal => "marginal",
+            ClaimStatus::Empirical => "empirical",
+            ClaimStatus::Vacuous => "vacuous",
+            ClaimStatus::Violated => "violated",
+        }
+    }
+}
+
+/// Claim counts by status. The substantive (headline) count is every claim but the
+/// vacuous ones; copies of earlier sets carry no claims of their own (one
+/// `F.seq.copies` claim per family covers them, docs/design-format.md).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ClaimCounts {
+    pub certified: usize,
+    pub marginal: usize,
+    pub empirical: usize,
+    pub vacuous: usize,
+    pub violated: usize,
+}
+
+impl ClaimCounts {
+    pub fn of<'a>(statuses: impl IntoIterator<Item = &'a ClaimStatus>) -> Self {
+        let mut c = Self::default();
+        for s in statuses {
+            match s {
+                ClaimStatus::Certified => c.certified += 1,
+                ClaimStatus::Marginal => c.marginal += 1,
+                ClaimStatus::Empirical => c.empirical += 1,
+                ClaimStatus::Vacuous => c.vacuous += 1,
+                ClaimStatus::Violated => c.violated += 1,
+            }
+        }
+        c
+    }
+
+    /// Claims that state something (all but the vacuous ones).
+    pub fn substantive(&self) -> usize {
+        self.certified + self.marginal + self.empirical + self.violated
+    }
+}
+
+impl std::fmt::Display for ClaimCounts {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} substantive claims: {} certified, {} marginal, {} empirical, {} violated (+{} vacuous, not counted)",
+            self.substantive(),
+            self.certified,
+            self.marginal,
+            self.empirical,
+            self.violated,
+            self.vacuous
+        )
+    }
 }
 
 /// One property of the design and how it is backed.
@@ -276,6 +379,27 @@ pub enum ArtifactError {
 }
 
 impl DesignArtifact {
+    /// Whether the design certified what a command of family `id` relies on
+    /// (docs/online.md, "Certification"): the `global` increment model, every stored
+    /// claim of the family that is not sampled (`F.*` but `F.sampled.*`,
+    /// `F.terminal.sampled`) `certified` or `vacuous`, and likewise `cond21`,
+    /// `cond22.tsup`. Empirical-by-construction claims (sampling) do not certify and do
+    /// not refute; a `marginal`, `empirical` or `violated` deterministic claim refutes.
+    pub fn family_claims_certified(&self, id: FamilyId) -> bool {
+        let pre = format!("{}.", id.as_str());
+        let sampled = |n: &str| n.contains(".sampled");
+        self.family(id).increment_model == IncrementModel::Global
+            && self
+                .claims
+                .iter()
+                .filter(|c| {
+                    (c.name.starts_with(&pre) && !sampled(&c.name))
+                        || c.name == "cond21"
+                        || c.name == "cond22.tsup"
+                })
+                .all(|c| matches!(c.status, ClaimStatus::Certified | ClaimStatus::Vacuous))
+    }
+
     pub fn family(&self, id: FamilyId) -> &FamilyRecord {
         match id {
             FamilyId::Dd => &self.dd,

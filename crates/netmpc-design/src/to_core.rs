@@ -136,6 +136,7 @@ pub fn load_core<T: Float, const NX: usize, const NU: usize, const NV: usize, co
     }
     for (id, fr) in [(FamilyId::Dd, &a.dd), (FamilyId::Iod, &a.iod)] {
         load_family(&mut d, family_of(id), id.as_str(), fr)?;
+        d.family_mut(family_of(id)).claims_certified = a.family_claims_certified(id);
     }
     d.tau_max = a.tau_max;
     d.mati = mdl.network.mati;

@@ -137,12 +137,26 @@ fn fixture(name: &str) -> PathBuf {
         .join(name)
 }
 
+/// An older artifact without the bound (the fixtures with their prediction fields
+/// removed, as an older netmpc wrote them).
+fn without_bound(name: &str) -> DesignArtifact {
+    let mut a = DesignArtifact::load(&fixture(name)).expect("fixture loads");
+    a.prediction = None;
+    for f in [&mut a.dd, &mut a.iod] {
+        f.pred_radii.clear();
+        f.certified_predictive_margin = 0;
+    }
+    a.claims
+        .retain(|c| !c.name.starts_with("prediction.") && !c.name.contains(".pred"));
+    a
+}
+
 /// Older artifacts carry no bound: they load, verify as before, and the core keeps its
 /// defaults (no bound, predictive margin 0).
 #[test]
 fn old_fixtures_load_without_a_bound() {
     for name in ["robot.json", "textbook.json"] {
-        let a = DesignArtifact::load(&fixture(name)).expect("fixture loads");
+        let a = without_bound(name);
         assert!(a.prediction.is_none(), "{name}");
         for f in [&a.dd, &a.iod] {
             assert!(f.pred_radii.is_empty());
@@ -160,7 +174,7 @@ fn old_fixtures_load_without_a_bound() {
             assert!(d64.family(fam).pred_radii(0).iter().all(|r| *r == 0.0));
         }
     }
-    let a = DesignArtifact::load(&fixture("robot.json")).unwrap();
+    let a = without_bound("robot.json");
     let (r64, r32) = load_robot(&a).expect("robot capacity");
     assert!(!r64.family(Family::Dd).has_prediction_bound);
     assert!(!r32.family(Family::Iod).has_prediction_bound);

@@ -77,15 +77,51 @@ fn impossible_network_is_a_model_error() {
     ));
 }
 
-/// The full robot design (slow: belongs to the benchmark; run with `--ignored`).
+/// The full robot design of paper section 5 (about 10 s in release on the project
+/// machine), checked for substance, not only its size: every claim re-checks (the
+/// solver-free `verify` with sampling) and agrees with the stored record, every
+/// deterministic claim is proved (none marginal), `tau_max = 10` (`docs/results.md`), each
+/// family grows at every step until it stops (then only copies follow, recorded in
+/// `copies`), grows for at least 10 steps, and `T_N^DD` covers at least 0.1 m of path
+/// error `e_x` (docs/results.md: about 0.2 m).
 #[test]
-#[ignore]
 fn robot_full_design() {
+    use netmpc_design::artifact::ClaimStatus;
+    use netmpc_design::certify::{certify, CertifySettings};
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/robot/robot.toml");
     let m = load_model(&p).unwrap();
     let out = design(&m, &DesignSettings::default(), &|_| {}).unwrap();
-    assert_eq!(out.artifact.dd.sets.len(), 51);
-    assert_eq!(out.artifact.iod.sets.len(), 51);
+    let a = &out.artifact;
+    assert_eq!(a.dd.sets.len(), 51);
+    assert_eq!(a.iod.sets.len(), 51);
+    assert_eq!(a.tau_max, 10);
+    let r = certify(a, &CertifySettings::default().with_samples(200));
+    assert!(r.all_hold(), "{:?}", r.failures());
+    assert!(r.compare_with_stored(&a.claims).is_empty());
+    assert_eq!(r.count(ClaimStatus::Marginal), 0);
+    for f in [&a.dd, &a.iod] {
+        assert_eq!(f.copies, f.detect_copies());
+        let first_copy = f.copies.first().map(|c| c[0]).unwrap_or(f.sets.len());
+        if let Some(c) = f.copies.first() {
+            assert_eq!(f.copies.len(), 1, "copies form one tail run");
+            assert_eq!(c[1], f.sets.len() - 1);
+        }
+        assert!(
+            first_copy > 10,
+            "grows for at least 10 steps (stops at {first_copy})"
+        );
+        for i in 1..first_copy {
+            // log det W_i > log det W_{i-1}: the set grows at every step.
+            let (d0, d1) = (f.sets[i - 1].determinant(), f.sets[i].determinant());
+            assert!(d1 < d0 * (1.0 - 1e-9), "step {i}: det P {d1:e} vs {d0:e}");
+        }
+    }
+    let wn = a.dd.sets[50].clone().try_inverse().unwrap();
+    assert!(
+        wn[(0, 0)].sqrt() >= 0.1,
+        "T_N^DD reaches {} m in e_x",
+        wn[(0, 0)].sqrt()
+    );
 }
 
 /// With `tau_c_max = 0` the tau_max search error names the range it searched and the

@@ -66,9 +66,12 @@
 //!   ([`Reason::AgeBeyondMargin`]);
 //! - a DD command only while `tau <= tau_max` ([`Reason::DdAgeBeyondTauMax`]); an IOD
 //!   command only while `tau < mati` ([`Reason::IodAgeAtMati`]);
-//! - 1.2.1.1 is certified by its age-aware tightening (valid for any age when the
-//!   design's increment model is `global`; with `free` it is as heuristic as the design):
-//!   uncertified if the solver falls back or if `h_d = 0` while `a > 0`
+//! - the design certified what the command relies on (`FamilySets::claims_certified`:
+//!   `global` increment model, no marginal or empirical deterministic claim); a family
+//!   with the `free` increment model never gives a certified command
+//!   ([`Reason::ClaimNotCertified`]);
+//! - 1.2.1.1 is certified by its age-aware tightening (only with the `global` increment
+//!   model, see above): uncertified if the solver falls back or if `h_d = 0` while `a > 0`
 //!   ([`Reason::NoTighteningScale`]);
 //! - a 1.2.2 resend is certified only if the stored command was and the current age is
 //!   still within the age the stored command was certified for
@@ -583,6 +586,10 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
         x: &[T],
     ) -> ([T; NU], Option<SocpReport>, Reasons) {
         let mut reasons = Reasons::NONE;
+        // Certified only by a claim the design certified (docs/online.md, "Certification").
+        if !d.family(family).claims_certified {
+            reasons.insert(Reason::ClaimNotCertified);
+        }
         if i == 0 {
             // a-: u = K_0 x (K_0 T_0 ⊂ U by design; projection guards round-off).
             let mut u = d.gain_input(family, 0, x);
@@ -681,6 +688,9 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
             let sup = d.t_sup;
             let h_d = d.family(sup.family).certified_delay_margin;
             let mut reasons = Reasons::NONE;
+            if !d.family(sup.family).claims_certified {
+                reasons.insert(Reason::ClaimNotCertified);
+            }
             let tightening = if h_d > 0 {
                 let scale =
                     T::from(a).unwrap_or_else(T::infinity) / T::from(h_d).unwrap_or_else(T::one);

@@ -73,6 +73,7 @@ fn family(
         terminal,
         pred_radii: Vec::new(),
         certified_predictive_margin: 0,
+        copies: Vec::new(),
     }
 }
 
@@ -160,6 +161,8 @@ pub fn analytic_design(n_steps: usize) -> DesignArtifact {
         solves: Vec::new(),
         generator: "netmpc-design certify::analytic".into(),
     };
+    art.dd.copies = art.dd.detect_copies();
+    art.iod.copies = art.iod.detect_copies();
     art.claims =
         super::certify(&art, &super::CertifySettings::default().with_samples(200)).to_claims();
     art

@@ -2,7 +2,8 @@
 use super::coords::Scaled;
 use super::eig::image_gauge_sq;
 use super::report::{CertifySettings, Check};
-use super::sequence::FamilyScaled;
+use super::rigorous::prove_pd;
+use super::sequence::{BoundedScaled, FamilyScaled};
 use crate::artifact::{DesignArtifact, FamilyId};
 use crate::matrix::Mat;
 
@@ -45,10 +46,16 @@ pub fn check_conditions(
         (Some(li), Some(ld)) => image_gauge_sq(li, &Mat::identity(n, n), ld).unwrap_or(f64::NAN),
         _ => f64::NAN,
     };
-    out.push(Check::certified(
+    let (bdd, biod) = (
+        BoundedScaled::new(&art.dd, sc),
+        BoundedScaled::new(&art.iod, sc),
+    );
+    let p21 = biod.p.get(nn).map(|pn| prove_pd(&bdd.p[0].sub(pn)).proved);
+    out.push(Check::proved(
         "cond21",
-        1.0 - g21 >= -tol,
+        p21 == Some(true),
         1.0 - g21,
+        tol,
         format!("(21) T_0^DD inside T_{nn}^IOD (P_0^DD - P_{nn}^IOD >= 0); margin = 1 - gauge^2"),
     ));
     // (22) / T_sup.
@@ -58,10 +65,23 @@ pub fn check_conditions(
         FamilyId::Iod => iod,
     };
     let g = tsup_gauge(target, ts.index, [dd, iod], sc);
-    out.push(Check::certified(
+    let btarget = match ts.family {
+        FamilyId::Dd => &bdd,
+        FamilyId::Iod => &biod,
+    };
+    // A_j E(P_0) inside E(P_sup)  <=>  P_0 - A_j' P_sup A_j > 0 (proved strictly).
+    let proved22 = btarget.p.get(ts.index).is_some_and(|ps| {
+        [&bdd, &biod].iter().all(|f| {
+            bdd.a
+                .iter()
+                .all(|a| prove_pd(&f.p[0].sub(&a.transpose().mul(ps).mul(a))).proved)
+        })
+    });
+    out.push(Check::proved(
         "cond22.tsup",
-        1.0 - g >= -tol,
+        proved22,
         1.0 - g,
+        tol,
         format!(
             "(22) A_j T_0^F inside T_sup = T_{}^{} for every vertex j and both families F (A_j W_0^F A_j' <= W_tsup); margin = 1 - worst gauge^2",
             ts.index,

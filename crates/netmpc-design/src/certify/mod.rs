@@ -22,6 +22,7 @@ pub mod prediction;
 pub mod prediction_checks;
 pub mod radii;
 pub mod report;
+pub mod rigorous;
 pub mod sampling;
 pub mod sequence;
 pub mod structure;

@@ -4,7 +4,8 @@
 use super::coords::Scaled;
 use super::eig::{chol, lambda_max, psd_margin, solve_lower, spec_norm_sq, sym};
 use super::report::{CertifySettings, Check};
-use super::sequence::FamilyScaled;
+use super::rigorous::{prove_pd, Bounded};
+use super::sequence::{BoundedScaled, FamilyScaled};
 use crate::artifact::FamilyRecord;
 use crate::matrix::Mat;
 use crate::model::{IncrementModel, InputSet};
@@ -50,9 +51,15 @@ pub fn check_radii(
         min_margin = min_margin.min(c.margin);
         out.push(c);
     }
+    let bs = BoundedScaled::new(f, sc);
+    let d_b = d_hat.as_ref().map(|d| Bounded::rounded(d.clone(), 2));
     for i in 1..fs.p.len() {
         let k = i - 1;
+        if fs.repeated_step(i) {
+            continue;
+        }
         let Some(lk) = &fs.l[k] else { continue };
+        let mut proved = true;
         let mut worst = (f64::INFINITY, 0usize, 0.0, 0.0);
         for j in 0..sc.a.len() {
             // ||L_k' A_j D_j^(1/2)||^2 = lambda_max(L_k' A_j D_j A_j' L_k).
@@ -69,6 +76,12 @@ pub fn check_radii(
             let g = lk.transpose() * &sc.a[j];
             let req = hd * lambda_max(&(&g * &dj * g.transpose())).max(0.0).sqrt();
             let stored = fs.radii[k][j];
+            if hd > 0.0 {
+                let global = f.increment_model == IncrementModel::Global;
+                proved = proved
+                    && (!global || d_b.is_some())
+                    && prove_radius(&bs.p[k], &bs.a[j], d_b.as_ref(), stored, hd);
+            }
             let mj = stored - req;
             if mj < worst.0 || mj.is_nan() {
                 worst = (mj, j, stored, req);
@@ -77,10 +90,23 @@ pub fn check_radii(
         min_margin = min_margin.min(worst.0);
         let holds = worst.0 >= -tol;
         sound &= holds;
-        out.push(Check::certified(
-            format!("{fam}.radii.step{i}"),
-            holds,
+        let name = format!("{fam}.radii.step{i}");
+        if f.certified_delay_margin == 0 {
+            // Required radius 0: `r >= 0` states nothing (no delay is charged).
+            out.push(Check::vacuous(
+                name,
+                fs.radii[k].iter().all(|r| *r >= 0.0),
+                worst.0,
+                "h_d = 0: the required radius is 0, the stored radii are >= 0; nothing is claimed"
+                    .into(),
+            ));
+            continue;
+        }
+        out.push(Check::proved(
+            name,
+            proved,
             worst.0,
+            tol,
             format!(
                 "stored r_{{{k},j}} >= h_d ||P_{k}^(1/2) A_j D^(1/2)||_2 with h_d = {}, {} D, all j; worst vertex {} (stored {:.6}, required {:.6})",
                 f.certified_delay_margin,
@@ -96,7 +122,7 @@ pub fn check_radii(
     };
     let name = format!("{fam}.delay_robust");
     if f.certified_delay_margin == 0 {
-        out.push(Check::certified(
+        out.push(Check::vacuous(
             name,
             sound,
             m,
@@ -125,6 +151,23 @@ pub fn check_radii(
         }
     }
     out
+}
+
+/// `r >= h ||L_k' A D^(1/2)||_2` proved as `[[c P_k, P_k A D]; [D A' P_k, D]] > 0` with
+/// `c = (r / h)^2` (global `D`, Schur complement and the congruence by `P_k`), or, for the
+/// free model `D = Z W_k Z'` (`Z = A - I`), as `[[c P_k, P_k A Z]; [Z'A' P_k, P_k]] > 0`.
+fn prove_radius(p: &Bounded, a: &Bounded, d: Option<&Bounded>, r: f64, h: f64) -> bool {
+    let c = (r / h) * (r / h);
+    let ec = c.abs() * 4.0 * f64::EPSILON;
+    let cp = p.scale_bounded(c, ec);
+    let m = match d {
+        Some(d) => Bounded::block2(&cp, &p.mul(a).mul(d), d),
+        None => {
+            let z = a.sub(&Bounded::identity(a.v.nrows()));
+            Bounded::block2(&cp, &p.mul(&a.mul(&z)), p)
+        }
+    };
+    prove_pd(&m).proved
 }
 
 #[derive(PartialEq)]

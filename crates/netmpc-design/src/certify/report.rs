@@ -1,6 +1,6 @@
 //! Settings, individual checks, the certificate report, and the comparison of a fresh
 //! re-check with the claims stored in a `DESIGN.json`.
-use crate::artifact::{Claim, ClaimStatus};
+use crate::artifact::{Claim, ClaimCounts, ClaimStatus};
 use serde::{Deserialize, Serialize};
 
 /// Settings of [`super::certify`]. Build with [`CertifySettings::default`] and the
@@ -86,6 +86,56 @@ impl Check {
         }
     }
 
+    /// A floating-point inequality: `Certified` when `proved` (a rigorous proof with a
+    /// rounding-error bound, [`super::rigorous`]), `Marginal` when it only holds within
+    /// the tolerance (`margin >= -tol`), else `Violated`.
+    pub fn proved(
+        name: impl Into<String>,
+        proved: bool,
+        margin: f64,
+        tol: f64,
+        detail: String,
+    ) -> Self {
+        let (ok, margin) = sanitize(true, margin);
+        Self {
+            name: name.into(),
+            status: if ok && proved {
+                ClaimStatus::Certified
+            } else if ok && margin >= -tol {
+                ClaimStatus::Marginal
+            } else {
+                ClaimStatus::Violated
+            },
+            margin,
+            detail,
+        }
+    }
+
+    /// An inequality decided by an eigenvalue or gauge test without a rounding-error
+    /// bound (not yet covered by [`super::rigorous`]): `Certified` only when the margin
+    /// exceeds `tol` (far above the rounding of the test on the well-scaled matrices of
+    /// a design), `Marginal` when `margin >= -tol`, else `Violated`.
+    pub fn tolerance(name: impl Into<String>, margin: f64, tol: f64, detail: String) -> Self {
+        let (_, m) = sanitize(true, margin);
+        Self::proved(name, m > tol, margin, tol, detail)
+    }
+
+    /// A condition that holds trivially because nothing is claimed (margin exactly 0,
+    /// e.g. radii `>= 0` with `h_d = 0`): `Vacuous` when it holds, else `Violated`.
+    pub fn vacuous(name: impl Into<String>, holds: bool, margin: f64, detail: String) -> Self {
+        let (holds, margin) = sanitize(holds, margin);
+        Self {
+            name: name.into(),
+            status: if holds {
+                ClaimStatus::Vacuous
+            } else {
+                ClaimStatus::Violated
+            },
+            margin,
+            detail,
+        }
+    }
+
     /// A measured property: `Empirical` when no counterexample was found, else `Violated`.
     pub fn empirical(
         name: impl Into<String>,
@@ -143,6 +193,11 @@ impl CertReport {
         self.checks.iter().filter(|c| c.status == s).count()
     }
 
+    /// Counts by status (the headline is [`ClaimCounts::substantive`]).
+    pub fn counts(&self) -> ClaimCounts {
+        ClaimCounts::of(self.checks.iter().map(|c| &c.status))
+    }
+
     pub fn get(&self, name: &str) -> Option<&Check> {
         self.checks.iter().find(|c| c.name == name)
     }
@@ -161,7 +216,8 @@ impl CertReport {
     }
 
     /// Compare with the claims stored in an artifact. A stored claim marked
-    /// `certified` whose re-check is not `Certified`, or whose recorded margin differs
+    /// `certified`, `marginal` or `vacuous` whose re-check has another status, or whose
+    /// recorded margin differs
     /// from the re-checked one (beyond `MARGIN_ATOL + MARGIN_RTOL |margin|`: certified
     /// margins are deterministic), or any stored claim the re-check does not produce,
     /// is a [`ClaimMismatch`]. The margin comparison catches edits that leave a design
@@ -177,19 +233,20 @@ impl CertReport {
                     rechecked: None,
                     problem: "stored claim is not produced by the re-check".into(),
                 }),
-                Some(r) if c.status == ClaimStatus::Certified && r.status != c.status => {
+                Some(r) if deterministic(c.status) && r.status != c.status => {
                     out.push(ClaimMismatch {
                         name: c.name.clone(),
                         stored: c.status,
                         rechecked: Some(r.status),
-                        problem: match r.status {
-                            ClaimStatus::Violated => "stored as certified, re-check fails".into(),
-                            _ => "stored as certified, re-check is only empirical".into(),
-                        },
+                        problem: format!(
+                            "stored as {}, re-check is {}",
+                            c.status.as_str(),
+                            r.status.as_str()
+                        ),
                     })
                 }
                 Some(r)
-                    if c.status == ClaimStatus::Certified
+                    if deterministic(c.status)
                         && (c.margin - r.margin).abs() > MARGIN_ATOL + MARGIN_RTOL * r.margin.abs() =>
                 {
                     out.push(ClaimMismatch {
@@ -207,6 +264,15 @@ impl CertReport {
         }
         out
     }
+}
+
+/// Statuses a re-check reproduces exactly (not sampled): a stored claim with one of them
+/// must re-check with the same status and margin.
+fn deterministic(s: ClaimStatus) -> bool {
+    matches!(
+        s,
+        ClaimStatus::Certified | ClaimStatus::Marginal | ClaimStatus::Vacuous
+    )
 }
 
 /// Absolute tolerance of the recorded-margin comparison.

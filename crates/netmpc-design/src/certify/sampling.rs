@@ -48,6 +48,9 @@ pub fn check_boundary(fs: &FamilyScaled, sc: &Scaled, st: &CertifySettings) -> V
         return out;
     }
     for i in 1..fs.p.len() {
+        if fs.repeated_step(i) {
+            continue;
+        }
         let (Some(lp), Some(li)) = (&fs.l[i - 1], &fs.l[i]) else {
             continue;
         };

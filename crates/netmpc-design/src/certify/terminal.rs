@@ -9,7 +9,9 @@ use super::coords::Scaled;
 use super::eig::{chol, image_gauge_sq, inv_from_chol, nd_margin, psd_margin};
 use super::eig::{rel_diff, sym};
 use super::report::{CertifySettings, Check};
-use crate::artifact::{DesignArtifact, FamilyId, FamilyRecord, TerminalCertificate};
+use super::rigorous::{prove_pd, Bounded};
+use super::sequence::prove_input;
+use crate::artifact::{ClaimStatus, DesignArtifact, FamilyId, FamilyRecord, TerminalCertificate};
 use crate::matrix::Mat;
 
 /// The terminal Lyapunov data recovered from a certificate, in original coordinates,
@@ -73,6 +75,59 @@ pub fn descriptor_lmi(
         }
     }
     m
+}
+
+/// [`descriptor_lmi`] with a rounding-error bound ([`Bounded`]); `aj = A_hat_j - I` and
+/// `bj` bounded, the certificate variables exact.
+#[allow(clippy::too_many_arguments)]
+fn descriptor_lmi_bounded(
+    aj: &Bounded,
+    bj: &Bounded,
+    h: u32,
+    eps: f64,
+    q: &Bounded,
+    pb: &Bounded,
+    sb: &Bounded,
+    rb: &Bounded,
+    s12b: &Bounded,
+    y: &Bounded,
+) -> Bounded {
+    let n = q.v.nrows();
+    let z = Bounded::exact(&Mat::zeros(n, n));
+    let by = bj.mul(y);
+    let qt = q.transpose();
+    let ajt = aj.transpose();
+    let hh = h as f64 * h as f64;
+    let m11 = aj.mul(q).add(&qt.mul(&ajt)).add(sb).sub(rb);
+    let m12 = pb.sub(q).add(&qt.mul(&ajt).scale(eps));
+    let m13 = s12b.clone();
+    let m14 = rb.sub(s12b).add(&by);
+    let m22 = pb.sub(&q.add(&qt).scale(eps)).add(&rb.scale(hh));
+    let m24 = by.scale(eps);
+    let m33 = sb.add(rb).scale(-1.0);
+    let m34 = rb.sub(&s12b.transpose());
+    let m44 = s12b.add(&s12b.transpose()).sub(&rb.scale(2.0));
+    let t = |b: &Bounded| b.transpose();
+    Bounded::blocks(&[
+        vec![m11, m12.clone(), m13.clone(), m14.clone()],
+        vec![t(&m12), m22, z.clone(), m24.clone()],
+        vec![t(&m13), z, m33, m34.clone()],
+        vec![t(&m14), t(&m24), t(&m34), m44],
+    ])
+}
+
+/// The symmetric part of stored data (one rounding per entry).
+fn bsym(m: &Mat) -> Bounded {
+    Bounded::rounded(sym(m), 1)
+}
+
+/// Status summary of the parts of an aggregate claim: proved when every part is
+/// certified, within tolerance when none is violated.
+fn aggregate(parts: &[&Check]) -> (bool, bool) {
+    (
+        parts.iter().all(|c| c.status == ClaimStatus::Certified),
+        parts.iter().all(|c| c.status != ClaimStatus::Violated),
+    )
 }
 
 /// Razumikhin/Halanay LMI of one vertex (docs/theory.md, "Terminal laws", IOD (14)-(15) made
@@ -176,10 +231,20 @@ pub fn check_terminal(
                 })
                 .collect();
             let (lmi, jw) = worst(&margins);
-            out.push(Check::certified(
+            let (bq, bpb, bsb, brb) = (Bounded::exact(q), bsym(&pb), bsym(&sb), bsym(&rb));
+            let (bs12, by) = (Bounded::exact(s12b), Bounded::exact(y));
+            let lmi_proved = (0..sc.a.len()).all(|j| {
+                let aj = Bounded::rounded(sc.a[j].clone(), 2).sub(&Bounded::identity(n));
+                let bj = Bounded::rounded(sc.b[j].clone(), 1);
+                let m =
+                    descriptor_lmi_bounded(&aj, &bj, *h, *eps, &bq, &bpb, &bsb, &brb, &bs12, &by);
+                prove_pd(&m.scale(-1.0)).proved
+            });
+            out.push(Check::proved(
                 format!("{pre}.lmi"),
-                lmi > tol,
+                lmi_proved,
                 lmi,
+                0.0,
                 format!("descriptor LK LMI (4n x 4n, h = {h}, eps = {eps}) < 0 at all {} vertices; margin = -lambda_max/max|lambda|, worst vertex {jw}; guaranteed-cost rows not re-checked (weights not recorded)", margins.len()),
             ));
             // [Rb S12b; S12b' Rb] >= 0.
@@ -189,18 +254,20 @@ pub fn check_terminal(
             put(&mut rs, 0, n, s12b);
             put(&mut rs, n, 0, &s12b.transpose());
             let rsm = psd_margin(&rs);
-            out.push(Check::certified(
+            out.push(Check::proved(
                 format!("{pre}.rs12"),
-                rsm >= -tol,
+                prove_pd(&Bounded::block2(&brb, &bs12, &brb)).proved,
                 rsm,
+                tol,
                 "[Rb S12b; S12b' Rb] >= 0 (reciprocal convexity)".into(),
             ));
             // Pb > 0, Sb >= 0.
             let (mp, ms) = (psd_margin(&pb), psd_margin(&sb));
-            out.push(Check::certified(
+            out.push(Check::proved(
                 format!("{pre}.lk_pd"),
-                mp > tol && ms >= -tol,
-                mp.min(ms),
+                prove_pd(&bpb).proved && prove_pd(&bsb).proved,
+                if mp > 0.0 { mp.min(ms) } else { mp.min(-1.0) },
+                tol,
                 format!("Pb > 0 (margin {mp:.3e}), Sb >= 0 (margin {ms:.3e})"),
             ));
             // Input rows: K E(P) in U with P = Q^-T Pb Q^-1, i.e. Y Pb^-1 Y' bounded.
@@ -208,10 +275,11 @@ pub fn check_terminal(
                 Some(pbi) => 1.0 - sc.input_gauge_sq(&(y * pbi * y.transpose())),
                 None => f64::NAN,
             };
-            out.push(Check::certified(
+            out.push(Check::proved(
                 format!("{pre}.input"),
-                input >= -tol,
+                prove_input(&bpb, &by, sc),
                 input,
+                tol,
                 "input rows [ubar_k^2, y_k; y_k', Pb] >= 0 (ball: [r^2 I, Y; Y', Pb] >= 0), checked as 1 - max gauge^2 of K E(P) in U".into(),
             ));
             // Gains.
@@ -265,29 +333,34 @@ pub fn check_terminal(
                 _ => f64::NAN,
             };
             let eq = rel_diff(&p0_hat, &v0);
-            out.push(Check::certified(
+            // E(P_0) inside E(Q^-T (Pb + h Sb) Q^-1)  <=>  Q' P_0 Q - Pb - h Sb > 0.
+            let bp0 = Bounded::rounded(p0_hat.clone(), 2);
+            let t0_proved = prove_pd(
+                &bq.transpose()
+                    .mul(&bp0)
+                    .mul(&bq)
+                    .sub(&bpb.add(&bsb.scale(*h as f64))),
+            )
+            .proved;
+            out.push(Check::proved(
                 format!("{pre}.t0"),
-                t0 >= -tol,
+                t0_proved,
                 t0,
+                tol,
                 format!("E(sets[0]) inside E(P + h S) = {{V <= 1}} for a constant history (t0_choice {:?}; relative difference from P + h S: {eq:.2e})", f.terminal.t0_choice),
             ));
-            // The certified invariance statement.
-            let parts = [
-                lmi - tol,
-                rsm + tol,
-                mp - tol,
-                ms + tol,
-                input + tol,
-                t0 + tol,
-            ];
-            let ok = parts.iter().all(|v| *v > 0.0);
+            // The certified invariance statement: proved when every part is.
             let mn = [lmi, rsm, mp.min(ms), input, t0]
                 .into_iter()
                 .fold(f64::INFINITY, f64::min);
-            out.push(Check::certified(
+            let names = ["lmi", "rs12", "lk_pd", "input", "t0"].map(|x| format!("{pre}.{x}"));
+            let parts: Vec<&Check> = out.iter().filter(|c| names.contains(&c.name)).collect();
+            let (all_proved, all_hold) = aggregate(&parts);
+            out.push(Check::proved(
                 format!("{pre}.invariance"),
-                ok,
-                mn,
+                all_proved,
+                if all_hold { mn.max(-tol) } else { mn.min(-1.0) },
+                tol,
                 format!("from any constant history in T_0, for every delay sequence in [0, {h}] and time-varying (A, B) in the polytope, u = K x(t - tau) keeps x in E(lk_p) (V non-increasing) and u in U. Invariance of T_0 itself is not certified (see {}.terminal.sampled)", id.as_str()),
             ));
             (
@@ -326,18 +399,42 @@ pub fn check_terminal(
                 .map(|j| psd_margin(&razumikhin_lmi(&sc.a[j], &sc.b[j], *lambda, *alpha, &q, y)))
                 .collect();
             let (lmi, jw) = worst(&margins);
-            out.push(Check::certified(
+            let (bq, by) = (bsym(&q), Bounded::exact(y));
+            let (l1, l2) = (lambda * (1.0 - alpha), lambda * alpha);
+            let raz_proved = (0..sc.a.len()).all(|j| {
+                let a = Bounded::rounded(sc.a[j].clone(), 2);
+                let b = Bounded::rounded(sc.b[j].clone(), 1);
+                let (aq, bly) = (a.mul(&bq), b.mul(&by));
+                let z = Bounded::exact(&Mat::zeros(n, n));
+                let d1 = bq.scale_bounded(l1, l1.abs() * 3.0 * f64::EPSILON);
+                let d2 = bq.scale_bounded(l2, l2.abs() * 2.0 * f64::EPSILON);
+                // [[d1, 0, (AQ)'], [0, d2, (BY)'], [AQ, BY, Q]] as [[D, C'], [C, Q]].
+                let top = Bounded::block2(&d1, &z, &d2);
+                let mut c = Bounded::exact(&Mat::zeros(n, 2 * n));
+                c.v.view_mut((0, 0), (n, n)).copy_from(&aq.v);
+                c.e.view_mut((0, 0), (n, n)).copy_from(&aq.e);
+                c.v.view_mut((0, n), (n, n)).copy_from(&bly.v);
+                c.e.view_mut((0, n), (n, n)).copy_from(&bly.e);
+                prove_pd(&Bounded::block2(&top, &c.transpose(), &bq)).proved
+            });
+            out.push(Check::proved(
                 format!("{pre}.lmi"),
-                lmi >= -tol,
+                raz_proved,
                 lmi,
+                tol,
                 format!("Razumikhin LMI [lam(1-al)Q, 0, QA'; 0, lam al Q, Y'B'; AQ, BY, Q] >= 0 at all {} vertices; worst vertex {jw}", margins.len()),
             ));
             let lq = chol(&q);
             let qm = psd_margin(&q);
-            out.push(Check::certified(
+            out.push(Check::proved(
                 format!("{pre}.q_pd"),
-                lq.is_some() && qm > tol,
-                qm,
+                lq.is_some() && prove_pd(&bq).proved,
+                if lq.is_some() && qm > 0.0 {
+                    qm
+                } else {
+                    qm.min(-1.0)
+                },
+                tol,
                 "Q > 0 (V = x' Q^-1 x)".into(),
             ));
             let Some(lq) = lq else {
@@ -358,10 +455,12 @@ pub fn check_terminal(
                 ),
             ));
             let input = 1.0 - sc.input_gauge_sq(&(&k_hat * &q * k_hat.transpose()));
-            out.push(Check::certified(
+            // K = Y Q^-1, W = Q: K W K' = Y Q^-1 Y', i.e. Q - y_l' y_l / ubar_l^2 > 0.
+            out.push(Check::proved(
                 format!("{pre}.input"),
-                input >= -tol,
+                prove_input(&bq, &by, sc),
                 input,
+                tol,
                 "K E(Q^-1) inside U".into(),
             ));
             let t0 = match (&l0, chol(&qinv)) {
@@ -371,26 +470,27 @@ pub fn check_terminal(
                 _ => f64::NAN,
             };
             let eq = rel_diff(&p0_hat, &qinv);
-            out.push(Check::certified(
+            // E(P_0) inside E(Q^-1)  <=>  Q P_0 Q - Q > 0.
+            let bp0 = Bounded::rounded(p0_hat.clone(), 2);
+            let t0_proved = prove_pd(&bq.mul(&bp0).mul(&bq).sub(&bq)).proved;
+            out.push(Check::proved(
                 format!("{pre}.t0"),
-                t0 >= -tol,
+                t0_proved,
                 t0,
+                tol,
                 format!("E(sets[0]) inside E(Q^-1) (t0_choice {:?}; relative difference from Q^-1: {eq:.2e})", f.terminal.t0_choice),
             ));
             let mn = [pm, lmi, qm, input, t0]
                 .into_iter()
                 .fold(f64::INFINITY, f64::min);
-            let ok = *lambda > 0.0
-                && *lambda < 1.0
-                && (0.0..=1.0).contains(alpha)
-                && lmi >= -tol
-                && qm > tol
-                && input >= -tol
-                && t0 >= -tol;
-            out.push(Check::certified(
+            let names = ["params", "lmi", "q_pd", "input", "t0"].map(|x| format!("{pre}.{x}"));
+            let parts: Vec<&Check> = out.iter().filter(|c| names.contains(&c.name)).collect();
+            let (all_proved, all_hold) = aggregate(&parts);
+            out.push(Check::proved(
                 format!("{pre}.invariance"),
-                ok,
-                mn,
+                all_proved,
+                if all_hold { mn.max(-tol) } else { mn.min(-1.0) },
+                tol,
                 format!("for any delays (delay-independent) and time-varying (A, B) in the polytope, histories in E(Q^-1) stay in E(Q^-1) under u = K x(t - tau), with u in U; T_0 {} E(Q^-1)", if eq < st.consistency_rtol { "equals" } else { "lies inside" }),
             ));
             (

@@ -244,10 +244,15 @@ pub fn radii(sc: &Scaled, p_hat: &Mat, d_j: &[Mat], h_d: u32) -> Vec<f64> {
         .map(|j| {
             let ad = &sc.a[j] * &d_j[j] * sc.a[j].transpose();
             let m = l.transpose() * ad * &l;
-            h_d as f64 * super::linalg::max_eig(&m).max(0.0).sqrt()
+            h_d as f64 * super::linalg::max_eig(&m).max(0.0).sqrt() * (1.0 + RADIUS_SLACK)
         })
         .collect()
 }
+
+/// Relative slack added to every delay radius, so that `verify` can prove
+/// `r >= h_d ||P^(1/2) A_j D^(1/2)||` with a rounding-error bound (docs/theory.md,
+/// "Rigorous certificates") instead of finding it tight to the last bit.
+pub const RADIUS_SLACK: f64 = 1e-9;
 
 /// The free-model shapes `D_j = (A_j - I) W (A_j - I)'` for a target `W` (scaled).
 pub fn free_shapes(sc: &Scaled, w_hat: &Mat) -> Vec<Mat> {

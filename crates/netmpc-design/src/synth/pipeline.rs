@@ -33,8 +33,8 @@ use super::terminal::{from_dd, from_razumikhin, Terminal};
 use super::terminal_dd::DdSpec;
 use super::terminal_iod::razumikhin;
 use crate::artifact::{
-    ClaimStatus, DesignArtifact, FamilyId, FamilyRecord, ModelRecord, NetworkRecord, SolveRecord,
-    TSup, SCHEMA,
+    ClaimCounts, ClaimStatus, DesignArtifact, FamilyId, FamilyRecord, ModelRecord, NetworkRecord,
+    SolveRecord, TSup, SCHEMA,
 };
 use crate::matrix::Mat;
 use crate::model::{IncrementModel, Model};
@@ -385,6 +385,7 @@ fn design_inner(
             count(ClaimStatus::Empirical),
             count(ClaimStatus::Violated),
         ],
+        claim_counts: ClaimCounts::of(artifact.claims.iter().map(|c| &c.status)),
         prediction,
         prediction_failure,
     };
@@ -698,7 +699,7 @@ fn family_record(
         FamilyId::Dd => &ctx.model.options.dd,
         FamilyId::Iod => &ctx.model.options.iod,
     };
-    FamilyRecord {
+    let mut rec = FamilyRecord {
         gain: sc.k_to_orig(&t.k0),
         sets,
         gains,
@@ -717,7 +718,11 @@ fn family_record(
         terminal: t.record.clone(),
         pred_radii: Vec::new(),
         certified_predictive_margin: 0,
-    }
+        copies: Vec::new(),
+    };
+    // A stalled sequence repeats its last set: record the copies (docs/design-format.md).
+    rec.copies = rec.detect_copies();
+    rec
 }
 
 fn family_summary(

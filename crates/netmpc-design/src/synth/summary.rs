@@ -87,6 +87,9 @@ pub struct DesignSummary {
     pub total_solves: usize,
     /// Claim counts after certification: certified / empirical / violated.
     pub claims: [usize; 3],
+    /// All counts by status, with the substantive (headline) total.
+    #[serde(default)]
+    pub claim_counts: crate::artifact::ClaimCounts,
     /// The prediction-error bound, when computed.
     #[serde(default)]
     pub prediction: Option<PredictionSummary>,
@@ -277,11 +280,7 @@ impl DesignSummary {
                 st.stage, st.solves, st.iterations, st.seconds, st.max_seconds
             );
         }
-        let _ = writeln!(
-            s,
-            "claims: {} certified, {} empirical, {} violated",
-            self.claims[0], self.claims[1], self.claims[2]
-        );
+        let _ = writeln!(s, "claims: {}", self.claim_counts);
         for n in &self.notes {
             let _ = writeln!(s, "note: {n}");
         }

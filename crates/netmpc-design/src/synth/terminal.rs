@@ -24,10 +24,16 @@ pub struct Terminal {
     pub dd: Option<DdSolution>,
 }
 
-/// DD construction: `T_0 = E(P + h S)`, the LK level set `{V <= 1}` of a constant history.
+/// Relative shrink of `T_0` inside the certified level set (`W_0` times `1 - T0_SHRINK`),
+/// so that `verify` proves `T_0 ⊆ {V <= 1}` with a rounding-error bound instead of
+/// finding the two equal to the last bit (docs/theory.md, "Rigorous certificates").
+pub const T0_SHRINK: f64 = 1e-9;
+
+/// DD construction: `T_0 = E(P + h S)`, the LK level set `{V <= 1}` of a constant history
+/// (shrunk by [`T0_SHRINK`]).
 pub fn from_dd(sc: &Scaled, sol: &DdSolution, construction: &str) -> Option<Terminal> {
     let lk0 = &sol.p + &sol.s * (sol.h as f64);
-    let w0 = inv_spd(&lk0)?;
+    let w0 = inv_spd(&lk0)? * (1.0 - T0_SHRINK);
     let record = TerminalRecord {
         construction: construction.into(),
         delay: sol.h,
@@ -36,7 +42,7 @@ pub fn from_dd(sc: &Scaled, sol: &DdSolution, construction: &str) -> Option<Term
         lk_r: Some(sc.p_to_orig(&sol.r)),
         eps: Some(sol.eps),
         t0_choice: format!(
-            "P + h S (h = {}): E(P + h S) is the level set {{V <= 1}} of the descriptor LK \
+            "P + h S (h = {}), shrunk by 1e-9 relative: E(P + h S) is the level set {{V <= 1}} of the descriptor LK \
              functional for a constant initial history, which the functional keeps invariant \
              (V non-increasing for every delay in [0, h] and every vertex). Invariance is \
              certified for the LK functional, not for the state ellipsoid: the claim that the \
@@ -77,7 +83,7 @@ pub fn from_razumikhin(sc: &Scaled, sol: &RazSolution, h: u32) -> Option<Termina
         lk_r: None,
         eps: None,
         t0_choice: format!(
-            "Q^-1: E(Q^-1) is invariant under u = K x(t - tau) for every delay (Razumikhin/Halanay, \
+            "Q^-1 (shrunk by 1e-9 relative): E(Q^-1) is invariant under u = K x(t - tau) for every delay (Razumikhin/Halanay, \
              lambda = {}, alpha = {})",
             sol.lambda, sol.alpha
         ),
@@ -90,7 +96,7 @@ pub fn from_razumikhin(sc: &Scaled, sol: &RazSolution, h: u32) -> Option<Termina
     };
     let _ = sc;
     Some(Terminal {
-        w0: sol.q.clone(),
+        w0: &sol.q * (1.0 - T0_SHRINK),
         k0,
         record,
         margin: sol.margin,

@@ -35,8 +35,12 @@ pub struct Args {
 struct JsonOut<'a> {
     file: String,
     verified: bool,
+    /// Substantive claims (all but the vacuous ones): the headline count.
+    substantive: usize,
     certified: usize,
+    marginal: usize,
     empirical: usize,
+    vacuous: usize,
     violated: usize,
     report: &'a CertReport,
     stored_claim_mismatches: &'a [ClaimMismatch],
@@ -46,9 +50,8 @@ struct JsonOut<'a> {
 
 fn status_str(s: ClaimStatus) -> &'static str {
     match s {
-        ClaimStatus::Certified => "certified",
-        ClaimStatus::Empirical => "empirical",
         ClaimStatus::Violated => "VIOLATED",
+        other => other.as_str(),
     }
 }
 
@@ -66,17 +69,17 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let report = certify(&art, &settings);
     let mismatches = report.compare_with_stored(&art.claims);
     let verified = report.all_hold() && mismatches.is_empty() && hash_check != HashCheck::Mismatch;
-    let (nc, ne, nv) = (
-        report.count(ClaimStatus::Certified),
-        report.count(ClaimStatus::Empirical),
-        report.count(ClaimStatus::Violated),
-    );
+    let counts = report.counts();
+    let (nc, ne, nv) = (counts.certified, counts.empirical, counts.violated);
     if args.json {
         let out = JsonOut {
             file: args.design.display().to_string(),
             verified,
+            substantive: counts.substantive(),
             certified: nc,
+            marginal: counts.marginal,
             empirical: ne,
+            vacuous: counts.vacuous,
             violated: nv,
             report: &report,
             stored_claim_mismatches: &mismatches,
@@ -126,10 +129,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             }
         );
         outln!(
-            "note: empirical checks are measurements (sampling, simulation), not guarantees; they fail verification only when they find a counterexample"
+            "note: certified = proved with a rounding-error bound; marginal = holds only within the tolerance; empirical = measured (sampling, simulation), failing only on a counterexample; vacuous = nothing is claimed (not counted)"
         );
         outln!(
-            "{}: {} — {nc} certified, {ne} empirical, {nv} violated, {} stored claims ({} unsupported)",
+            "{}: {} — {counts}; {} stored claims ({} unsupported)",
             if verified { "VERIFIED" } else { "FAILED" },
             args.design.display(),
             art.claims.len(),

@@ -1,0 +1,35 @@
+//! The memory table of BENCHMARKS.md ("Online controller step", `core::mem::size_of`) is
+//! asserted, not only printed: a change of the storage layout fails here and must update
+//! the table.
+use core::mem::size_of;
+use netmpc_core::actuator::Actuator;
+use netmpc_core::controller::Controller;
+use netmpc_core::design::RobotDesign;
+
+const CONTROLLER_F64: usize = size_of::<Controller<f64, 5, 2, 16>>();
+const CONTROLLER_F32: usize = size_of::<Controller<f32, 5, 2, 16>>();
+const ROBOT_DESIGN_F64: usize = size_of::<RobotDesign<f64>>();
+const ROBOT_DESIGN_F32: usize = size_of::<RobotDesign<f32>>();
+const ACTUATOR_F64: usize = size_of::<Actuator<f64, 2>>();
+const ACTUATOR_F32: usize = size_of::<Actuator<f32, 2>>();
+
+#[test]
+fn memory_table_of_benchmarks_holds() {
+    let got = [
+        ("controller f64", CONTROLLER_F64, 8_008),
+        ("controller f32", CONTROLLER_F32, 4_256),
+        ("RobotDesign f64", ROBOT_DESIGN_F64, 79_680),
+        ("RobotDesign f32", ROBOT_DESIGN_F32, 39_888),
+        ("actuator f64", ACTUATOR_F64, 280),
+        ("actuator f32", ACTUATOR_F32, 256),
+    ];
+    for (what, size, table) in got {
+        eprintln!("{what}: size_of = {size} B, BENCHMARKS.md says {table} B");
+    }
+    for (what, size, table) in got {
+        assert_eq!(
+            size, table,
+            "{what}: size_of = {size} B, BENCHMARKS.md says {table} B"
+        );
+    }
+}
