@@ -13,6 +13,8 @@
 //! - conditions (21)-(24) and `T_sup` (docs/theory.md, "Online phase"): [`conditions`];
 //! - the prediction-error bound and the predictive margins (`docs/theory.md`, "Delay
 //!   compensation"): [`prediction`] (formulas), [`prediction_checks`];
+//! - the terminal window check (decrease and window input rows on `z = [x(t); ..; x(t-h)]`,
+//!   docs/theory.md, "The terminal window check"): [`window`];
 //! - sampled one-step feasibility and terminal simulations (empirical): [`sampling`].
 pub mod analytic;
 pub mod conditions;
@@ -26,6 +28,7 @@ pub mod sampling;
 pub mod sequence;
 pub mod structure;
 pub mod terminal;
+pub mod window;
 
 pub use report::{CertReport, CertifySettings, Check, ClaimMismatch};
 

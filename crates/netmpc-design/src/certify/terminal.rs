@@ -256,6 +256,18 @@ pub fn check_terminal(
                     ),
                 ));
             }
+            // The exact window check of the same functional (arbitrary-history entry).
+            let hw = *h as usize;
+            let wa = super::window::analyse(
+                &super::window::lk_window_matrix(&p_hat, &s_hat, &r_hat, hw),
+                &sc.a,
+                &sc.b,
+                &(y * &qinv),
+                sc,
+                hw,
+                tol,
+            );
+            out.extend(super::window::window_checks(&pre, wa.as_ref(), tol));
             // T_0 inside the constant-history level set E(P + h S).
             let v0 = &p_hat + &s_hat * (*h as f64);
             let t0 = match (&l0, chol(&v0)) {
@@ -288,7 +300,7 @@ pub fn check_terminal(
                 format!("{pre}.invariance"),
                 ok,
                 mn,
-                format!("from any constant history in T_0, for every delay sequence in [0, {h}] and time-varying (A, B) in the polytope, u = K x(t - tau) keeps x in E(lk_p) (V non-increasing) and u in U. Invariance of T_0 itself is not certified (see {}.terminal.sampled)", id.as_str()),
+                format!("entry: a constant history in T_0 (or any window with V <= 1 whose samples x(t-1..t-{h}) lie in E(lk_p)); for every delay sequence in [0, {h}] and time-varying (A, B) in the polytope, u = K x(t - tau) keeps x in E(lk_p) (V non-increasing) and u in U. Invariance of T_0 itself is not certified (see {}.terminal.sampled)", id.as_str()),
             ));
             (
                 out,

@@ -7,6 +7,7 @@
 //! - [`logdet`]: `max log det` via exponential cones;
 //! - [`scaling`]: the state scaling every SDP is solved in (docs/theory.md, "One-step controllable sequences");
 //! - [`terminal_dd`], [`terminal_iod`], [`terminal`]: the terminal laws (docs/theory.md, "Terminal laws");
+//! - [`terminal_window`]: the fixed-gain window terminal (docs/theory.md, "The terminal window check");
 //! - [`tau_max`]: the `tau_max` search;
 //! - [`increment`], [`sequence`]: increment models and one-step controllable sequences
 //!   (docs/theory.md, "One-step controllable sequences");
@@ -31,6 +32,7 @@ pub mod tau_max;
 pub mod terminal;
 pub mod terminal_dd;
 pub mod terminal_iod;
+pub mod terminal_window;
 
 pub use pipeline::{design, fill_claims, DesignOutcome};
 pub use settings::{DesignError, DesignSettings, Progress};
