@@ -11,6 +11,7 @@
 //! - [`tau_max`]: the `tau_max` search;
 //! - [`increment`], [`sequence`]: increment models and one-step controllable sequences
 //!   (docs/theory.md, "One-step controllable sequences");
+//! - [`sequence_lk`]: LK window sequences (docs/theory.md, "LK window sequences"; library only);
 //! - [`conditions`]: (21), (22) and `T_sup` (docs/theory.md, "Online phase");
 //! - [`prediction`]: the prediction-error bound of the delay-compensated mode and the
 //!   certified predictive margins (`docs/theory.md`, "Delay compensation");
@@ -25,6 +26,7 @@ pub mod prediction;
 pub mod scaling;
 pub mod sdp;
 pub mod sequence;
+pub mod sequence_lk;
 pub mod settings;
 pub mod summary;
 pub mod svec;

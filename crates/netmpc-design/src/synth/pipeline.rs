@@ -389,6 +389,15 @@ fn design_inner(
         prediction_failure,
     };
     summary.use_verify_margins(&artifact.claims);
+    if settings.certify {
+        for f in &mut summary.families {
+            let h = artifact.family(f.family).terminal.delay;
+            f.terminal_window_margin =
+                crate::certify::window::analyse_artifact(&artifact, f.family, 1e-9)
+                    .and_then(|w| w.delay_margin)
+                    .map(|hw| (hw as u32, h));
+        }
+    }
     Ok(DesignOutcome { artifact, summary })
 }
 
@@ -762,5 +771,6 @@ fn family_summary(
             .cloned()
             .fold(f64::INFINITY, f64::min),
         margin_source: "synthesis".into(),
+        terminal_window_margin: None,
     }
 }

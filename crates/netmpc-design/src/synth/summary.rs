@@ -47,6 +47,12 @@ pub struct FamilySummary {
     /// margins) when the design was not certified.
     #[serde(default)]
     pub margin_source: String,
+    /// Window delay margin `h_w` of the terminal law and its `h` (docs/theory.md, "The
+    /// terminal window check"): from any window with `V <= 1`, delays in `[0, h_w]` keep
+    /// the window in `{V <= 1}` and `u` in U. `None` for a Razumikhin terminal or an
+    /// uncertified design.
+    #[serde(default)]
+    pub terminal_window_margin: Option<(u32, u32)>,
 }
 
 /// The prediction-error bound and the certified predictive margins
@@ -207,6 +213,13 @@ impl DesignSummary {
                 "  cond(P_0) / cond(P_N)    {:.3e} / {:.3e}",
                 f.cond_p0, f.cond_pn
             );
+            if let Some((hw, h)) = f.terminal_window_margin {
+                let _ = writeln!(
+                    s,
+                    "  terminal window margin   h_w = {hw} of h = {h} (entry with an arbitrary history in {{V <= 1}}; {}.terminal.window.input)",
+                    f.family.as_str()
+                );
+            }
             if f.margin_source == "verify" {
                 let fam = f.family.as_str();
                 let _ = writeln!(
