@@ -209,6 +209,42 @@ pub fn analyse_artifact(
     analyse(&lk_window_matrix(p, s, r, h), &a, &b, &f.gain, &sc, h, tol)
 }
 
+/// Solver-free check of one step `{V_i <= 1} -> {V_{i-1} <= 1}` of an LK window
+/// sequence (docs/theory.md, "LK window sequences"): returns
+/// `(max gauge^2 of A_{j,tau}(K_i) {V_i <= 1} in {V_{i-1} <= 1}, max input gauge^2 over
+/// tau, max X_op gauge^2 of every window sample, nesting margin psd_margin(M_{i-1} - M_i))`.
+/// The step `{V_i <= 1} -> {V_{i-1} <= 1}` is certified when the first three are `<= 1`;
+/// nesting (`>= 0`) is needed only by the lookup, not by the countdown. `None` for a
+/// matrix that is not positive definite.
+pub fn lk_step_gauges(
+    m_prev: &Mat,
+    m_i: &Mat,
+    k_i: &Mat,
+    a: &[Mat],
+    b: &[Mat],
+    sc: &Scaled,
+    h: usize,
+) -> Option<(f64, f64, f64, f64)> {
+    let n = sc.n;
+    let lp = chol(m_prev)?;
+    let li = chol(m_i)?;
+    let mi = inv_from_chol(&li)?;
+    let mut dec = f64::NEG_INFINITY;
+    let mut inp = f64::NEG_INFINITY;
+    for tau in 0..=h {
+        for (aj, bj) in a.iter().zip(b) {
+            dec = dec.max(image_gauge_sq(&lp, &window_map(aj, bj, k_i, h, tau), &li)?);
+        }
+        let wt = mi.view((tau * n, tau * n), (n, n)).into_owned();
+        inp = inp.max(sc.input_gauge_sq(&(k_i * wt * k_i.transpose())));
+    }
+    let xop = (0..n * (h + 1))
+        .map(|r| mi[(r, r)] / (sc.xbar[r % n] * sc.xbar[r % n]))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let nest = super::eig::psd_margin(&(m_prev - m_i));
+    Some((dec, inp, xop, nest))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -264,40 +300,4 @@ mod tests {
         };
         assert_eq!(an.delay_margin, expect_margin);
     }
-}
-
-/// Solver-free check of one step `{V_i <= 1} -> {V_{i-1} <= 1}` of an LK window
-/// sequence (docs/theory.md, "LK window sequences"): returns
-/// `(max gauge^2 of A_{j,tau}(K_i) {V_i <= 1} in {V_{i-1} <= 1}, max input gauge^2 over
-/// tau, max X_op gauge^2 of every window sample, nesting margin psd_margin(M_{i-1} - M_i))`.
-/// The step `{V_i <= 1} -> {V_{i-1} <= 1}` is certified when the first three are `<= 1`;
-/// nesting (`>= 0`) is needed only by the lookup, not by the countdown. `None` for a
-/// matrix that is not positive definite.
-pub fn lk_step_gauges(
-    m_prev: &Mat,
-    m_i: &Mat,
-    k_i: &Mat,
-    a: &[Mat],
-    b: &[Mat],
-    sc: &Scaled,
-    h: usize,
-) -> Option<(f64, f64, f64, f64)> {
-    let n = sc.n;
-    let lp = chol(m_prev)?;
-    let li = chol(m_i)?;
-    let mi = inv_from_chol(&li)?;
-    let mut dec = f64::NEG_INFINITY;
-    let mut inp = f64::NEG_INFINITY;
-    for tau in 0..=h {
-        for (aj, bj) in a.iter().zip(b) {
-            dec = dec.max(image_gauge_sq(&lp, &window_map(aj, bj, k_i, h, tau), &li)?);
-        }
-        let wt = mi.view((tau * n, tau * n), (n, n)).into_owned();
-        inp = inp.max(sc.input_gauge_sq(&(k_i * wt * k_i.transpose())));
-    }
-    let xop = (0..n * (h + 1))
-        .map(|r| mi[(r, r)] / (sc.xbar[r % n] * sc.xbar[r % n]))
-        .fold(f64::NEG_INFINITY, f64::max);
-    let nest = super::eig::psd_margin(&(m_prev - m_i));
-    Some((dec, inp, xop, nest))
 }
