@@ -7,9 +7,11 @@
 //! - [`logdet`]: `max log det` via exponential cones;
 //! - [`scaling`]: the state scaling every SDP is solved in (docs/theory.md, "One-step controllable sequences");
 //! - [`terminal_dd`], [`terminal_iod`], [`terminal`]: the terminal laws (docs/theory.md, "Terminal laws");
+//! - [`terminal_window`]: the fixed-gain window terminal (docs/theory.md, "The terminal window check");
 //! - [`tau_max`]: the `tau_max` search;
 //! - [`increment`], [`sequence`]: increment models and one-step controllable sequences
 //!   (docs/theory.md, "One-step controllable sequences");
+//! - [`sequence_lk`]: LK window sequences (docs/theory.md, "LK window sequences"; library only);
 //! - [`conditions`]: (21), (22) and `T_sup` (docs/theory.md, "Online phase");
 //! - [`prediction`]: the prediction-error bound of the delay-compensated mode and the
 //!   certified predictive margins (`docs/theory.md`, "Delay compensation");
@@ -24,6 +26,7 @@ pub mod prediction;
 pub mod scaling;
 pub mod sdp;
 pub mod sequence;
+pub mod sequence_lk;
 pub mod settings;
 pub mod summary;
 pub mod svec;
@@ -31,6 +34,7 @@ pub mod tau_max;
 pub mod terminal;
 pub mod terminal_dd;
 pub mod terminal_iod;
+pub mod terminal_window;
 
 pub use pipeline::{design, fill_claims, DesignOutcome};
 pub use settings::{DesignError, DesignSettings, Progress};
