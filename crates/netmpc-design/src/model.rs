@@ -122,6 +122,10 @@ pub struct DesignOptions {
     /// Diagonal state scaling used to normalise the SDPs (default: `x_max`).
     pub state_scaling: Vec<f64>,
     pub solver: SolverTolerances,
+    /// Points whose coverage (the largest `t` with `t x` in `T_N`, per family) the design
+    /// reports (docs/theory.md, "Coverage"). Default: none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cover: Vec<Vec<f64>>,
 }
 
 /// Smallest accepted sampling time `T_c` in seconds (1 ns). Below it no real loop runs, and

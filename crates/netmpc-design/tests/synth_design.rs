@@ -92,17 +92,18 @@ fn robot_full_design() {
 /// conditions, not "every h >= tau_c_max = 0" next to "h in [1, ..]".
 #[test]
 fn tau_max_search_error_reads_correctly_with_tau_c_max_0() {
-    // x1 is unstable (5x per sample) and not actuated: no terminal law exists.
+    // A 5x-per-sample unstable Jordan block, controllable (PBH holds) through a tiny
+    // input gain: no delay-robust terminal law exists.
     let text = r#"
 name = "unstabilizable"
 sampling_time = 0.1
 u_radius = 1.0
 x_max = [2.0, 1.0]
 [[vertex]]
-phi = [[5.0, 0.0], [0.0, 5.0]]
+phi = [[5.0, 1.0], [0.0, 5.0]]
 g = [[0.0], [0.001]]
 [[vertex]]
-phi = [[5.0, 0.0], [0.0, 5.0]]
+phi = [[5.0, 1.0], [0.0, 5.0]]
 g = [[0.0], [0.002]]
 [network]
 mati = 4

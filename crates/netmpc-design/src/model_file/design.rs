@@ -13,7 +13,15 @@ pub const DEFAULT_HORIZON: usize = 50;
 /// Largest accepted horizon: a guard against typos that would start a days-long design.
 pub const MAX_HORIZON: u32 = 10_000;
 
-const DESIGN_KEYS: &[&str] = &["horizon", "dd", "iod", "cost", "state_scaling", "solver"];
+const DESIGN_KEYS: &[&str] = &[
+    "horizon",
+    "dd",
+    "iod",
+    "cost",
+    "state_scaling",
+    "solver",
+    "cover",
+];
 const SEQ_KEYS: &[&str] = &["increment_model", "delay_budget"];
 const COST_KEYS: &[&str] = &["qc", "rc"];
 const SOLVER_KEYS: &[&str] = &["tol_gap_abs", "tol_gap_rel", "tol_feas", "max_iter"];
@@ -94,6 +102,8 @@ pub(crate) fn read_design(
         }
     }
 
+    let cover = read_cover(&d, n)?;
+
     Ok(DesignOptions {
         horizon,
         dd,
@@ -101,7 +111,34 @@ pub(crate) fn read_design(
         cost: CostWeights { qc, rc },
         state_scaling,
         solver,
+        cover,
     })
+}
+
+/// `cover = [[x1, ..., xn], ...]`: points whose coverage the design reports; each has `n`
+/// finite entries and is not zero.
+fn read_cover(d: &TableReader<'_>, n: usize) -> Result<Vec<Vec<f64>>, ModelError> {
+    let at = d.at();
+    let Some(rows) = d.opt_matrix("cover")? else {
+        return Ok(Vec::new());
+    };
+    let f = d.field("cover");
+    for (i, row) in rows.iter().enumerate() {
+        let rf = format!("{f}[{i}]");
+        if row.len() != n {
+            return Err(at.dimension(
+                rf,
+                format!(
+                    "the point has {} entries, the plant has {n} states",
+                    row.len()
+                ),
+            ));
+        }
+        if row.iter().all(|v| *v == 0.0) {
+            return Err(at.invalid(rf, "the point is zero (every scale t covers it)"));
+        }
+    }
+    Ok(rows)
 }
 
 /// `[design.dd]` or `[design.iod]`.

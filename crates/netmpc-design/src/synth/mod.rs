@@ -11,10 +11,13 @@
 //! - [`increment`], [`sequence`]: increment models and one-step controllable sequences
 //!   (docs/theory.md, "One-step controllable sequences");
 //! - [`conditions`]: (21), (22) and `T_sup` (docs/theory.md, "Online phase");
+//! - [`coverage`]: the largest `t` with `t x` in `T_N` (docs/theory.md, "Coverage");
+//! - [`stabilisable`]: the PBH precondition of every design (docs/theory.md, "When a design fails");
 //! - [`prediction`]: the prediction-error bound of the delay-compensated mode and the
 //!   certified predictive margins (`docs/theory.md`, "Delay compensation");
 //! - [`pipeline`], [`settings`], [`summary`]: `design(model, settings, progress)`.
 pub mod conditions;
+pub mod coverage;
 pub mod increment;
 pub mod linalg;
 pub mod lmi;
@@ -25,6 +28,7 @@ pub mod scaling;
 pub mod sdp;
 pub mod sequence;
 pub mod settings;
+pub mod stabilisable;
 pub mod summary;
 pub mod svec;
 pub mod tau_max;

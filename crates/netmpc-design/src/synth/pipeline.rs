@@ -23,7 +23,10 @@ use super::increment::global_increment;
 use super::linalg::{cond_spd, inv_spd, logdet_spd};
 use super::prediction::{attach, prediction_bound, PredictionBound};
 use super::scaling::Scaled;
-use super::sequence::{run_sequence, target_radii, SequenceFailure, SequenceResult, SequenceSpec};
+use super::sequence::{
+    run_sequence, target_radii, GrowthEnd, SequenceFailure, SequenceResult, SequenceSpec,
+    GROWTH_TOL,
+};
 use super::settings::{DesignError, DesignSettings, Progress};
 use super::summary::{
     stage_stats, ConditionSummary, DesignSummary, FamilySummary, PredictionSummary,
@@ -128,6 +131,9 @@ fn check_model(model: &Model) -> Result<(), DesignError> {
         return Err(DesignError::Model(
             "design.horizon must be at least 1".into(),
         ));
+    }
+    if let Some(mode) = super::stabilisable::check_stabilisable(model) {
+        return Err(DesignError::Model(mode.describe()));
     }
     let net = &model.network;
     if net.mati < 2 {
@@ -387,6 +393,12 @@ fn design_inner(
         ],
         prediction,
         prediction_failure,
+        coverage: model
+            .options
+            .cover
+            .iter()
+            .map(|x| super::coverage::point_coverage(&artifact, x))
+            .collect(),
     };
     summary.use_verify_margins(&artifact.claims);
     Ok(DesignOutcome { artifact, summary })
@@ -538,14 +550,33 @@ fn iod_terminal(ctx: &Ctx) -> Result<Terminal, DesignError> {
     s.h = h;
     let (best, recs) = best_over_eps(&s, &ctx.settings.eps_grid);
     ctx.record(recs);
-    let sol = best.ok_or_else(|| DesignError::Step {
-        step: format!("iod terminal synthesis (dd-descriptor-lk at h=mati-1={h})"),
-        reason: format!(
-            "the descriptor LK synthesis is infeasible for every eps in {:?}, and the classical Razumikhin condition does not apply",
-            ctx.settings.eps_grid
-        ),
-        largest: None,
-    })?;
+    let Some(sol) = best else {
+        // The way forward: the largest MATI whose IOD terminal law exists (bisection over
+        // h < mati - 1; only on failure).
+        let below = if h > 1 {
+            let r = search(&s, &ctx.settings.eps_grid, 1, h - 1, &|_, _| {});
+            ctx.record(r.solves);
+            r.best.map(|b| b.h)
+        } else {
+            None
+        };
+        let advice = match below {
+            Some(hb) => format!(
+                "; the law exists up to h = {hb}: set network.mati <= {} (and tau_max <= {}) or shorten the delays",
+                hb + 1,
+                (hb + 1) / 2
+            ),
+            None => "; it is infeasible for every h >= 1 too: the plant is not robustly stabilisable with one sample of delay under these input bounds (widen u_max, change T_c or the weights, docs/tuning.md)".into(),
+        };
+        return Err(DesignError::Step {
+            step: format!("iod terminal synthesis (dd-descriptor-lk at h=mati-1={h})"),
+            reason: format!(
+                "the descriptor LK synthesis is infeasible for every eps in {:?}, and the classical Razumikhin condition does not apply{advice}",
+                ctx.settings.eps_grid
+            ),
+            largest: None,
+        });
+    };
     from_dd(&ctx.sc, &sol, "dd-descriptor-lk@mati-1").ok_or_else(|| DesignError::Step {
         step: format!("iod terminal synthesis at h={h}"),
         reason: "P + h S is not positive definite".into(),
@@ -753,6 +784,21 @@ fn family_summary(
         log_volume_tn: *lv.last().unwrap(),
         log_volumes: lv,
         stalled_from,
+        growing_steps: seq
+            .growth
+            .iter()
+            .filter(|g| g.log_volume_gain >= GROWTH_TOL)
+            .count(),
+        growth: seq.growth.iter().map(|g| g.log_volume_gain).collect(),
+        growth_end: GrowthEnd::of(&seq.growth).map(|e| e.describe()),
+        frozen_at_end: super::sequence::frozen_coords(
+            &ctx.sc,
+            seq.w.last().unwrap(),
+            super::sequence::XOP_SHRINK,
+        )
+        .iter()
+        .filter(|f| **f)
+        .count(),
         cond_p0: cond_spd(&pv[0]),
         cond_pn: cond_spd(pv.last().unwrap()),
         terminal_margin: t.margin,

@@ -8,13 +8,32 @@
 //! - input rows `K E(W)` in U; nesting `W >= W_k`; X_op containment.
 //!
 //! Then `K_{k+1} = Y W^-1`, `P_{k+1} = W^-1`.
+//!
+//! **Saturated directions and strict feasibility** (docs/theory.md, "Growth and saturated
+//! directions"). When `E(W_k)` touches the face `x_i = xbar_i` of X_op, every nested
+//! `E(W) ⊆ X_op` touches it at the same point, so row and column `i` of `W` equal those of
+//! `W_k`; directions in which the last step hardly grew likewise leave the vertex LMIs with
+//! no slack at `W = W_k`. Such an SDP has no interior point and the interior-point solver
+//! fails although `W = W_k` is feasible. Two formulations ([`Nesting`]):
+//! - **exact** (first try): the frozen coordinates are presolved, `W = W_k + E Delta E'`
+//!   with `E` selecting the free ones, `Delta >= 0`, box rows only on the free ones: the
+//!   same feasible set without the rows that have no interior;
+//! - **relaxed** (retry, with 10x the tightenings): `W >= (1 - nu) W_k`
+//!   ([`NEST_RELAX`]), box `W_ii <= max(b_i, (1 - nu/2) W_k,ii)`; then `s (W_k, Y_k)`,
+//!   `s = 1 - 3 nu / 4`, is strictly feasible for every constraint (the tightened vertex
+//!   LMIs hold strictly for `s < 1`). The solution is lifted to `W + mu W_k >= W_k`,
+//!   `mu <= nu` ([`lift_to_nest`]).
+//!
+//! Either way the step is re-checked with the nominal radii and the exact bounds
+//! ([`check_step`]). When every coordinate touches X_op, `W_k` is the only nested ellipsoid
+//! in the box and growth has ended there (no SDP).
 use super::increment::{free_shapes, radii};
-use super::linalg::inv_spd;
+use super::linalg::{inv_spd, logdet_spd};
 use super::linalg::{max_eig, min_eig};
-use super::lmi::{input_rows, xop_rows_sq};
+use super::lmi::input_rows;
 use super::logdet::add_logdet;
 use super::scaling::Scaled;
-use super::sdp::{MatExpr, Problem, SolveStatus};
+use super::sdp::{Affine, MatExpr, Problem, SolveStatus};
 use crate::artifact::SolveRecord;
 use crate::matrix::Mat;
 use crate::model::{IncrementModel, InputSet, SolverTolerances};
@@ -55,6 +74,47 @@ pub struct SequenceResult {
     /// `(step, status)` of the first step whose SDP failed and from which `T_k` is
     /// repeated (the sets stop growing), if any.
     pub stalled: Option<(usize, SolveStatus)>,
+    /// Per step `k = 1..N`: how `T_k` was obtained and how much it grew.
+    pub growth: Vec<StepGrowth>,
+}
+
+/// How one set of a sequence was obtained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepKind {
+    /// The step SDP solved.
+    Solved,
+    /// Every coordinate of `T_{k-1}` touches X_op: `T_k = T_{k-1}` exactly (no SDP).
+    BoxSaturated,
+    /// The step SDP failed; `T_{k-1}` and its gain are repeated.
+    Repeated(SolveStatus),
+}
+
+/// Growth of one step `T_{k-1} -> T_k`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepGrowth {
+    pub kind: StepKind,
+    /// `log vol T_k - log vol T_{k-1}` (`>= 0`; coordinate-free).
+    pub log_volume_gain: f64,
+    /// Coordinates of `T_{k-1}` frozen by the X_op box (see the module doc).
+    pub frozen: usize,
+}
+
+/// A step whose log-volume gain is below this counts as "no growth".
+pub const GROWTH_TOL: f64 = 1e-6;
+
+/// Relative room `1 - W_ii / (xbar_i^2 (1 - XOP_SHRINK))` below which coordinate `i`
+/// counts as frozen (the lost room is negligible against the synthesis tolerances).
+pub const FREEZE_REL: f64 = 1e-6;
+
+/// Coordinates frozen by the box for target `wk` (scaled): `W_k,ii` within
+/// [`FREEZE_REL`] of the bound the step SDP imposes.
+pub fn frozen_coords(sc: &Scaled, wk: &Mat, xop_shrink: f64) -> Vec<bool> {
+    (0..sc.n())
+        .map(|i| {
+            let b = sc.xbar[i] * sc.xbar[i] * (1.0 - xop_shrink);
+            wk[(i, i)] >= b * (1.0 - FREEZE_REL)
+        })
+        .collect()
 }
 
 /// Why a sequence stopped.
@@ -112,7 +172,17 @@ pub fn one_step(
     r: &[f64],
     step: usize,
 ) -> Result<(Mat, Mat, f64, SolveRecord), (SolveStatus, SolveRecord)> {
-    one_step_with(spec, wk, r, step, 1.0)
+    one_step_with(spec, wk, r, step, 1.0, Nesting::Exact)
+}
+
+/// How the step SDP imposes nesting (module doc).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Nesting {
+    /// Coordinates frozen by X_op keep `W_k`'s rows; `W = W_k + E Delta E'`, `Delta >= 0`.
+    Exact,
+    /// `W >= (1 - NEST_RELAX) W_k` over every coordinate, then the lift
+    /// `W + mu W_k >= W_k`: strictly feasible at `s (W_k, Y_k)`.
+    Relaxed,
 }
 
 /// [`one_step`] with the tightenings (`tighten`, [`XOP_SHRINK`]) multiplied by `boost`.
@@ -122,12 +192,36 @@ pub fn one_step_with(
     r: &[f64],
     step: usize,
     boost: f64,
+    nesting: Nesting,
 ) -> Result<(Mat, Mat, f64, SolveRecord), (SolveStatus, SolveRecord)> {
     let xop_shrink = XOP_SHRINK * boost;
     let sc = spec.sc;
     let (n, m) = (sc.n(), sc.m());
+    let (free, nu): (Vec<usize>, f64) = match nesting {
+        Nesting::Exact => {
+            let frozen = frozen_coords(sc, wk, xop_shrink);
+            ((0..n).filter(|i| !frozen[*i]).collect(), 0.0)
+        }
+        Nesting::Relaxed => ((0..n).collect(), NEST_RELAX),
+    };
+    let nf = free.len();
+    // W_ff, the free block of W_k.
+    let wff = Mat::from_fn(nf, nf, |a, b| wk[(free[a], free[b])]);
     let mut p = Problem::new();
-    let w = p.sym_var(n);
+    // W = W_k + E Delta E' over the free coordinates (module doc).
+    let delta = p.sym_var(nf);
+    let mut pos = vec![usize::MAX; n];
+    for (a, &i) in free.iter().enumerate() {
+        pos[i] = a;
+    }
+    let w = MatExpr::from_fn(n, n, |i, j| {
+        let c = Affine::constant(wk[(i, j)]);
+        if pos[i] != usize::MAX && pos[j] != usize::MAX {
+            c.add(delta.get(pos[i], pos[j]))
+        } else {
+            c
+        }
+    });
     let y = p.full_var(m, n);
     for (j, rj) in r.iter().enumerate().take(sc.l()) {
         let c = (1.0 - rj) * (1.0 - spec.tighten * boost);
@@ -147,16 +241,24 @@ pub fn one_step_with(
         &format!("{}.step{step}", spec.label),
         1.0 - xop_shrink,
     );
-    p.psd(
-        &w.sub(&MatExpr::constant(wk)),
-        format!("{}.step{step}.nesting", spec.label),
-    );
-    // X_op with a little room, but never below what W_k already uses (W = W_k must stay
-    // feasible once a set touches X_op).
-    let bound: Vec<f64> = (0..n)
-        .map(|i| (sc.xbar[i] * sc.xbar[i] * (1.0 - xop_shrink)).max(wk[(i, i)]))
-        .collect();
-    xop_rows_sq(&mut p, &w, &bound, &format!("{}.step{step}", spec.label));
+    // Nesting Delta >= -nu W_ff (nu = 0: exact; module doc).
+    if nf > 0 {
+        p.psd(
+            &delta.add(&MatExpr::constant(&(&wff * nu))),
+            format!("{}.step{step}.nesting", spec.label),
+        );
+    }
+    // X_op with a little room on the free coordinates (the frozen ones keep W_k's value;
+    // relaxed: W_ii <= max(b, (1 - nu/2) W_k,ii), strictly feasible at s = 1 - 3 nu / 4;
+    // the lift adds at most nu W_k,ii, and the re-check holds the exact bound).
+    for &i in &free {
+        let b = sc.xbar[i] * sc.xbar[i] * (1.0 - xop_shrink);
+        p.le(
+            w.get(i, i),
+            &Affine::constant(b.max((1.0 - nu / 2.0) * wk[(i, i)])),
+            format!("{}.step{step}.xop{i}", spec.label),
+        );
+    }
     let obj = add_logdet(&mut p, &w, &format!("{}.step{step}", spec.label));
     p.maximize(&obj);
     let s = p.solve(spec.tol);
@@ -166,38 +268,90 @@ pub fn one_step_with(
         iterations: s.iterations,
         seconds: s.seconds,
     };
-    if !s.status.is_ok() {
+    // Certify, don't trust: an iterate the solver stopped at without reaching its
+    // tolerances (insufficient progress, iteration limit) is still a candidate; it is kept
+    // only if the solver-free re-check below holds. Infeasibility certificates are final.
+    let candidate = s.status.is_ok()
+        || (matches!(
+            s.status,
+            SolveStatus::InsufficientProgress
+                | SolveStatus::MaxIter
+                | SolveStatus::MaxTime
+                | SolveStatus::NumericalError
+        ) && s.x.iter().all(|v| v.is_finite()));
+    if !candidate {
         return Err((s.status, rec));
     }
     let wv = s.mat(&w);
-    let mut wv = (&wv + wv.transpose()) * 0.5;
-    // Exact nesting: lift W by the (solver-tolerance sized) deficit, if any.
-    let d = min_eig(&(&wv - wk));
-    if d < 0.0 {
-        let lift = -d + 1e-13 * wv.norm();
-        for i in 0..n {
-            wv[(i, i)] += lift;
-        }
-    }
+    let ws = (&wv + wv.transpose()) * 0.5;
     let yv = s.mat(&y);
-    let Some(wi) = inv_spd(&wv) else {
+    let Some(wi) = inv_spd(&ws) else {
         return Err((SolveStatus::NumericalError, rec));
     };
+    // The gain of the solved W; then exact nesting by the lift W + mu W_k (module doc).
     let kv = yv * wi;
+    let dv = s.mat(&delta);
+    let Some(dv) = lift_to_nest(&((&dv + dv.transpose()) * 0.5), &wff) else {
+        return Err((SolveStatus::NumericalError, rec));
+    };
+    let mut wv = wk.clone();
+    for (a, &i) in free.iter().enumerate() {
+        for (b, &j) in free.iter().enumerate() {
+            wv[(i, j)] += dv[(a, b)];
+        }
+    }
     // Certify, don't trust: re-check the step with the nominal radii; a step whose
     // re-check fails is a failed step.
     let margin = check_step(spec, wk, &wv, &kv, r);
     if margin.is_nan() || margin < 1e-10 {
         let mut rec = rec;
         rec.status = format!("{} (re-check margin {margin:.2e})", rec.status);
-        return Err((SolveStatus::NumericalError, rec));
+        return Err((
+            if s.status.is_ok() {
+                SolveStatus::NumericalError
+            } else {
+                s.status
+            },
+            rec,
+        ));
+    }
+    let mut rec = rec;
+    if !s.status.is_ok() {
+        rec.status = format!(
+            "{} (iterate kept: re-check margin {margin:.2e})",
+            rec.status
+        );
     }
     Ok((wv, kv, margin, rec))
 }
 
+/// Relative relaxation of the nesting in the step SDP, `W >= (1 - NEST_RELAX) W_k`
+/// (module doc); the lift restores exact nesting.
+pub const NEST_RELAX: f64 = 1e-7;
+
+/// `Delta + mu W_ff` with the smallest `mu >= 0` (plus round-off room) that makes it
+/// positive semidefinite: `mu = max(0, -lambda_min(L^-1 Delta L^-T))`, `W_ff = L L'`, so
+/// that `W_k + E (Delta + mu W_ff) E' >= W_k` exactly. With `Delta >= -nu W_ff` from the
+/// SDP, `mu <= nu`; the lifted step is re-checked with the nominal radii.
+pub fn lift_to_nest(delta: &Mat, wff: &Mat) -> Option<Mat> {
+    if delta.nrows() == 0 {
+        return Some(delta.clone());
+    }
+    let l = ((wff + wff.transpose()) * 0.5).cholesky()?.l();
+    let li = l.try_inverse()?;
+    let g = &li * delta * li.transpose();
+    let d = min_eig(&g);
+    if !d.is_finite() {
+        return None;
+    }
+    let mu = if d < 0.0 { -d + 1e-13 } else { 0.0 };
+    let out = delta + wff * mu;
+    Some((&out + out.transpose()) * 0.5)
+}
+
 /// Room left in X_op and in U by every step SDP, relative (so that the re-check, which
 /// uses the exact bounds, has a positive margin).
-const XOP_SHRINK: f64 = 1e-6;
+pub const XOP_SHRINK: f64 = 1e-6;
 
 /// Solver-independent re-check of one step (relative margins, `> 0` means it holds):
 /// `(A_j + B_j K) E(W) ⊆ (1 - r_j) E(W_k)` for every `j`, `K E(W) ⊆ U`, `E(W) ⊆ X_op`
@@ -233,8 +387,10 @@ pub fn check_step(spec: &SequenceSpec, wk: &Mat, w: &Mat, k: &Mat, r: &[f64]) ->
     for i in 0..n {
         margin = margin.min(1.0 - w[(i, i)] / (sc.xbar[i] * sc.xbar[i]));
     }
+    // Frozen rows of `W - W_k` are exactly zero, so round-off of order 1e-16 is not a
+    // failure (verify allows 1e-9).
     let nest = min_eig(&(w - wk)) / w.norm();
-    if nest < 0.0 {
+    if nest < -1e-12 {
         margin = margin.min(nest);
     }
     margin
@@ -251,6 +407,7 @@ pub fn run_sequence(
     let mut margins = Vec::new();
     let mut solves = Vec::new();
     let mut stalled = None;
+    let mut growth = Vec::new();
     for step in 1..=spec.steps {
         let wk = w.last().unwrap().clone();
         let r = target_radii(spec, &wk);
@@ -268,25 +425,52 @@ pub fn run_sequence(
                 solves,
             ));
         }
-        if stalled.is_some() {
-            // Same data as the failed step: repeat without solving again.
+        let frozen = frozen_coords(spec.sc, &wk, XOP_SHRINK);
+        let nfrozen = frozen.iter().filter(|f| **f).count();
+        // Repeating (W_k, K_k) is a valid step once a set exists beyond T_0: K_k maps T_k
+        // into the tightened T_{k-1}, which lies in the tightened T_k when the radii do
+        // not grow (with the global model r_{k,j} <= r_{k-1,j}). Recorded, never hidden.
+        let can_repeat = step >= 2
+            && all_r
+                .last()
+                .is_some_and(|prev: &Vec<f64>| r.iter().zip(prev).all(|(a, b)| a <= b));
+        let repeat_kind = if let Some((_, st)) = stalled {
+            Some(StepKind::Repeated(st))
+        } else if nfrozen == frozen.len() && can_repeat {
+            // W_k is the only nested ellipsoid in X_op: growth ended at the box.
+            Some(StepKind::BoxSaturated)
+        } else {
+            None
+        };
+        if let Some(kind) = repeat_kind {
             let kk = k.last().unwrap().clone();
             w.push(wk);
             k.push(kk);
             margins.push(margins.last().copied().unwrap_or(0.0));
             all_r.push(r);
+            growth.push(StepGrowth {
+                kind,
+                log_volume_gain: 0.0,
+                frozen: nfrozen,
+            });
             on_step(step);
             continue;
         }
         let mut res = one_step(spec, &wk, &r, step);
         if let Err((_, rec)) = &res {
-            // One retry with 10x the tightenings (solver-accuracy failures of the re-check).
+            // One retry with 10x the tightenings (solver-accuracy failures of the re-check)
+            // and the strictly feasible relaxed nesting (no interior near the limit).
             solves.push(rec.clone());
-            res = one_step_with(spec, &wk, &r, step, 10.0);
+            res = one_step_with(spec, &wk, &r, step, 10.0, Nesting::Relaxed);
         }
         match res {
             Ok((wn, kn, mg, rec)) => {
                 solves.push(rec);
+                growth.push(StepGrowth {
+                    kind: StepKind::Solved,
+                    log_volume_gain: 0.5 * (logdet_spd(&wn) - logdet_spd(&wk)),
+                    frozen: nfrozen,
+                });
                 w.push(wn);
                 k.push(kn);
                 margins.push(mg);
@@ -294,22 +478,20 @@ pub fn run_sequence(
             }
             Err((status, rec)) => {
                 solves.push(rec);
-                // Stall: once a set exists beyond T_0, repeating (W_k, K_k) is a valid
-                // step (K_k maps T_k into the tightened T_{k-1}, which lies in the
-                // tightened T_k; with the global model r_{k,j} <= r_{k-1,j}). The stall
-                // is recorded, never hidden.
-                if step >= 2 && spec.model == IncrementModel::Global {
-                    let prev_r = all_r.last().cloned().unwrap_or_default();
-                    if r.iter().zip(&prev_r).all(|(a, b)| a <= b) {
-                        stalled.get_or_insert((step, status));
-                        let kk = k.last().unwrap().clone();
-                        w.push(wk);
-                        k.push(kk);
-                        margins.push(margins.last().copied().unwrap_or(0.0));
-                        all_r.push(r);
-                        on_step(step);
-                        continue;
-                    }
+                if can_repeat && spec.model == IncrementModel::Global {
+                    stalled.get_or_insert((step, status));
+                    let kk = k.last().unwrap().clone();
+                    w.push(wk);
+                    k.push(kk);
+                    margins.push(margins.last().copied().unwrap_or(0.0));
+                    all_r.push(r);
+                    growth.push(StepGrowth {
+                        kind: StepKind::Repeated(status),
+                        log_volume_gain: 0.0,
+                        frozen: nfrozen,
+                    });
+                    on_step(step);
+                    continue;
                 }
                 return Err((SequenceFailure::Solver { step, status }, solves));
             }
@@ -325,5 +507,122 @@ pub fn run_sequence(
         step_margins: margins,
         solves,
         stalled,
+        growth,
     })
+}
+
+/// Why a sequence stopped growing (docs/theory.md, "Growth and saturated directions").
+#[derive(Clone, Debug, PartialEq)]
+pub enum GrowthEnd {
+    /// Every coordinate touches X_op from step `step` on: `T_{step-1}` is the only
+    /// nested ellipsoid in the box.
+    Box { step: usize },
+    /// The step SDP failed from `step` on (solver status), and the sets repeat.
+    Numerics { step: usize, status: SolveStatus },
+    /// The step SDPs solve, but the largest nested one-step set is `T_{step-1}` itself
+    /// (gain below [`GROWTH_TOL`] from `step` on): the invariance limit under the
+    /// constraints; `frozen` coordinates touch the box.
+    Invariance { step: usize, frozen: usize },
+}
+
+impl GrowthEnd {
+    /// Classify the end of growth from the step records: `None` when the last step grew.
+    pub fn of(growth: &[StepGrowth]) -> Option<GrowthEnd> {
+        let last_growing = growth
+            .iter()
+            .rposition(|g| g.log_volume_gain >= GROWTH_TOL)
+            .map(|i| i + 1)
+            .unwrap_or(0);
+        let g = growth.get(last_growing)?;
+        let step = last_growing + 1;
+        Some(match g.kind {
+            StepKind::BoxSaturated => GrowthEnd::Box { step },
+            StepKind::Repeated(status) => GrowthEnd::Numerics { step, status },
+            StepKind::Solved => GrowthEnd::Invariance {
+                step,
+                frozen: g.frozen,
+            },
+        })
+    }
+    /// Readable reason.
+    pub fn describe(&self) -> String {
+        match self {
+            GrowthEnd::Box { step } => format!(
+                "the box: from T_{step} on every coordinate of the set touches X_op, so T_{} is the only nested ellipsoid left (widen x_max)",
+                step - 1
+            ),
+            GrowthEnd::Numerics { step, status } => format!(
+                "numerics: the step SDP for T_{step} ended with status {status}; T_{}.. repeat T_{} with its gain",
+                step,
+                step - 1
+            ),
+            GrowthEnd::Invariance { step, frozen } => format!(
+                "the invariance limit: from T_{step} on the largest one-step controllable set nested in X_op is the target itself (gain < {GROWTH_TOL:e}); {frozen} coordinate(s) touch X_op"
+            ),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn g(kind: StepKind, gain: f64, frozen: usize) -> StepGrowth {
+        StepGrowth {
+            kind,
+            log_volume_gain: gain,
+            frozen,
+        }
+    }
+
+    #[test]
+    fn growth_end_names_the_first_non_growing_step_after_the_last_growth() {
+        use StepKind::*;
+        // Growth to the end: no end.
+        assert_eq!(
+            GrowthEnd::of(&[g(Solved, 0.1, 0), g(Solved, 1e-3, 1)]),
+            None
+        );
+        // A flat step followed by growth does not end growth.
+        assert_eq!(
+            GrowthEnd::of(&[g(Solved, 1e-9, 0), g(Solved, 0.1, 0)]),
+            None
+        );
+        let box_end = [
+            g(Solved, 0.1, 1),
+            g(BoxSaturated, 0.0, 2),
+            g(BoxSaturated, 0.0, 2),
+        ];
+        assert_eq!(GrowthEnd::of(&box_end), Some(GrowthEnd::Box { step: 2 }));
+        let num = [
+            g(Solved, 0.1, 0),
+            g(Repeated(SolveStatus::InsufficientProgress), 0.0, 1),
+        ];
+        assert_eq!(
+            GrowthEnd::of(&num),
+            Some(GrowthEnd::Numerics {
+                step: 2,
+                status: SolveStatus::InsufficientProgress
+            })
+        );
+        let inv = [g(Solved, 1e-9, 1), g(Solved, 0.0, 1)];
+        assert_eq!(
+            GrowthEnd::of(&inv),
+            Some(GrowthEnd::Invariance { step: 1, frozen: 1 })
+        );
+    }
+
+    #[test]
+    fn lift_restores_exact_nesting_with_the_smallest_multiple() {
+        // Delta = diag(-1e-8, 1), W_ff = diag(2, 1): mu = 1e-8 / 2 (+ round-off room).
+        let d = Mat::from_row_slice(2, 2, &[-1e-8, 0.0, 0.0, 1.0]);
+        let wff = Mat::from_row_slice(2, 2, &[2.0, 0.0, 0.0, 1.0]);
+        let out = lift_to_nest(&d, &wff).unwrap();
+        let mu = (out[(0, 0)] - d[(0, 0)]) / 2.0;
+        assert!((mu - 0.5e-8).abs() < 1e-12, "{mu}");
+        assert!(min_eig(&out) >= 0.0);
+        // Already PSD: unchanged.
+        let d2 = Mat::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 0.0]);
+        assert_eq!(lift_to_nest(&d2, &wff).unwrap(), d2);
+    }
 }

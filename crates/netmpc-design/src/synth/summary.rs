@@ -35,6 +35,19 @@ pub struct FamilySummary {
     pub log_volumes: Vec<f64>,
     /// First index after which the sets stop growing (log-volume gain < 1e-6), if any.
     pub stalled_from: Option<usize>,
+    /// Log-volume gain of every step `T_{k-1} -> T_k`, `k = 1..N`.
+    #[serde(default)]
+    pub growth: Vec<f64>,
+    /// Steps that enlarge the set (gain >= 1e-6).
+    #[serde(default)]
+    pub growing_steps: usize,
+    /// Why growth ended before `T_N` (the box, the invariance limit or numerics), if it did
+    /// (docs/theory.md, "Growth and saturated directions").
+    #[serde(default)]
+    pub growth_end: Option<String>,
+    /// Coordinates of `T_N` that touch X_op (frozen directions).
+    #[serde(default)]
+    pub frozen_at_end: usize,
     pub cond_p0: f64,
     pub cond_pn: f64,
     /// Smallest LMI eigenvalue margin of the terminal SDP (scaled problem).
@@ -93,6 +106,10 @@ pub struct DesignSummary {
     /// Why the bound is absent, when its computation failed.
     #[serde(default)]
     pub prediction_failure: Option<String>,
+    /// Coverage of the points of `[design] cover` and `--cover` (docs/theory.md,
+    /// "Coverage").
+    #[serde(default)]
+    pub coverage: Vec<super::coverage::PointCoverage>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -196,11 +213,24 @@ impl DesignSummary {
                 f.log_volume_tn,
                 f.log_volume_tn - f.log_volume_t0
             );
+            if !f.growth.is_empty() {
+                let _ = writeln!(
+                    s,
+                    "  growing steps            {} of {} (log-volume gain >= 1e-6; last gain {:.3e}; {} coordinate(s) of T_N touch X_op)",
+                    f.growing_steps,
+                    f.growth.len(),
+                    f.growth.last().copied().unwrap_or(0.0),
+                    f.frozen_at_end
+                );
+            }
             if let Some(k) = f.stalled_from {
                 let _ = writeln!(
                     s,
                     "  !! the sets stop growing from T_{k} on (log-volume gain < 1e-6 per step)"
                 );
+            }
+            if let Some(why) = &f.growth_end {
+                let _ = writeln!(s, "  !! growth ended at {why}");
             }
             let _ = writeln!(
                 s,
@@ -259,6 +289,22 @@ impl DesignSummary {
                 );
             }
             (None, None) => {}
+        }
+        if !self.coverage.is_empty() {
+            let _ = writeln!(
+                s,
+                "\ncoverage (largest t with t x in T_N; t >= 1: x is in the certified region):"
+            );
+            for c in &self.coverage {
+                let pt: Vec<String> = c.point.iter().map(|v| format!("{v}")).collect();
+                let _ = writeln!(
+                    s,
+                    "  x = [{}]   DD t = {:.4}   IOD t = {:.4}",
+                    pt.join(", "),
+                    c.t[0],
+                    c.t[1]
+                );
+            }
         }
         let _ = writeln!(
             s,

@@ -29,6 +29,10 @@ pub struct Args {
     /// No progress bar (stage messages and the summary are still printed).
     #[arg(long)]
     pub quiet: bool,
+    /// A point `x1,x2,...` whose coverage (the largest t with t x in T_N, per family) the
+    /// summary reports, in addition to the model file's `[design] cover` (repeatable).
+    #[arg(long, value_name = "X1,X2,...", allow_hyphen_values = true)]
+    pub cover: Vec<String>,
     /// Run even when the SDPs are estimated beyond the memory/time limits
     /// (docs/guarantees.md, "Which limits apply").
     #[arg(long)]
@@ -36,7 +40,10 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let model = load_model(&args.model).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut model = load_model(&args.model).map_err(|e| anyhow::anyhow!("{e}"))?;
+    for c in &args.cover {
+        model.options.cover.push(parse_point(c, model.n())?);
+    }
     let mut settings = DesignSettings::default();
     if let Some(t) = args.threads {
         settings = settings.threads(t);
@@ -107,4 +114,41 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     outln!("{}", out.summary.to_text());
     outln!("wrote {}", args.output.display());
     Ok(ExitCode::SUCCESS)
+}
+
+/// `--cover x1,x2,...`: `n` finite numbers, not all zero (`pi` and `pi/k` accepted).
+fn parse_point(s: &str, n: usize) -> anyhow::Result<Vec<f64>> {
+    let mut out = Vec::with_capacity(n);
+    for (i, part) in s.split(',').enumerate() {
+        let t = part.trim();
+        let (sign, body) = match t.strip_prefix('-') {
+            Some(r) if r.starts_with("pi") => (-1.0, r),
+            _ => (1.0, t),
+        };
+        let v = sign
+            * match body.strip_prefix("pi") {
+                Some("") => std::f64::consts::PI,
+                Some(rest) => match rest.strip_prefix('/').map(str::parse::<f64>) {
+                    Some(Ok(d)) => std::f64::consts::PI / d,
+                    _ => anyhow::bail!("--cover {s:?}: entry {i} ({t:?}) is not a number"),
+                },
+                None => t.parse::<f64>().map_err(|_| {
+                    anyhow::anyhow!("--cover {s:?}: entry {i} ({t:?}) is not a number")
+                })?,
+            };
+        if !v.is_finite() {
+            anyhow::bail!("--cover {s:?}: entry {i} ({t:?}) is not finite");
+        }
+        out.push(v);
+    }
+    if out.len() != n {
+        anyhow::bail!(
+            "--cover {s:?}: {} entries, the plant has {n} states",
+            out.len()
+        );
+    }
+    if out.iter().all(|v| *v == 0.0) {
+        anyhow::bail!("--cover {s:?}: the point is zero (every scale t covers it)");
+    }
+    Ok(out)
 }
