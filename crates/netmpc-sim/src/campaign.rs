@@ -37,17 +37,18 @@ pub struct RunRow {
     pub infeasible_steps: u64,
     pub iae: f64,
     pub ise: f64,
-    pub final_index: i64,
+    /// Empty when no set was selected at the last sample.
+    pub final_index: Option<u64>,
     pub final_family: String,
-    /// -1 when the run did not settle.
-    pub settling_time: f64,
+    /// Empty when the run did not settle.
+    pub settling_time: Option<f64>,
     pub max_state_norm: f64,
     pub controller_step_ns_p50: u64,
     pub controller_step_ns_p99: u64,
     pub controller_step_ns_max: u64,
     pub bits_per_step: f64,
-    /// -1 when not applicable (polytopic plant).
-    pub pldi_validity_violations: i64,
+    /// Empty when not applicable (polytopic plant).
+    pub pldi_validity_violations: Option<u64>,
     /// `input_violations > 0 || escapes > 0`.
     pub failed: bool,
 }
@@ -93,46 +94,47 @@ impl RunRow {
             infeasible_steps: s.infeasible_steps,
             iae: s.iae,
             ise: s.ise,
-            final_index: s.final_index,
+            final_index: u64::try_from(s.final_index).ok(),
             final_family: s.final_family.clone(),
-            settling_time: s.settling_time.unwrap_or(-1.0),
+            settling_time: s.settling_time,
             max_state_norm: s.max_state_norm,
             controller_step_ns_p50: s.controller_step_ns.p50,
             controller_step_ns_p99: s.controller_step_ns.p99,
             controller_step_ns_max: s.controller_step_ns.max,
             bits_per_step: s.bits_per_step,
-            pldi_validity_violations: s.pldi_validity_violations.map_or(-1, |v| v as i64),
+            pldi_validity_violations: s.pldi_validity_violations,
             failed: s.failed(),
         }
     }
 
-    /// The CSV line (no newline).
-    pub fn csv(&self) -> String {
-        format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            self.run,
-            self.seed,
-            self.steps,
-            self.input_violations,
+    /// The fields of the CSV record, in [`RUNS_COLUMNS`] order: shortest round-trip
+    /// decimals, `true`/`false`, and an empty field for a value that does not exist.
+    pub fn record(&self) -> Vec<String> {
+        let opt = |v: Option<String>| v.unwrap_or_default();
+        vec![
+            self.run.to_string(),
+            self.seed.to_string(),
+            self.steps.to_string(),
+            self.input_violations.to_string(),
             fmt_f64(self.max_input_ratio),
-            self.escapes,
-            self.uncertified_steps,
-            self.data_loss_steps,
-            self.feedback_loss_steps,
-            self.infeasible_steps,
+            self.escapes.to_string(),
+            self.uncertified_steps.to_string(),
+            self.data_loss_steps.to_string(),
+            self.feedback_loss_steps.to_string(),
+            self.infeasible_steps.to_string(),
             fmt_f64(self.iae),
             fmt_f64(self.ise),
-            self.final_index,
-            self.final_family,
-            fmt_f64(self.settling_time),
+            opt(self.final_index.map(|v| v.to_string())),
+            self.final_family.clone(),
+            opt(self.settling_time.map(fmt_f64)),
             fmt_f64(self.max_state_norm),
-            self.controller_step_ns_p50,
-            self.controller_step_ns_p99,
-            self.controller_step_ns_max,
+            self.controller_step_ns_p50.to_string(),
+            self.controller_step_ns_p99.to_string(),
+            self.controller_step_ns_max.to_string(),
             fmt_f64(self.bits_per_step),
-            self.pldi_validity_violations,
-            self.failed as u8
-        )
+            opt(self.pldi_validity_violations.map(|v| v.to_string())),
+            self.failed.to_string(),
+        ]
     }
 }
 
@@ -141,65 +143,49 @@ pub fn runs_header() -> String {
     RUNS_COLUMNS.join(",")
 }
 
+/// Write `runs.csv` (header and one record per row) with the `csv` crate.
+pub fn write_runs_csv<W: std::io::Write>(w: W, rows: &[RunRow]) -> csv::Result<W> {
+    let mut w = csv::Writer::from_writer(w);
+    w.write_record(RUNS_COLUMNS)?;
+    for r in rows {
+        w.write_record(r.record())?;
+    }
+    w.into_inner()
+        .map_err(|e| csv::Error::from(std::io::Error::other(e.to_string())))
+}
+
 /// Parse a (possibly concatenated) `runs.csv`: header lines may repeat and are skipped.
 pub fn parse_runs_csv(text: &str, file: &str) -> Result<Vec<RunRow>, String> {
+    let header = csv::StringRecord::from(RUNS_COLUMNS.to_vec());
+    let mut rd = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(text.as_bytes());
     let mut rows = Vec::new();
-    let header = runs_header();
-    for (no, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line == header {
+    for rec in rd.records() {
+        let rec = rec.map_err(|e| format!("{file}: {e}"))?;
+        let line = rec.position().map_or(0, |p| p.line());
+        if rec.len() == 1 && rec[0].trim().is_empty() || rec == header {
             continue;
         }
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() != RUNS_COLUMNS.len() {
+        if rec.len() != RUNS_COLUMNS.len() {
             return Err(format!(
-                "{file}:{}: {} fields, expected {}",
-                no + 1,
-                f.len(),
+                "{file}:{line}: {} fields, expected {}",
+                rec.len(),
                 RUNS_COLUMNS.len()
             ));
         }
-        let bad = |k: usize| {
-            format!(
-                "{file}:{}: column `{}`: `{}` is not valid",
-                no + 1,
-                RUNS_COLUMNS[k],
-                f[k]
-            )
-        };
-        macro_rules! p {
-            ($k:expr) => {
-                f[$k].parse().map_err(|_| bad($k))?
+        let row: RunRow = rec.deserialize(Some(&header)).map_err(|e| {
+            let col = match e.kind() {
+                csv::ErrorKind::Deserialize { err, .. } => err
+                    .field()
+                    .map(|k| format!(" column `{}`:", RUNS_COLUMNS[k as usize]))
+                    .unwrap_or_default(),
+                _ => String::new(),
             };
-        }
-        rows.push(RunRow {
-            run: p!(0),
-            seed: p!(1),
-            steps: p!(2),
-            input_violations: p!(3),
-            max_input_ratio: p!(4),
-            escapes: p!(5),
-            uncertified_steps: p!(6),
-            data_loss_steps: p!(7),
-            feedback_loss_steps: p!(8),
-            infeasible_steps: p!(9),
-            iae: p!(10),
-            ise: p!(11),
-            final_index: p!(12),
-            final_family: f[13].to_string(),
-            settling_time: p!(14),
-            max_state_norm: p!(15),
-            controller_step_ns_p50: p!(16),
-            controller_step_ns_p99: p!(17),
-            controller_step_ns_max: p!(18),
-            bits_per_step: p!(19),
-            pldi_validity_violations: p!(20),
-            failed: match f[21] {
-                "1" => true,
-                "0" => false,
-                _ => return Err(bad(21)),
-            },
-        });
+            format!("{file}:{line}:{col} {e}")
+        })?;
+        rows.push(row);
     }
     Ok(rows)
 }
@@ -262,13 +248,13 @@ pub fn aggregate(rows: &[RunRow]) -> Aggregate {
         a.data_loss_steps += r.data_loss_steps;
         a.feedback_loss_steps += r.feedback_loss_steps;
         a.infeasible_steps += r.infeasible_steps;
-        if r.pldi_validity_violations >= 0 {
-            *a.pldi_validity_violations.get_or_insert(0) += r.pldi_validity_violations as u64;
+        if let Some(v) = r.pldi_validity_violations {
+            *a.pldi_validity_violations.get_or_insert(0) += v;
         }
         a.failed_runs += r.failed as u64;
         a.runs_with_uncertified_steps += (r.uncertified_steps > 0) as u64;
         a.runs_with_data_loss += (r.data_loss_steps > 0) as u64;
-        a.runs_settled += (r.settling_time >= 0.0) as u64;
+        a.runs_settled += r.settling_time.is_some() as u64;
         a.mean_iae += r.iae;
         a.mean_ise += r.ise;
         a.mean_bits_per_step += r.bits_per_step;
@@ -369,7 +355,9 @@ mod tests {
         s.escapes = 0;
         let r1 = RunRow::new(1, &s);
         // A concatenation (one header, or repeated headers) parses.
-        let text = format!("{}\n{}\n{}\n", runs_header(), r0.csv(), r1.csv());
+        let one = String::from_utf8(write_runs_csv(Vec::new(), &[r0.clone()]).unwrap()).unwrap();
+        let two = String::from_utf8(write_runs_csv(Vec::new(), &[r1.clone()]).unwrap()).unwrap();
+        let text = format!("{one}{two}");
         let rows = parse_runs_csv(&text, "runs.csv").unwrap();
         assert_eq!(rows, vec![r0.clone(), r1.clone()]);
         let a = aggregate(&rows);
@@ -379,5 +367,17 @@ mod tests {
         assert_eq!(a.worst_escapes, Worst { value: 2, seed: 99 });
         assert_eq!(a.pldi_validity_violations, Some(2));
         assert!(parse_runs_csv("1,2\n", "x").is_err());
+        // No sentinel: a missing value is an empty field and reads back as None.
+        s.settling_time = None;
+        s.pldi_validity_violations = None;
+        s.final_index = -1;
+        let r2 = RunRow::new(2, &s);
+        let t = String::from_utf8(write_runs_csv(Vec::new(), &[r2.clone()]).unwrap()).unwrap();
+        let line = t.lines().nth(1).unwrap();
+        assert!(!line.contains("-1"), "{line}");
+        assert_eq!(parse_runs_csv(&t, "runs.csv").unwrap(), vec![r2]);
+        let bad = t.replace(",true", ",maybe").replace(",false", ",maybe");
+        let e = parse_runs_csv(&bad, "runs.csv").unwrap_err();
+        assert!(e.contains("runs.csv:2:") && e.contains("failed"), "{e}");
     }
 }

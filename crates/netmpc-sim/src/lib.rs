@@ -9,7 +9,7 @@
 //! - [`plant`]: polytopic LTV plant with `alpha(t)` policies, the nonlinear robot;
 //! - [`channel`]: delay/loss/duplicate models, time windows, trace replay, [`channel::SimChannel`];
 //! - [`scenario`]: the scenario file (`docs/scenario-format.md`);
-//! - [`output`]: `trace.csv` and `summary.json`;
+//! - [`output`]: `trace.csv` and `summary.json`; [`provenance`]: what ran (schema, version, hashes, seeds);
 //! - [`simple_roles`]: a minimal linear state-feedback scheme (tests, example of roles).
 pub mod campaign;
 pub mod channel;
@@ -21,6 +21,7 @@ pub mod ncs_roles;
 pub mod ndc;
 pub mod output;
 pub mod plant;
+pub mod provenance;
 pub mod roles;
 pub mod run;
 pub mod scenario;

@@ -1,13 +1,12 @@
-//! Run outputs: `trace.csv` ([`TraceWriter`]) and `summary.json` ([`Summary`]).
+//! Run outputs: `trace.csv` ([`TraceWriter`], written with the `csv` crate), the in-memory
+//! trace the figures are drawn from ([`TraceData`]) and `summary.json` ([`Summary`]).
 //!
 //! `trace.csv` has exactly the header
-//! `t,x0..x{n-1},u0..u{m-1},tau_sc,tau_ca,data_loss,feedback_loss,family,index,branch,certified,solve_ns,tx_bits`
-//! ([`trace_header`]): `t` in seconds, `x` the true controlled state, `u` the applied
-//! input, `tau_sc`/`tau_ca` the ages `tau_m(t)`/`tau_c(t)` in samples (-1 before the first
-//! packet; see [`crate::engine`]), `data_loss`/`feedback_loss` 0/1, `family` `dd`|`iod`|`none`,
-//! `index` -1 when no set was selected, `branch` the controller's branch, `certified` 0/1,
-//! `solve_ns` the controller's own reported computation time, `tx_bits` the bits of the
-//! command datagram sent controller -> actuator in that sample.
+//! `k,t,x0..x{n-1},u0..u{m-1},tau_sc,tau_ca,data_loss,feedback_loss,family,set_index,branch,certified,solve_ns,tx_bits`
+//! ([`trace_header`]); every column and its unit is documented in `docs/results.md`
+//! ("trace.csv"). `k` is the integer sample, `t = k T_c` in seconds printed exactly
+//! ([`decimal_time`]). No sentinels: a value that does not exist (an age before the first
+//! packet, no selected set, no branch) is an empty field.
 use crate::engine::StepRecord;
 use netmpc_design::fsio::{fmt_f64, write_atomic, AtomicFile};
 use serde::{Deserialize, Serialize};
@@ -15,119 +14,260 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 
-/// The exact `trace.csv` header for `n` states and `m` inputs.
-pub fn trace_header(n: usize, m: usize) -> String {
-    let mut h = String::from("t");
-    for i in 0..n {
-        h.push_str(&format!(",x{i}"));
-    }
-    for i in 0..m {
-        h.push_str(&format!(",u{i}"));
-    }
-    h.push_str(
-        ",tau_sc,tau_ca,data_loss,feedback_loss,family,index,branch,certified,solve_ns,tx_bits",
+/// The column names of `trace.csv` for `n` states and `m` inputs, in order.
+pub fn trace_columns(n: usize, m: usize) -> Vec<String> {
+    let mut h = vec!["k".to_string(), "t".to_string()];
+    h.extend((0..n).map(|i| format!("x{i}")));
+    h.extend((0..m).map(|i| format!("u{i}")));
+    h.extend(
+        [
+            "tau_sc",
+            "tau_ca",
+            "data_loss",
+            "feedback_loss",
+            "family",
+            "set_index",
+            "branch",
+            "certified",
+            "solve_ns",
+            "tx_bits",
+        ]
+        .map(String::from),
     );
     h
 }
 
+/// The exact `trace.csv` header line for `n` states and `m` inputs.
+pub fn trace_header(n: usize, m: usize) -> String {
+    trace_columns(n, m).join(",")
+}
+
+/// `k * tc` printed exactly from the shortest decimal of `tc`, without binary float
+/// noise: `decimal_time(3, 0.05) == "0.15"` (not `0.15000000000000002`). Falls back to the
+/// shortest round-trip form of the float product for a non-finite or negative `tc`.
+pub fn decimal_time(k: u64, tc: f64) -> String {
+    exact_product(k, tc).unwrap_or_else(|| fmt_f64(k as f64 * tc))
+}
+
+fn exact_product(k: u64, tc: f64) -> Option<String> {
+    if !tc.is_finite() || tc < 0.0 {
+        return None;
+    }
+    // `{:e}` is the shortest round-trip decimal: `d.ddd e x`.
+    let s = format!("{tc:e}");
+    let (mant, exp) = s.split_once('e')?;
+    let exp: i32 = exp.parse().ok()?;
+    let frac = mant.split_once('.').map_or(0, |(_, f)| f.len()) as i32;
+    let digits: u128 = mant.replace('.', "").parse().ok()?;
+    let v = digits.checked_mul(k as u128)?;
+    let e = exp - frac; // value = v * 10^e
+    if e >= 0 {
+        return Some(v.checked_mul(10u128.checked_pow(e as u32)?)?.to_string());
+    }
+    let p = (-e) as usize;
+    let mut d = format!("{v:0>width$}", width = p + 1);
+    d.insert(d.len() - p, '.');
+    Some(d.trim_end_matches('0').trim_end_matches('.').to_string())
+}
+
 enum TraceSink {
-    Any(std::io::BufWriter<Box<dyn Write + Send>>),
+    Any(csv::Writer<Box<dyn Write + Send>>),
     /// `trace.csv` under a temporary name until [`TraceWriter::commit`]
     /// (`netmpc_design::fsio::AtomicFile`).
-    File(AtomicFile),
+    File(csv::Writer<AtomicFile>),
 }
 
 /// Buffered writer of `trace.csv`, optionally decimated ([`TraceWriter::every`]).
 pub struct TraceWriter {
     out: TraceSink,
-    line: String,
+    row: Vec<String>,
+    tc: f64,
     every: u64,
     seen: u64,
+}
+
+fn csv_io(e: csv::Error) -> std::io::Error {
+    match e.into_kind() {
+        csv::ErrorKind::Io(e) => e,
+        k => std::io::Error::other(format!("{k:?}")),
+    }
 }
 
 impl TraceWriter {
     /// Start writing `path` atomically and write the header: nothing appears at `path`
     /// until [`commit`](Self::commit); dropped without commit (an error, an interrupt),
-    /// the temporary file is removed.
-    pub fn create(path: &Path, n: usize, m: usize) -> std::io::Result<Self> {
-        let mut f = AtomicFile::create(path)?;
-        writeln!(f, "{}", trace_header(n, m))?;
-        Ok(Self::with(TraceSink::File(f)))
+    /// the temporary file is removed. `tc` is the sampling time (the `t` column).
+    pub fn create(path: &Path, n: usize, m: usize, tc: f64) -> std::io::Result<Self> {
+        let f = AtomicFile::create(path)?;
+        Self::with(TraceSink::File(csv::Writer::from_writer(f)), n, m, tc)
     }
     /// Write to any sink.
-    pub fn new(sink: Box<dyn Write + Send>, n: usize, m: usize) -> std::io::Result<Self> {
-        let mut out = std::io::BufWriter::new(sink);
-        writeln!(out, "{}", trace_header(n, m))?;
-        Ok(Self::with(TraceSink::Any(out)))
+    pub fn new(sink: Box<dyn Write + Send>, n: usize, m: usize, tc: f64) -> std::io::Result<Self> {
+        Self::with(TraceSink::Any(csv::Writer::from_writer(sink)), n, m, tc)
     }
-    fn with(out: TraceSink) -> Self {
-        Self {
+    fn with(out: TraceSink, n: usize, m: usize, tc: f64) -> std::io::Result<Self> {
+        let mut w = Self {
             out,
-            line: String::with_capacity(256),
+            row: Vec::with_capacity(n + m + 12),
+            tc,
             every: 1,
             seen: 0,
+        };
+        let h = trace_columns(n, m);
+        w.put(&h)?;
+        Ok(w)
+    }
+    fn put(&mut self, rec: &[String]) -> std::io::Result<()> {
+        match &mut self.out {
+            TraceSink::Any(w) => w.write_record(rec),
+            TraceSink::File(w) => w.write_record(rec),
         }
+        .map_err(csv_io)
     }
     /// Keep one row in `k` (rows 0, k, 2k, ...; `k = 0` is taken as 1).
     pub fn every(mut self, k: u64) -> Self {
         self.every = k.max(1);
         self
     }
-    fn sink(&mut self) -> &mut dyn Write {
-        match &mut self.out {
-            TraceSink::Any(w) => w,
-            TraceSink::File(f) => f,
-        }
-    }
     /// Append one row (or skip it when decimating).
     pub fn write(&mut self, r: &StepRecord) -> std::io::Result<()> {
-        use std::fmt::Write as _;
         // `seen` counts down the rows to skip before the next kept one.
         if self.seen > 0 {
             self.seen -= 1;
             return Ok(());
         }
         self.seen = self.every - 1;
-        let mut l = std::mem::take(&mut self.line);
-        l.clear();
-        let _ = write!(l, "{}", fmt_f(r.time));
-        for v in r.x.iter().chain(r.u) {
-            let _ = write!(l, ",{}", fmt_f(*v));
-        }
+        let mut row = std::mem::take(&mut self.row);
+        row.clear();
+        row.push(r.t.to_string());
+        row.push(decimal_time(r.t, self.tc));
+        row.extend(r.x.iter().chain(r.u).map(|v| fmt_f64(*v)));
+        let age = |a: i64| if a < 0 { String::new() } else { a.to_string() };
         let c = r.controller;
-        let _ = write!(
-            l,
-            ",{},{},{},{},{},{},{},{},{},{}",
-            r.tau_sc,
-            r.tau_ca,
-            r.data_loss as u8,
-            r.feedback_loss as u8,
-            c.family.unwrap_or("none"),
-            c.index.map_or(-1, |i| i as i64),
-            if c.branch.is_empty() { "-" } else { c.branch },
-            c.certified as u8,
-            c.solve_ns,
-            r.tx_bits
-        );
-        let res = writeln!(self.sink(), "{l}");
-        self.line = l;
+        row.push(age(r.tau_sc));
+        row.push(age(r.tau_ca));
+        row.push((r.data_loss as u8).to_string());
+        row.push((r.feedback_loss as u8).to_string());
+        row.push(c.family.unwrap_or("none").to_string());
+        row.push(c.index.map_or(String::new(), |i| i.to_string()));
+        row.push(c.branch.to_string());
+        row.push((c.certified as u8).to_string());
+        row.push(c.solve_ns.to_string());
+        row.push(r.tx_bits.to_string());
+        let res = self.put(&row);
+        self.row = row;
         res
     }
     pub fn flush(&mut self) -> std::io::Result<()> {
-        self.sink().flush()
+        match &mut self.out {
+            TraceSink::Any(w) => w.flush(),
+            TraceSink::File(w) => w.flush(),
+        }
     }
     /// Flush and, for [`create`](Self::create), `fsync` and rename into place.
     pub fn commit(self) -> std::io::Result<()> {
         match self.out {
             TraceSink::Any(mut w) => w.flush(),
-            TraceSink::File(f) => f.commit(),
+            TraceSink::File(w) => w
+                .into_inner()
+                .map_err(|e| std::io::Error::other(e.to_string()))?
+                .commit(),
         }
     }
 }
 
-/// Compact round-trip decimal (`netmpc_design::fsio::fmt_f64`).
-fn fmt_f(v: f64) -> String {
-    fmt_f64(v)
+/// The per-sample trace of a run kept in memory for the figures and the report (the same
+/// quantities as `trace.csv`; one sample in [`TraceData::every`]).
+#[derive(Clone, Debug, Default)]
+pub struct TraceData {
+    pub n: usize,
+    pub m: usize,
+    /// Sampling time `T_c` (s).
+    pub sampling_time: f64,
+    /// Kept one sample in `every`.
+    pub every: u64,
+    /// Sample index `k` of each kept row.
+    pub k: Vec<u64>,
+    /// States, `n` per row.
+    pub x: Vec<f64>,
+    /// Inputs, `m` per row.
+    pub u: Vec<f64>,
+    pub tau_sc: Vec<Option<u32>>,
+    pub tau_ca: Vec<Option<u32>>,
+    pub data_loss: Vec<bool>,
+    pub feedback_loss: Vec<bool>,
+    pub family: Vec<Option<&'static str>>,
+    pub set_index: Vec<Option<u32>>,
+    pub branch: Vec<&'static str>,
+    pub certified: Vec<bool>,
+}
+
+impl TraceData {
+    /// The most rows kept in memory: longer runs keep one sample in
+    /// `ceil(steps / MAX_ROWS)`.
+    pub const MAX_ROWS: u64 = 400_000;
+
+    /// An empty trace for a run of `steps` samples.
+    pub fn new(n: usize, m: usize, sampling_time: f64, steps: u64) -> Self {
+        Self {
+            n,
+            m,
+            sampling_time,
+            every: steps.div_ceil(Self::MAX_ROWS).max(1),
+            ..Default::default()
+        }
+    }
+    /// Record one sample (or skip it when decimating).
+    pub fn push(&mut self, r: &StepRecord) {
+        if r.t % self.every != 0 {
+            return;
+        }
+        let age = |a: i64| u32::try_from(a).ok();
+        self.k.push(r.t);
+        self.x.extend_from_slice(r.x);
+        self.u.extend_from_slice(r.u);
+        self.tau_sc.push(age(r.tau_sc));
+        self.tau_ca.push(age(r.tau_ca));
+        self.data_loss.push(r.data_loss);
+        self.feedback_loss.push(r.feedback_loss);
+        self.family.push(r.controller.family);
+        self.set_index
+            .push(r.controller.index.and_then(|i| u32::try_from(i).ok()));
+        self.branch.push(r.controller.branch);
+        self.certified.push(r.controller.certified);
+    }
+    pub fn len(&self) -> usize {
+        self.k.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.k.is_empty()
+    }
+    /// Time (s) of row `i`.
+    pub fn time(&self, i: usize) -> f64 {
+        self.k[i] as f64 * self.sampling_time
+    }
+    /// Times of every row.
+    pub fn times(&self) -> Vec<f64> {
+        (0..self.len()).map(|i| self.time(i)).collect()
+    }
+    /// State `j` over the rows.
+    pub fn state(&self, j: usize) -> Vec<f64> {
+        self.x
+            .iter()
+            .skip(j)
+            .step_by(self.n.max(1))
+            .copied()
+            .collect()
+    }
+    /// Input `j` over the rows.
+    pub fn input(&self, j: usize) -> Vec<f64> {
+        self.u
+            .iter()
+            .skip(j)
+            .step_by(self.m.max(1))
+            .copied()
+            .collect()
+    }
 }
 
 /// Percentiles of a timing (ns).
@@ -158,6 +298,14 @@ impl Percentiles {
 /// `summary.json` of one run. See `docs/scenario-format.md` for every field.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
+    /// [`crate::provenance::SUMMARY_SCHEMA`] and its version; set by the CLI.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub schema: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub schema_version: Option<u32>,
+    /// What ran (design and scenario hashes, seed, version, machine); set by the CLI.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub provenance: Option<crate::provenance::Provenance>,
     pub scheme: String,
     pub seed: u64,
     pub steps: u64,

@@ -9,7 +9,7 @@ use crate::channel::SimChannel;
 use crate::disturbance::Disturbance;
 use crate::engine::{Engine, EngineConfig, EngineError, Scheme, StepRecord};
 use crate::ncs_roles::{ncs_scheme, NcsError, NcsOptions};
-use crate::output::{Summary, TraceWriter};
+use crate::output::{Summary, TraceData, TraceWriter};
 use crate::plant::polytopic::{AdversarySets, PolytopicError};
 use crate::plant::robot::{PathPoint, RobotError};
 use crate::plant::{Plant, PolytopicPlant, RobotPlant};
@@ -132,6 +132,9 @@ pub struct RunOutput {
     pub path: Option<Vec<PathPoint>>,
     /// The initial state actually used.
     pub initial_state: Vec<f64>,
+    /// The per-sample trace, when [`OutputOptions::keep_trace`] asked for it (figures and
+    /// reports are drawn from it, not from `trace.csv`).
+    pub trace: Option<TraceData>,
 }
 
 /// Build the plant of a scenario for a design.
@@ -322,11 +325,16 @@ pub fn run_ncs(
 pub struct OutputOptions {
     /// Keep one `trace.csv` row in `trace_every` samples; 0: no `trace.csv`.
     pub trace_every: u64,
+    /// Keep the trace in memory ([`RunOutput::trace`]).
+    pub keep_trace: bool,
 }
 
 impl Default for OutputOptions {
     fn default() -> Self {
-        Self { trace_every: 1 }
+        Self {
+            trace_every: 1,
+            keep_trace: false,
+        }
     }
 }
 
@@ -385,14 +393,20 @@ pub fn run_scheme_with(
         path: path.display().to_string(),
         source,
     };
+    let tc = a.model.sampling_time;
+    let steps = checked_steps(sc, tc)?;
+    let mut mem = output.keep_trace.then(|| TraceData::new(n, m, tc, steps));
     let mut summary = match out_dir {
         Some(dir) if output.trace_every > 0 => {
             let tp = dir.join("trace.csv");
-            let mut w = TraceWriter::create(&tp, n, m)
+            let mut w = TraceWriter::create(&tp, n, m, tc)
                 .map_err(|e| io(&tp, e))?
                 .every(output.trace_every);
             let mut err = None;
             let s = engine.run(&mut |r: &StepRecord| {
+                if let Some(t) = &mut mem {
+                    t.push(r);
+                }
                 if err.is_none() {
                     if let Err(e) = w.write(r) {
                         err = Some(e);
@@ -408,7 +422,11 @@ pub fn run_scheme_with(
             w.commit().map_err(|e| io(&tp, e))?;
             s
         }
-        _ => engine.run(&mut |_: &StepRecord| {}),
+        _ => engine.run(&mut |r: &StepRecord| {
+            if let Some(t) = &mut mem {
+                t.push(r);
+            }
+        }),
     };
     if crate::stop::requested() {
         return Err(RunError::Interrupted);
@@ -426,6 +444,7 @@ pub fn run_scheme_with(
         summary,
         path,
         initial_state: x0,
+        trace: mem,
     })
 }
 

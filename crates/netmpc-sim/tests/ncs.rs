@@ -120,7 +120,7 @@ fn outputs_are_written() {
         .nth(1)
         .unwrap()
         .split(',')
-        .skip(1)
+        .skip(2)
         .take(2)
         .map(|v| v.parse().unwrap())
         .collect();

@@ -8,11 +8,11 @@ use std::sync::{Arc, Mutex};
 fn header_is_exact() {
     assert_eq!(
         trace_header(5, 2),
-        "t,x0,x1,x2,x3,x4,u0,u1,tau_sc,tau_ca,data_loss,feedback_loss,family,index,branch,certified,solve_ns,tx_bits"
+        "k,t,x0,x1,x2,x3,x4,u0,u1,tau_sc,tau_ca,data_loss,feedback_loss,family,set_index,branch,certified,solve_ns,tx_bits"
     );
     assert_eq!(
         trace_header(1, 1),
-        "t,x0,u0,tau_sc,tau_ca,data_loss,feedback_loss,family,index,branch,certified,solve_ns,tx_bits"
+        "k,t,x0,u0,tau_sc,tau_ca,data_loss,feedback_loss,family,set_index,branch,certified,solve_ns,tx_bits"
     );
 }
 
@@ -30,7 +30,7 @@ impl std::io::Write for Sink {
 #[test]
 fn rows_follow_the_header() {
     let buf = Arc::new(Mutex::new(Vec::new()));
-    let mut w = TraceWriter::new(Box::new(Sink(buf.clone())), 2, 1).unwrap();
+    let mut w = TraceWriter::new(Box::new(Sink(buf.clone())), 2, 1, 0.01).unwrap();
     let c = ControllerReport {
         branch: "1.1.3.2b",
         family: Some("dd"),
@@ -44,7 +44,7 @@ fn rows_follow_the_header() {
         ..Default::default()
     };
     let a = ActuatorReport::default();
-    for (t, rep) in [(0u64, &c), (1, &none)] {
+    for (t, rep) in [(0u64, &c), (1, &none), (15, &none)] {
         w.write(&StepRecord {
             t,
             time: t as f64 * 0.01,
@@ -70,14 +70,17 @@ fn rows_follow_the_header() {
     let text = String::from_utf8(buf.lock().unwrap().clone()).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines[0], trace_header(2, 1));
+    // No sentinels: the age before the first packet and the missing set are empty.
     assert_eq!(
         lines[1],
-        "0,0.5,-0.25,0.125,3,-1,0,1,dd,7,1.1.3.2b,1,1234,96"
+        "0,0,0.5,-0.25,0.125,3,,0,1,dd,7,1.1.3.2b,1,1234,96"
     );
     assert_eq!(
         lines[2],
-        "0.01,0.5,-0.25,0.125,3,-1,0,1,none,-1,1.2.idle,0,0,96"
+        "1,0.01,0.5,-0.25,0.125,3,,0,1,none,,1.2.idle,0,0,96"
     );
+    // t = k T_c exactly: 15 * 0.01 is 0.15, not 0.15000000000000002.
+    assert!(lines[3].starts_with("15,0.15,"), "{}", lines[3]);
     for l in &lines {
         assert_eq!(l.split(',').count(), lines[0].split(',').count());
     }
@@ -115,4 +118,28 @@ fn summary_has_the_documented_fields() {
     }
     let back: Summary = serde_json::from_value(v).unwrap();
     assert_eq!(back, s);
+}
+
+#[test]
+fn decimal_time_has_no_float_noise() {
+    use netmpc_sim::output::decimal_time;
+    assert_eq!(format!("{}", 3.0 * 0.05), "0.15000000000000002");
+    assert_eq!(decimal_time(3, 0.05), "0.15");
+    assert_eq!(decimal_time(0, 0.01), "0");
+    assert_eq!(decimal_time(100, 0.01), "1");
+    assert_eq!(decimal_time(7, 0.1), "0.7");
+    assert_eq!(decimal_time(123_456_789, 0.001), "123456.789");
+    assert_eq!(decimal_time(3, 2.5), "7.5");
+    assert_eq!(decimal_time(2, 1e-7), "0.0000002");
+    assert_eq!(decimal_time(4, 250.0), "1000");
+    // Every value parses back to the nearest double of k * T (an exact decimal).
+    for k in [1u64, 3, 17, 999, 1_000_001] {
+        for tc in [0.01, 0.05, 0.1, 0.003, 1.0 / 3.0] {
+            let v: f64 = decimal_time(k, tc).parse().unwrap();
+            assert!(
+                (v - k as f64 * tc).abs() <= 1e-12 * (k as f64 * tc).max(1.0),
+                "{k} {tc}"
+            );
+        }
+    }
 }

@@ -27,6 +27,8 @@ macro_rules! out {
 mod cmd;
 #[allow(dead_code)]
 mod plots;
+mod provenance;
+mod report;
 
 #[derive(Parser)]
 #[command(

@@ -136,7 +136,7 @@ fn a_rerun_leaves_no_stale_file_and_no_marker() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     names.sort();
-    assert_eq!(names, ["summary.json", "trace.csv"]);
+    assert_eq!(names, ["report.html", "summary.json", "trace.csv"]);
     std::fs::remove_dir_all(&d).ok();
 }
 

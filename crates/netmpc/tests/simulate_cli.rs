@@ -53,7 +53,7 @@ fn simulate_writes_trace_summary_and_figures() {
     let trace = std::fs::read_to_string(d.join("run/trace.csv")).unwrap();
     assert_eq!(
         trace.lines().next().unwrap(),
-        "t,x0,x1,u0,tau_sc,tau_ca,data_loss,feedback_loss,family,index,branch,certified,solve_ns,tx_bits"
+        "k,t,x0,x1,u0,tau_sc,tau_ca,data_loss,feedback_loss,family,set_index,branch,certified,solve_ns,tx_bits"
     );
     assert_eq!(trace.lines().count(), 31);
     let s: serde_json::Value =
@@ -61,6 +61,21 @@ fn simulate_writes_trace_summary_and_figures() {
             .unwrap();
     assert_eq!(s["steps"], 30);
     assert_eq!(s["seed"], 5);
+    // Provenance: schema, version, and the sha256 of the inputs (checked against
+    // coreutils' sha256sum, an independent implementation).
+    assert_eq!(s["schema"], "netmpc.summary");
+    assert_eq!(s["schema_version"], 2);
+    let p = &s["provenance"];
+    assert_eq!(p["netmpc_version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(p["seeds"], serde_json::json!([5]));
+    assert_eq!(p["shard"], "0/1");
+    assert_eq!(p["design_sha256"], sha256sum(&fixture()));
+    assert_eq!(p["scenario_sha256"], sha256sum(&d.join("s.toml")));
+    assert!(p["design_content_hash"].as_str().unwrap().len() > 10);
+    assert!(p["machine"]["cpus"].as_u64().unwrap() >= 1);
+    let html = std::fs::read_to_string(d.join("run/report.html")).unwrap();
+    assert!(html.contains(p["design_sha256"].as_str().unwrap()));
+    assert!(html.contains("<svg") && html.contains("id=\"claims\""));
     assert_eq!(s["input_violations"], 0);
     for f in ["states", "inputs", "network", "set_index", "sets"] {
         for ext in ["png", "svg"] {
@@ -176,6 +191,29 @@ fn campaign_shards_merge_with_checks() {
         v
     };
     assert_eq!(seeds(&all), seeds(&read("m/runs.csv")));
+    // Provenance of the shards and of the merge: every seed once, K, the shard.
+    let prov = |p: &str| -> serde_json::Value {
+        let v: serde_json::Value = serde_json::from_str(&read(p)).unwrap();
+        assert_eq!(v["schema"], "netmpc.campaign");
+        assert_eq!(v["schema_version"], 2);
+        v["provenance"].clone()
+    };
+    let p0 = prov("s0/campaign.json");
+    assert_eq!(p0["shard"], "0/2");
+    assert_eq!(p0["runs"], 6);
+    assert_eq!(p0["base_seed"], 3);
+    assert_eq!(p0["seeds"].as_array().unwrap().len(), 3);
+    assert_eq!(p0["design_sha256"], sha256sum(&fixture()));
+    let pm = prov("m/campaign.json");
+    assert_eq!(pm["shard"], "0/1");
+    let mut ms: Vec<String> = pm["seeds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.to_string())
+        .collect();
+    ms.sort();
+    assert_eq!(ms, seeds(&all));
     let a: serde_json::Value = serde_json::from_str(&read("all/campaign.json")).unwrap();
     let m: serde_json::Value = serde_json::from_str(&read("m/campaign.json")).unwrap();
     for k in [
@@ -206,4 +244,14 @@ fn campaign_shards_merge_with_checks() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--runs 0"));
     assert!(!d.join("zero").exists());
     std::fs::remove_dir_all(&d).ok();
+}
+
+/// `sha256:<hex>` of a file by coreutils' `sha256sum` (independent of netmpc's).
+fn sha256sum(p: &std::path::Path) -> String {
+    let o = std::process::Command::new("sha256sum")
+        .arg(p)
+        .output()
+        .unwrap();
+    let t = String::from_utf8(o.stdout).unwrap();
+    format!("sha256:{}", t.split_whitespace().next().unwrap())
 }

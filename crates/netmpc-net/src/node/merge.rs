@@ -175,7 +175,7 @@ mod tests {
         let mut buf = Vec::new();
         {
             let sink: Box<dyn std::io::Write + Send> = Box::new(std::io::Cursor::new(Vec::new()));
-            let mut w = TraceWriter::new(sink, 2, 1).unwrap();
+            let mut w = TraceWriter::new(sink, 2, 1, 0.01).unwrap();
             let s = merge(&cfg, &plant, &ctrl, Some(&mut w)).unwrap();
             assert_eq!(s.steps, 10);
             assert_eq!(s.controller_branches.get(OFFLINE_BRANCH), Some(&6));

@@ -12,12 +12,10 @@
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
 use netmpc_design::fsio::{write_atomic, AtomicFile, RunDir};
-use netmpc_sim::campaign::{
-    aggregate, parse_runs_csv, run_campaign, runs_header, shard_runs, RunRow,
-};
+use netmpc_sim::campaign::{aggregate, parse_runs_csv, run_campaign, shard_runs, RunRow};
 use netmpc_sim::manifest::{merge_shards, Manifest, Shard};
+use netmpc_sim::provenance::{Provenance, CAMPAIGN_SCHEMA, SCHEMA_VERSION};
 use netmpc_sim::scenario::load_scenario;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -81,7 +79,44 @@ fn parse_shard(s: &str) -> anyhow::Result<(u64, u64)> {
 }
 
 /// Files of a campaign directory (an earlier run's are removed first).
-const CAMPAIGN_FILES: &[&str] = &["runs.csv", "campaign.json", "manifest.json"];
+const CAMPAIGN_FILES: &[&str] = &[
+    "runs.csv",
+    "campaign.json",
+    "manifest.json",
+    "campaign.png",
+    "campaign.svg",
+    "report.html",
+];
+
+/// `campaign.png`/`.svg` and `report.html` of a campaign (the claims when the design is
+/// at hand; a merge has only the shards).
+fn figures_and_report(
+    dir: &Path,
+    rows: &[RunRow],
+    agg: &netmpc_sim::campaign::Aggregate,
+    prov: Option<&Provenance>,
+    design: Option<&netmpc_design::artifact::DesignArtifact>,
+) -> anyhow::Result<()> {
+    use crate::report::{claims_section, pages, Report};
+    let figs = crate::plots::campaign::draw_campaign(dir, rows).context("campaign figure")?;
+    let mut r = Report::new(&format!(
+        "netmpc campaign: {} runs{}",
+        agg.runs,
+        prov.map_or(String::new(), |p| format!(" of {}", p.scenario_name))
+    ));
+    if let Some(p) = prov {
+        r.provenance(p);
+    }
+    r.heading("Headline numbers")
+        .kv("headline", &pages::campaign_rows(agg))
+        .heading("Figures")
+        .figures(&figs);
+    match design {
+        Some(d) => r.raw(&claims_section(d)),
+        None => r.para("Merged from shards: the design's claims are in each shard's report."),
+    };
+    r.save(&dir.join("report.html"))
+}
 
 /// `blake3:<hex>` of a file's bytes.
 fn file_hash(p: &Path) -> anyhow::Result<(Vec<u8>, String)> {
@@ -109,12 +144,38 @@ fn design_hash(p: &Path) -> anyhow::Result<String> {
 
 fn write_runs_csv(p: &Path, rows: &[RunRow]) -> anyhow::Result<()> {
     let ctx = || format!("{}: cannot write", p.display());
-    let mut w = AtomicFile::create(p).with_context(ctx)?;
-    writeln!(w, "{}", runs_header()).with_context(ctx)?;
-    for r in rows {
-        writeln!(w, "{}", r.csv()).with_context(ctx)?;
-    }
+    let w = AtomicFile::create(p).with_context(ctx)?;
+    let w = netmpc_sim::campaign::write_runs_csv(w, rows).with_context(ctx)?;
     w.commit().with_context(ctx)
+}
+
+/// `campaign.json`: the aggregate with the schema, the provenance and `extra` fields.
+fn campaign_json(
+    agg: &netmpc_sim::campaign::Aggregate,
+    prov: Option<&Provenance>,
+    extra: Vec<(&str, serde_json::Value)>,
+) -> anyhow::Result<serde_json::Value> {
+    let mut o = serde_json::Map::new();
+    o.insert("schema".into(), CAMPAIGN_SCHEMA.into());
+    o.insert("schema_version".into(), SCHEMA_VERSION.into());
+    if let Some(p) = prov {
+        o.insert("provenance".into(), serde_json::to_value(p)?);
+    }
+    if let serde_json::Value::Object(a) = serde_json::to_value(agg)? {
+        o.extend(a);
+    }
+    for (k, v) in extra {
+        o.insert(k.into(), v);
+    }
+    Ok(serde_json::Value::Object(o))
+}
+
+/// The provenance recorded in a shard's `campaign.json`, if readable.
+fn shard_provenance(dir: &Path) -> Option<Provenance> {
+    let d = if dir.is_dir() { dir } else { dir.parent()? };
+    let text = std::fs::read_to_string(d.join("campaign.json")).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    serde_json::from_value(v.get("provenance")?.clone()).ok()
 }
 
 fn write_json(p: &Path, v: &impl serde::Serialize) -> anyhow::Result<()> {
@@ -175,8 +236,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             )
         })?;
         write_runs_csv(&dir.join("runs.csv"), &rows)?;
-        write_json(&cj, &agg)?;
+        // The shards' provenance, with every seed and no shard.
+        let prov = shard_provenance(&ms[0]).map(|mut p| {
+            p.seeds = rows.iter().map(|r| r.seed).collect();
+            p.shard = "0/1".into();
+            p
+        });
+        write_json(&cj, &campaign_json(&agg, prov.as_ref(), vec![])?)?;
         write_json(&dir.join("manifest.json"), &manifest)?;
+        figures_and_report(&args.out, &rows, &agg, prov.as_ref(), None)?;
         dir.finish()?;
         outln!(
             "merged {} runs: {} failing, {} escapes, {} input violations -> {}",
@@ -269,26 +337,43 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let rp = args.out.join("runs.csv");
     write_runs_csv(&rp, &rows)?;
     let agg = aggregate(&rows);
-    let mut json = serde_json::to_value(&agg)?;
-    if let serde_json::Value::Object(o) = &mut json {
-        o.insert("base_seed".into(), args.seed.into());
-        o.insert("shard".into(), format!("{si}/{sn}").into());
-        o.insert("scenario".into(), sp.display().to_string().into());
-        o.insert("design".into(), dp.display().to_string().into());
-        o.insert("design_check".into(), serde_json::to_value(&design_check)?);
-        o.insert("wall_seconds".into(), wall.into());
-        o.insert(
-            "replay".into(),
-            format!(
-                "netmpc simulate {} --scenario {} --seed <SEED> --out <DIR>",
-                dp.display(),
-                sp.display()
-            )
-            .into(),
-        );
-    }
+    let prov = crate::provenance::provenance(
+        &crate::provenance::Inputs {
+            command: "campaign",
+            design: dp,
+            design_content_hash: &design_check.content_hash,
+            scenario: sp,
+            scenario_name: &scenario.name,
+        },
+        rows.iter().map(|r| r.seed).collect(),
+        Some(args.seed),
+        args.runs,
+        (si, sn),
+    )?;
+    let json = campaign_json(
+        &agg,
+        Some(&prov),
+        vec![
+            ("base_seed", args.seed.into()),
+            ("shard", format!("{si}/{sn}").into()),
+            ("scenario", sp.display().to_string().into()),
+            ("design", dp.display().to_string().into()),
+            ("design_check", serde_json::to_value(&design_check)?),
+            ("wall_seconds", wall.into()),
+            (
+                "replay",
+                format!(
+                    "netmpc simulate {} --scenario {} --seed <SEED> --out <DIR>",
+                    dp.display(),
+                    sp.display()
+                )
+                .into(),
+            ),
+        ],
+    )?;
     write_json(&cj, &json)?;
     write_json(&args.out.join("manifest.json"), &manifest)?;
+    figures_and_report(&args.out, &rows, &agg, Some(&prov), Some(&design))?;
     dir.finish()?;
     outln!(
         "{} runs ({} steps) in {:.1} s: {} failing runs, {} input violations, {} escapes, {} uncertified steps, {} data-loss steps",

@@ -78,6 +78,7 @@ const COMPARE_FILES: &[&str] = &[
     "mpc_ndc_trace.csv",
     "compare_runs.csv",
     "compare_aggregate.json",
+    "report.html",
 ];
 
 fn write_text(p: &Path, text: &str) -> anyhow::Result<()> {
@@ -116,6 +117,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     };
     let mut rows: Vec<Row> = Vec::new();
     let mut first: Option<PairRun> = None;
+    // ||x(t)|| of every seed, per scheme (the multi-seed band figure).
+    let mut norms: [Vec<Vec<f64>>; 3] = Default::default();
     for (r, &seed) in seeds.iter().enumerate() {
         let pair = run_pair(&design, &scenario, seed, &settings, ncs_opts)
             .with_context(|| format!("comparison run {r} (seed {seed})"))?;
@@ -128,6 +131,18 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 pair.ndc.metrics.clone(),
             ],
         ));
+        for (k, tr) in [&pair.ncs.trace, &pair.ncs_pred.trace, &pair.ndc.trace]
+            .into_iter()
+            .enumerate()
+        {
+            if !args.no_plots {
+                norms[k].push(
+                    tr.x.iter()
+                        .map(|x| x.iter().map(|v| v * v).sum::<f64>().sqrt())
+                        .collect(),
+                );
+            }
+        }
         if first.is_none() {
             first = Some(pair);
         }
@@ -150,66 +165,110 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         ("mpc_ndc", &pair.ndc.trace),
     ] {
         let p = args.out.join(format!("{name}_trace.csv"));
-        write_trace(&p, tr, n, m).with_context(|| format!("{}: cannot write", p.display()))?;
+        write_trace(&p, tr, n, m, tc).with_context(|| format!("{}: cannot write", p.display()))?;
     }
     let mut md = markdown(&cmp, &scenario.name);
+    let mut agg = None;
     if args.runs > 1 {
-        let agg = aggregate(&rows);
+        let g = aggregate(&rows);
+        let agg = agg.insert(g);
         let cp = args.out.join("compare_runs.csv");
         write_runs(&cp, &rows).with_context(|| format!("{}: cannot write", cp.display()))?;
         let ap = args.out.join("compare_aggregate.json");
         write_text(&ap, &(serde_json::to_string_pretty(&agg)? + "\n"))?;
-        md.push_str(&aggregate_markdown(&agg));
+        md.push_str(&aggregate_markdown(agg));
     }
     let mp = args.out.join("comparison.md");
     write_text(&mp, &md)?;
     out!("{md}");
+    let mut figs = Vec::new();
     if !args.no_plots {
-        let (names, unames) = crate::plots::common::axis_labels(&design);
+        let lab = crate::plots::common::labels(&design);
         let runs = [
             (SCHEMES[0].1, &pair.ncs.trace),
             (SCHEMES[1].1, &pair.ncs_pred.trace),
             (SCHEMES[2].1, &pair.ndc.trace),
         ];
-        let figs = crate::plots::compare::draw_compare(
-            &args.out,
-            &runs,
-            &names,
-            &unames,
-            &design.model.input,
-        )?;
-        outln!("figures: {}", figs.join(", "));
+        let net = &design.model.network;
+        let spec = crate::plots::compare::CompareSpec {
+            state_names: &lab.states,
+            input_names: &lab.inputs,
+            input: &design.model.input,
+            data_loss_age: net.mati.saturating_sub(net.tau_c_max) as i64,
+            sampling_time: tc,
+            norms: &norms,
+        };
+        figs = crate::plots::compare::draw_compare(&args.out, &runs, &spec)?;
+        let stems: Vec<&str> = figs.iter().map(|f| f.stem.as_str()).collect();
+        outln!("figures: {}", stems.join(", "));
+    }
+    let prov = crate::provenance::provenance(
+        &crate::provenance::Inputs {
+            command: "compare",
+            design: &args.design,
+            design_content_hash: &design_check.content_hash,
+            scenario: &args.scenario,
+            scenario_name: &scenario.name,
+        },
+        seeds.clone(),
+        (args.runs > 1).then_some(base),
+        args.runs,
+        (0, 1),
+    )?;
+    {
+        use crate::report::{claims_section, Report};
+        let mut r = Report::new(&format!(
+            "netmpc compare: {} / {}, {} seed(s)",
+            design.model.name, scenario.name, args.runs
+        ));
+        r.provenance(&prov);
+        let (head, rows) = metric_table(&cmp);
+        r.heading(&format!("Headline numbers (seed {})", cmp.seed))
+            .table("metrics", &head, &rows)
+            .para(&ndc_note(&cmp.mpc_ndc_settings));
+        if let Some(g) = &agg {
+            let (head, rows) = aggregate_table(g);
+            r.heading(&format!("Over {} seeds", g.runs))
+                .table("aggregate", &head, &rows);
+        }
+        if !figs.is_empty() {
+            r.heading("Figures").figures(&figs);
+        }
+        r.raw(&claims_section(&design));
+        r.save(&args.out.join("report.html"))?;
     }
     dir.finish()?;
     outln!("results in {}", args.out.display());
     Ok(ExitCode::SUCCESS)
 }
 
-fn write_trace(path: &Path, tr: &Trace, n: usize, m: usize) -> std::io::Result<()> {
-    let mut w = netmpc_design::fsio::AtomicFile::create(path)?;
-    let mut h = String::from("t,tau_sc,tau_ca,sent");
-    for i in 0..n {
-        let _ = write!(h, ",x{i}");
-    }
-    for i in 0..m {
-        let _ = write!(h, ",u{i}");
-    }
-    writeln!(w, "{h}")?;
+/// One scheme's `*_trace.csv`: `k,t,tau_sc,tau_ca,sent,x0..,u0..` (`t = k T_c` exactly,
+/// an age before the first packet empty; docs/results.md).
+fn write_trace(path: &Path, tr: &Trace, n: usize, m: usize, tc: f64) -> std::io::Result<()> {
+    let io = |e: csv::Error| std::io::Error::other(e.to_string());
+    let f = netmpc_design::fsio::AtomicFile::create(path)?;
+    let mut w = csv::Writer::from_writer(f);
+    let mut h: Vec<String> = ["k", "t", "tau_sc", "tau_ca", "sent"]
+        .map(String::from)
+        .to_vec();
+    h.extend((0..n).map(|i| format!("x{i}")));
+    h.extend((0..m).map(|i| format!("u{i}")));
+    w.write_record(&h).map_err(io)?;
+    let age = |a: i64| if a < 0 { String::new() } else { a.to_string() };
     for k in 0..tr.time.len() {
-        write!(
-            w,
-            "{},{},{},{}",
-            fmt_f64(tr.time[k]),
-            tr.tau_sc[k],
-            tr.tau_ca[k],
-            tr.sent[k] as u8
-        )?;
-        for v in tr.x[k].iter().chain(&tr.u[k]) {
-            write!(w, ",{}", fmt_f64(*v))?;
-        }
-        writeln!(w)?;
+        let mut r = vec![
+            k.to_string(),
+            netmpc_sim::output::decimal_time(k as u64, tc),
+            age(tr.tau_sc[k]),
+            age(tr.tau_ca[k]),
+            (tr.sent[k] as u8).to_string(),
+        ];
+        r.extend(tr.x[k].iter().chain(&tr.u[k]).map(|v| fmt_f64(*v)));
+        w.write_record(&r).map_err(io)?;
     }
-    w.commit()
+    w.into_inner()
+        .map_err(|e| std::io::Error::other(e.to_string()))?
+        .commit()
 }
 
 fn opt(v: Option<f64>) -> String {
@@ -239,19 +298,43 @@ pub fn columns(c: &Comparison) -> [&SchemeMetrics; 3] {
 /// The Markdown table of one comparison (one column per scheme, and the ratio of MPC-NDC
 /// to the predictive NCS-MPC).
 pub fn markdown(c: &Comparison, scenario: &str) -> String {
-    let cols = columns(c);
     let mut s = String::new();
     let _ = writeln!(
         s,
         "# NCS-MPC vs MPC-NDC: scenario `{scenario}`, seed {}, {} steps\n",
         c.seed, c.steps
     );
-    let _ = writeln!(
-        s,
-        "| metric | {} | {} | {} | MPC-NDC / predictive |",
-        SCHEMES[0].1, SCHEMES[1].1, SCHEMES[2].1
-    );
+    let (head, rows) = metric_table(c);
+    let _ = writeln!(s, "| {} |", head.join(" | "));
     let _ = writeln!(s, "|---|---:|---:|---:|---:|");
+    for r in rows {
+        let _ = writeln!(s, "| {} |", r.join(" | "));
+    }
+    let st = &c.mpc_ndc_settings;
+    let _ = writeln!(s, "\n{}\n", ndc_note(st));
+    s
+}
+
+/// The MPC-NDC settings sentence under the table.
+fn ndc_note(st: &netmpc_sim::ndc::compare::NdcSettingsRecord) -> String {
+    format!(
+        "MPC-NDC: N_c = {}, Q = {} I, R = {} I, delta_ca = {}, QP solver {} (tol {:e}), nominal model: {}, terminal cost: {}, actuator fallback: {}. MPC-NDC certifies nothing, so every one of its commands counts as uncertified.",
+        st.horizon, st.q_weight, st.r_weight, st.delta_ca, st.qp_solver, st.qp_tol, st.nominal_model, st.terminal_cost, st.actuator_fallback
+    )
+}
+
+/// The metrics of one comparison: the header and one row per metric (one column per
+/// scheme, and the ratio of MPC-NDC to the predictive NCS-MPC).
+pub fn metric_table(c: &Comparison) -> (Vec<String>, Vec<Vec<String>>) {
+    let cols = columns(c);
+    let head = vec![
+        "metric".to_string(),
+        SCHEMES[0].1.to_string(),
+        SCHEMES[1].1.to_string(),
+        SCHEMES[2].1.to_string(),
+        "MPC-NDC / predictive".to_string(),
+    ];
+    let mut rows: Vec<Vec<String>> = Vec::new();
     let mut row = |name: &str,
                    f: &dyn Fn(&SchemeMetrics) -> String,
                    r: Option<&dyn Fn(&SchemeMetrics) -> f64>| {
@@ -259,13 +342,13 @@ pub fn markdown(c: &Comparison, scenario: &str) -> String {
             Some(g) => ratio(g(cols[1]), g(cols[2])),
             None => "-".into(),
         };
-        let _ = writeln!(
-            s,
-            "| {name} | {} | {} | {} | {ratio_s} |",
+        rows.push(vec![
+            name.to_string(),
             f(cols[0]),
             f(cols[1]),
-            f(cols[2])
-        );
+            f(cols[2]),
+            ratio_s,
+        ]);
     };
     row(
         "controller step p50 (ns)",
@@ -354,13 +437,7 @@ pub fn markdown(c: &Comparison, scenario: &str) -> String {
         &|m| format!("{} / {}", m.data_loss_steps, m.feedback_loss_steps),
         None,
     );
-    let st = &c.mpc_ndc_settings;
-    let _ = writeln!(
-        s,
-        "\nMPC-NDC: N_c = {}, Q = {} I, R = {} I, delta_ca = {}, QP solver {} (tol {:e}), nominal model: {}, terminal cost: {}, actuator fallback: {}. MPC-NDC certifies nothing, so every one of its commands counts as uncertified.\n",
-        st.horizon, st.q_weight, st.r_weight, st.delta_ca, st.qp_solver, st.qp_tol, st.nominal_model, st.terminal_cost, st.actuator_fallback
-    );
-    s
+    (head, rows)
 }
 
 /// Mean, median and worst of one scheme over the runs.
@@ -468,24 +545,18 @@ pub fn aggregate(rows: &[Row]) -> Aggregate {
     }
 }
 
-fn aggregate_markdown(g: &Aggregate) -> String {
+/// The multi-seed aggregate: header and one row per aggregate.
+fn aggregate_table(g: &Aggregate) -> (Vec<String>, Vec<Vec<String>>) {
     let cols = [&g.ncs_mpc, &g.ncs_mpc_predictive, &g.mpc_ndc];
-    let mut s = String::new();
-    let _ = writeln!(s, "## Campaign: {} seeds\n", g.runs);
-    let _ = writeln!(
-        s,
-        "| aggregate | {} | {} | {} |",
-        SCHEMES[0].1, SCHEMES[1].1, SCHEMES[2].1
-    );
-    let _ = writeln!(s, "|---|---:|---:|---:|");
+    let head = vec![
+        "aggregate".to_string(),
+        SCHEMES[0].1.to_string(),
+        SCHEMES[1].1.to_string(),
+        SCHEMES[2].1.to_string(),
+    ];
+    let mut rows: Vec<Vec<String>> = Vec::new();
     let mut row = |name: &str, f: &dyn Fn(&SchemeAggregate) -> String| {
-        let _ = writeln!(
-            s,
-            "| {name} | {} | {} | {} |",
-            f(cols[0]),
-            f(cols[1]),
-            f(cols[2])
-        );
+        rows.push(vec![name.to_string(), f(cols[0]), f(cols[1]), f(cols[2])]);
     };
     row("median / mean / worst IAE", &|a| {
         format!(
@@ -518,6 +589,18 @@ fn aggregate_markdown(g: &Aggregate) -> String {
     row("uncertified commands (total)", &|a| {
         a.uncertified_steps.to_string()
     });
+    (head, rows)
+}
+
+fn aggregate_markdown(g: &Aggregate) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "## Campaign: {} seeds\n", g.runs);
+    let (head, rows) = aggregate_table(g);
+    let _ = writeln!(s, "| {} |", head.join(" | "));
+    let _ = writeln!(s, "|---|---:|---:|---:|");
+    for r in rows {
+        let _ = writeln!(s, "| {} |", r.join(" | "));
+    }
     let _ = writeln!(
         s,
         "\nMedian IAE ratio to MPC-NDC: predictive {:.3}, paper {:.3} (ties on IAE: {}).",

@@ -20,6 +20,10 @@ pub struct Args {
     /// Where to write the design artifact (DESIGN.json); written only on success.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Also write an HTML report (self-contained: the summary, the figures of the sets'
+    /// volumes and extents, the claims table).
+    #[arg(long, value_name = "FILE")]
+    pub report: Option<PathBuf>,
     /// Also write the summary as JSON.
     #[arg(long)]
     pub summary_json: Option<PathBuf>,
@@ -106,5 +110,85 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     outln!("{}", out.summary.to_text());
     outln!("wrote {}", args.output.display());
+    if let Some(p) = &args.report {
+        write_report(p, &args, &out.artifact, &out.summary.to_text())?;
+        outln!("wrote {}", p.display());
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The design's `report.html` (`--report`).
+fn write_report(
+    path: &std::path::Path,
+    args: &Args,
+    d: &netmpc_design::artifact::DesignArtifact,
+    summary: &str,
+) -> anyhow::Result<()> {
+    use crate::report::{claims_section, Report};
+    let saved = std::fs::read(&args.output)
+        .with_context(|| format!("{}: cannot read back", args.output.display()))?;
+    let hash = serde_json::from_slice::<serde_json::Value>(&saved)
+        .ok()
+        .and_then(|v| {
+            v.get("content_hash")
+                .and_then(|h| h.as_str())
+                .map(String::from)
+        })
+        .unwrap_or_default();
+    let m = netmpc_sim::provenance::Machine::this();
+    let fam = |f: &netmpc_design::artifact::FamilyRecord| {
+        format!(
+            "{} sets, certified delay margin {}, certified predictive margin {}",
+            f.sets.len(),
+            f.certified_delay_margin,
+            f.certified_predictive_margin
+        )
+    };
+    let mut r = Report::new(&format!("netmpc design: {}", d.model.name));
+    r.heading("What ran").kv(
+        "provenance",
+        &[
+            ("command".into(), "netmpc design".into()),
+            ("netmpc version".into(), env!("CARGO_PKG_VERSION").into()),
+            ("model file".into(), args.model.display().to_string()),
+            (
+                "model sha256".into(),
+                crate::provenance::sha256_file(&args.model)?,
+            ),
+            ("design file".into(), args.output.display().to_string()),
+            (
+                "design sha256".into(),
+                crate::provenance::sha256_bytes(&saved),
+            ),
+            ("design content hash".into(), hash),
+            (
+                "machine".into(),
+                format!(
+                    "{} ({} {}, {} CPUs, {})",
+                    m.hostname, m.os, m.arch, m.cpus, m.cpu
+                ),
+            ),
+        ],
+    );
+    r.heading("Headline numbers").kv(
+        "headline",
+        &[
+            ("tau_max (samples)".into(), d.tau_max.to_string()),
+            ("DD family".into(), fam(&d.dd)),
+            ("IOD family".into(), fam(&d.iod)),
+            (
+                "T_sup".into(),
+                format!("{:?} T_{}", d.t_sup.family, d.t_sup.index),
+            ),
+            (
+                "sampling time T_c (s)".into(),
+                d.model.sampling_time.to_string(),
+            ),
+        ],
+    );
+    r.heading("Design summary").pre(summary);
+    r.heading("Figures")
+        .figures(&crate::plots::design::draw_design(d)?);
+    r.raw(&claims_section(d));
+    r.save(path)
 }

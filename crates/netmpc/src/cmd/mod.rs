@@ -39,19 +39,35 @@ pub fn load_design(path: &std::path::Path, unverified: bool) -> anyhow::Result<L
 }
 
 /// What a UDP run's merged `summary.json` records about how it ran: the compensation mode,
-/// the design's load check and the input limits violations were counted against (the
-/// simulator's `summary.json` carries the same fields).
+/// the design's load check, the input limits violations were counted against, and the
+/// schema and provenance (the simulator's `summary.json` carries the same fields).
 pub fn record_udp_run(
     summary: &mut netmpc_sim::output::Summary,
     ncs: &netmpc_sim::ncs_roles::NcsOptions,
     design_check: netmpc_design::load::LoadRecord,
     sc: &netmpc_sim::scenario::Scenario,
     design: &netmpc_design::artifact::DesignArtifact,
-) {
+) -> anyhow::Result<()> {
+    summary.schema = Some(netmpc_sim::provenance::SUMMARY_SCHEMA.into());
+    summary.schema_version = Some(netmpc_sim::provenance::SCHEMA_VERSION);
+    summary.provenance = Some(crate::provenance::provenance(
+        &crate::provenance::Inputs {
+            command: "run",
+            design: std::path::Path::new(&design_check.path),
+            design_content_hash: &design_check.content_hash,
+            scenario: std::path::Path::new(&sc.file),
+            scenario_name: &sc.name,
+        },
+        vec![summary.seed],
+        None,
+        1,
+        (0, 1),
+    )?);
     summary.compensation = Some(ncs.compensation_label().to_string());
     summary.design_check = Some(design_check);
     summary.input_limits = Some(netmpc_sim::scenario::InputLimits::resolve(
         sc.input_limits.as_ref(),
         &design.model.input,
     ));
+    Ok(())
 }

@@ -194,7 +194,7 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
         n,
         m,
     };
-    let mut w = TraceWriter::create(&a.out.join("trace.csv"), n, m)?;
+    let mut w = TraceWriter::create(&a.out.join("trace.csv"), n, m, design.model.sampling_time)?;
     let mut summary = merge(&cfg, &run.rows, &[], Some(&mut w))?;
     super::record_udp_run(
         &mut summary,
@@ -202,7 +202,7 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
         design_check,
         &sc,
         &design,
-    );
+    )?;
     w.commit()?;
     summary.save(&a.out.join("summary.json"))?;
     out_dir.keep();

@@ -445,7 +445,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         n,
         m,
     };
-    let mut w = TraceWriter::create(&dir.join("trace.csv"), n, m)?;
+    let mut w = TraceWriter::create(&dir.join("trace.csv"), n, m, tc)?;
     let mut summary = merge(&cfg, &plant_rows, &ctrl_rows, Some(&mut w))?;
     super::record_udp_run(
         &mut summary,
@@ -453,7 +453,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         design_check,
         &sc,
         &design,
-    );
+    )?;
     w.commit()?;
     // Split the command bits as `netmpc simulate` does (the header part here includes
     // the 16-byte tag).

@@ -68,6 +68,7 @@ pub const RUN_FILES: &[&str] = &[
     "sets.svg",
     "path.png",
     "path.svg",
+    "report.html",
 ];
 
 /// Refuse a `trace.csv` estimated beyond [`netmpc_sim::limits::MAX_TRACE_BYTES`].
@@ -157,8 +158,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         &args.wire,
         args.compensation.as_deref(),
     );
+    let plots = !args.no_plots && !args.no_trace;
     let output = netmpc_sim::run::OutputOptions {
         trace_every: if args.no_trace { 0 } else { args.trace_every },
+        keep_trace: plots,
     };
     let start = std::time::Instant::now();
     let mut out = match netmpc_sim::run::run_ncs_with(
@@ -177,6 +180,21 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         Err(e) => return Err(e.into()),
     };
+    out.summary.schema = Some(netmpc_sim::provenance::SUMMARY_SCHEMA.into());
+    out.summary.schema_version = Some(netmpc_sim::provenance::SCHEMA_VERSION);
+    out.summary.provenance = Some(crate::provenance::provenance(
+        &crate::provenance::Inputs {
+            command: "simulate",
+            design: &args.design,
+            design_content_hash: &loaded.record.content_hash,
+            scenario: &args.scenario,
+            scenario_name: &scenario.name,
+        },
+        vec![seed],
+        None,
+        1,
+        (0, 1),
+    )?);
     out.summary.design_check = Some(loaded.record);
     let wall = start.elapsed().as_secs_f64();
     let sp = args.out.join("summary.json");
@@ -184,15 +202,50 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .save(&sp)
         .with_context(|| format!("{}: cannot write", sp.display()))?;
     print_summary(&out.summary, &scenario.name, wall);
-    if !args.no_plots && !args.no_trace {
-        let figs =
-            crate::plots::sim::draw_run(&args.out, &design).context("drawing the figures")?;
-        outln!("figures: {}", figs.join(", "));
+    let mut figs = Vec::new();
+    if let (true, Some(trace)) = (plots, &out.trace) {
+        figs = crate::plots::sim::draw_run(&args.out, &design, trace, out.path.as_deref())
+            .context("drawing the figures")?;
+        let stems: Vec<&str> = figs.iter().map(|f| f.stem.as_str()).collect();
+        outln!("figures: {}", stems.join(", "));
     }
+    write_report(&args.out, &design, &out.summary, &figs)?;
     dir.finish()
         .with_context(|| format!("{}: cannot finish", args.out.display()))?;
     outln!("results in {}", args.out.display());
     Ok(ExitCode::SUCCESS)
+}
+
+/// `DIR/report.html`: what ran, the headline numbers, the figures and the design's claims.
+fn write_report(
+    dir: &std::path::Path,
+    design: &netmpc_design::artifact::DesignArtifact,
+    s: &Summary,
+    figs: &[crate::plots::common::Figure],
+) -> anyhow::Result<()> {
+    use crate::report::{claims_section, pages, Report};
+    let name = s
+        .provenance
+        .as_ref()
+        .map_or(String::new(), |p| p.scenario_name.clone());
+    let mut r = Report::new(&format!(
+        "netmpc simulate: {} / {name}, seed {}",
+        design.model.name, s.seed
+    ));
+    if let Some(p) = &s.provenance {
+        r.provenance(p);
+    }
+    r.heading("Headline numbers").kv(
+        "headline",
+        &pages::summary_rows(s, design.model.sampling_time),
+    );
+    if figs.is_empty() {
+        r.para("No figures (--no-plots or --no-trace).");
+    } else {
+        r.heading("Figures").figures(figs);
+    }
+    r.raw(&claims_section(design));
+    r.save(&dir.join("report.html"))
 }
 
 /// A few lines for the terminal.
