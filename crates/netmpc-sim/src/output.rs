@@ -219,7 +219,7 @@ impl TraceData {
     }
     /// Record one sample (or skip it when decimating).
     pub fn push(&mut self, r: &StepRecord) {
-        if r.t % self.every != 0 {
+        if !r.t.is_multiple_of(self.every) {
             return;
         }
         let age = |a: i64| u32::try_from(a).ok();
