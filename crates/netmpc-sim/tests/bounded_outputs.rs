@@ -17,7 +17,10 @@ fn trace_every_decimates_and_floats_are_compact() {
         1,
         NcsOptions::default(),
         Some(&dir),
-        OutputOptions { trace_every: 7 },
+        OutputOptions {
+            trace_every: 7,
+            ..Default::default()
+        },
     )
     .unwrap();
     let text = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
@@ -42,7 +45,10 @@ fn trace_every_decimates_and_floats_are_compact() {
         1,
         NcsOptions::default(),
         Some(&dir2),
-        OutputOptions { trace_every: 0 },
+        OutputOptions {
+            trace_every: 0,
+            ..Default::default()
+        },
     )
     .unwrap();
     assert_eq!(std::fs::read_dir(&dir2).unwrap().count(), 0);
@@ -112,4 +118,44 @@ fn overflowing_step_counts_are_refused_by_every_scheme() {
         ),
         "{e}"
     );
+}
+
+#[test]
+fn in_memory_trace_matches_trace_csv() {
+    let d = design();
+    let dir = tmp("memtrace");
+    let out = run_ncs_with(
+        &d,
+        &scenario("2.0"),
+        3,
+        NcsOptions::default(),
+        Some(&dir),
+        OutputOptions {
+            trace_every: 1,
+            keep_trace: true,
+        },
+    )
+    .unwrap();
+    let mem = out.trace.expect("keep_trace");
+    let text = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), mem.len());
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r[0].parse::<u64>().unwrap(), mem.k[i]);
+        for j in 0..mem.n {
+            assert_eq!(
+                r[2 + j].parse::<f64>().unwrap(),
+                mem.state(j)[i],
+                "row {i} x{j}"
+            );
+        }
+        let tau: Option<u32> = r[2 + mem.n + mem.m].parse().ok();
+        assert_eq!(tau, mem.tau_sc[i], "row {i}");
+        assert_eq!(r[2 + mem.n + mem.m + 7] == "1", mem.certified[i], "row {i}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }

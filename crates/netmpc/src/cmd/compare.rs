@@ -224,7 +224,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         r.provenance(&prov);
         let (head, rows) = metric_table(&cmp);
         r.heading(&format!("Headline numbers (seed {})", cmp.seed))
-            .table("metrics", &head, &rows)
+            .table("headline", &head, &rows)
             .para(&ndc_note(&cmp.mpc_ndc_settings));
         if let Some(g) = &agg {
             let (head, rows) = aggregate_table(g);

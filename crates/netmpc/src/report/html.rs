@@ -23,7 +23,7 @@ table.kv th{text-align:left;background:#f4f4f4;font-weight:normal}\
 table.grid th{background:#f4f4f4}td.num{text-align:right;font-variant-numeric:tabular-nums}\
 td.certified{background:#e3f4e3}td.empirical{background:#fff4d6}td.violated{background:#fbdcdc}\
 figure{margin:1em 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}\
-figcaption{font-size:.9em;color:#555}code{font-size:.95em}details{margin:.5em 0}";
+figcaption{font-size:.9em;color:#555}pre{white-space:pre-wrap;font-size:.85em}code{font-size:.95em}details{margin:.5em 0}";
 
 /// The whole page around `body` (already HTML).
 pub fn page(title: &str, body: &str) -> String {

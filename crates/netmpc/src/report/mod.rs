@@ -173,9 +173,13 @@ impl Report {
         html::page(&self.title, &self.body)
     }
 
-    /// Write the page atomically.
+    /// Write the page atomically (creating its directory).
     pub fn save(&self, path: &Path) -> anyhow::Result<()> {
         use anyhow::Context;
+        if let Some(d) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(d)
+                .with_context(|| format!("{}: cannot create the directory", d.display()))?;
+        }
         netmpc_design::fsio::write_atomic(path, self.render().as_bytes())
             .with_context(|| format!("{}: cannot write", path.display()))
     }
