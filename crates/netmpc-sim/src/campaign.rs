@@ -355,8 +355,10 @@ mod tests {
         s.escapes = 0;
         let r1 = RunRow::new(1, &s);
         // A concatenation (one header, or repeated headers) parses.
-        let one = String::from_utf8(write_runs_csv(Vec::new(), &[r0.clone()]).unwrap()).unwrap();
-        let two = String::from_utf8(write_runs_csv(Vec::new(), &[r1.clone()]).unwrap()).unwrap();
+        let one = String::from_utf8(write_runs_csv(Vec::new(), std::slice::from_ref(&r0)).unwrap())
+            .unwrap();
+        let two = String::from_utf8(write_runs_csv(Vec::new(), std::slice::from_ref(&r1)).unwrap())
+            .unwrap();
         let text = format!("{one}{two}");
         let rows = parse_runs_csv(&text, "runs.csv").unwrap();
         assert_eq!(rows, vec![r0.clone(), r1.clone()]);
@@ -372,7 +374,8 @@ mod tests {
         s.pldi_validity_violations = None;
         s.final_index = -1;
         let r2 = RunRow::new(2, &s);
-        let t = String::from_utf8(write_runs_csv(Vec::new(), &[r2.clone()]).unwrap()).unwrap();
+        let t = String::from_utf8(write_runs_csv(Vec::new(), std::slice::from_ref(&r2)).unwrap())
+            .unwrap();
         let line = t.lines().nth(1).unwrap();
         assert!(!line.contains("-1"), "{line}");
         assert_eq!(parse_runs_csv(&t, "runs.csv").unwrap(), vec![r2]);

@@ -199,6 +199,9 @@ fn draw_states<DB: DrawingBackend>(
     network_panel(&panels[names.len()], runs, spec)
 }
 
+/// A series with its legend label and colour.
+type Labelled = (String, RGBColor, Vec<(f64, f64)>);
+
 /// The ages of the first scheme's measurements and of every scheme's commands.
 fn network_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
@@ -217,7 +220,7 @@ fn network_panel<DB: DrawingBackend>(
             .unzip();
         decimate(&t, &a, BINS)
     };
-    let mut all: Vec<(String, RGBColor, Vec<(f64, f64)>)> = Vec::new();
+    let mut all: Vec<Labelled> = Vec::new();
     if let Some((_, tr)) = runs.first() {
         all.push(("tau_sc (measurement age)".into(), BLACK, age(tr, true)));
     }
