@@ -51,6 +51,20 @@ pub struct ModelRecord {
     /// are evaluated in the same coordinates. Empty means identity.
     #[serde(default)]
     pub state_scaling: Vec<f64>,
+    /// Names and units of the states and inputs from the model file (absent when not
+    /// given); read them through [`ModelRecord::signals`].
+    #[serde(default, skip_serializing_if = "crate::signals::Signals::is_empty")]
+    pub signals: crate::signals::Signals,
+}
+
+impl ModelRecord {
+    /// The names and units of the `n` states and `m` inputs, the defaults `x0..`, `u0..`
+    /// (the `trace.csv` columns) filling a list that is absent or of another length.
+    pub fn signals(&self) -> crate::signals::Signals {
+        let n = self.vertices.first().map_or(0, |v| v.phi.nrows());
+        let m = self.vertices.first().map_or(0, |v| v.g.ncols());
+        self.signals.resolved(n, m)
+    }
 }
 
 /// How a family's terminal law and set were obtained.

@@ -12,5 +12,6 @@ pub mod matrix;
 pub mod model;
 pub mod model_file;
 pub mod robot;
+pub mod signals;
 pub mod synth;
 pub mod to_core;

@@ -162,6 +162,9 @@ pub struct Model {
     /// Present when the vertices were generated from the robot of paper section 5.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robot: Option<RobotParams>,
+    /// Names and units of the states and inputs (`[[state]]`, `[[input]]`); labels only.
+    #[serde(default, skip_serializing_if = "crate::signals::Signals::is_empty")]
+    pub signals: crate::signals::Signals,
 }
 
 impl Model {

@@ -147,6 +147,7 @@ pub fn analytic_design(n_steps: usize) -> DesignArtifact {
             sampling_time: 0.1,
             robot: None,
             state_scaling: vec![10.0, 10.0],
+            signals: Default::default(),
         },
         tau_max: 2,
         dd: family(w_dd, r_dd, 2, IncrementModel::Global, Some(eye(d)), dd_term),

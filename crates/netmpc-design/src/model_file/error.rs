@@ -184,6 +184,27 @@ impl ModelError {
         }
     }
 
+    /// The reason, without the file and field (for callers that present them apart,
+    /// such as the Python package's `ModelError.reason`).
+    pub fn reason(&self) -> String {
+        match self {
+            ModelError::Io { source, .. } => format!("cannot read the model file: {source}"),
+            ModelError::Syntax { reason, .. } => format!("TOML syntax error: {reason}"),
+            ModelError::MissingField { reason, .. }
+            | ModelError::UnknownField { reason, .. }
+            | ModelError::WrongType { reason, .. }
+            | ModelError::InvalidValue { reason, .. }
+            | ModelError::Dimension { reason, .. }
+            | ModelError::NonFinite { reason, .. }
+            | ModelError::NonPositive { reason, .. }
+            | ModelError::NetworkCondition { reason, .. }
+            | ModelError::NoVertices { reason, .. }
+            | ModelError::InputSetConflict { reason, .. }
+            | ModelError::VertexForm { reason, .. }
+            | ModelError::Robot { reason, .. } => reason.clone(),
+        }
+    }
+
     /// The kind of error.
     pub fn kind(&self) -> ModelErrorKind {
         match self {

@@ -7,7 +7,8 @@
 //! - [`plant`]: `[[vertex]]` (discrete or continuous) or the `[robot]` PLDI generator;
 //! - [`discretize`]: ZOH via the matrix exponential, or Euler;
 //! - [`design`]: the `[design]` options and their defaults;
-//! - [`validate`]: the top level, input set, operating region and network (paper (23)-(24)).
+//! - [`validate`]: the top level, input set, operating region and network (paper (23)-(24));
+//! - `signals`: the optional `[[state]]`/`[[input]]` names and units.
 //!
 //! Every bad file gives one [`ModelError`] naming the file, the field and the reason.
 //! The parser never panics on any input.
@@ -17,6 +18,7 @@ pub mod discretize;
 pub mod error;
 mod plant;
 mod reader;
+mod signals;
 pub mod validate;
 
 pub use discretize::{expm, Discretization};

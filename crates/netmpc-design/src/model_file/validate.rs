@@ -21,6 +21,8 @@ pub(crate) const ROOT_KEYS: &[&str] = &[
     "x_max",
     "network",
     "design",
+    "state",
+    "input",
 ];
 const NETWORK_KEYS: &[&str] = &["mati", "tau_c_max", "tau_max"];
 
@@ -70,6 +72,7 @@ pub fn parse_model(text: &str, origin: &str) -> Result<Model, ModelError> {
     let input = read_input(&root, m, plant.n_source)?;
     let network = read_network(&root)?;
     let options = read_design(&root, n, m, &x_max, &network)?;
+    let signals = super::signals::read_signals(&root, n, m)?;
 
     Ok(Model {
         name,
@@ -80,16 +83,20 @@ pub fn parse_model(text: &str, origin: &str) -> Result<Model, ModelError> {
         network,
         options,
         robot: plant.robot,
+        signals,
     })
 }
 
 /// A top-level key found inside a table: in TOML every key after a `[table]` or
 /// `[[table]]` header belongs to that table, a common slip that would otherwise show up
-/// as a confusing "missing field". No sub-table of the format uses a top-level key name.
+/// as a confusing "missing field". No sub-table of the format uses a top-level key name,
+/// except `name` in the `[[state]]` and `[[input]]` entries.
 fn misplaced_top_level_key(at: At<'_>, path: &str, table: &toml::Table) -> Result<(), ModelError> {
+    let signal_entry = path.starts_with("state[") || path.starts_with("input[");
     for (key, value) in table {
         let here = super::reader::join(path, key);
-        if !path.is_empty() && ROOT_KEYS.contains(&key.as_str()) {
+        if !path.is_empty() && ROOT_KEYS.contains(&key.as_str()) && !(signal_entry && key == "name")
+        {
             return Err(at.unknown(
                 here,
                 format!(

@@ -332,6 +332,7 @@ fn design_inner(
             sampling_time: model.sampling_time,
             robot: model.robot.clone(),
             state_scaling: ctx.sc.s.clone(),
+            signals: model.signals.clone(),
         },
         tau_max,
         dd: dd_rec,

@@ -46,6 +46,7 @@ pub fn model_of(a: &DesignArtifact) -> Model {
             solver: SolverTolerances::default(),
         },
         robot: None,
+        signals: a.model.signals.clone(),
     }
 }
 

@@ -143,6 +143,7 @@ pub fn synthetic_artifact(seed: u64, ball: bool) -> DesignArtifact {
             sampling_time: 0.01,
             robot: None,
             state_scaling: vec![],
+            signals: Default::default(),
         },
         tau_max: 9,
         dd: fam(9),

@@ -1,0 +1,37 @@
+"""The GIL is released during native work: other Python threads run meanwhile."""
+import threading
+
+import netmpc
+from conftest import TEXTBOOK
+
+SCEN = TEXTBOOK / "within-bounds.toml"
+
+
+def test_campaign_releases_the_gil(fixture_design):
+    # The progress callback runs on the campaign's worker threads and needs the GIL: if the
+    # calling thread kept it during the campaign, the workers would block forever. The
+    # spinning thread can only count while the GIL is free.
+    counter = [0]
+    stop = threading.Event()
+    seen = []
+
+    def spin():
+        while not stop.is_set():
+            counter[0] += 1
+
+    result = {}
+
+    def work():
+        result["c"] = netmpc.campaign(fixture_design, SCEN, runs=8, seed=2, threads=2,
+                                      progress=lambda k, n: seen.append(counter[0]))
+
+    spinner = threading.Thread(target=spin, daemon=True)
+    worker = threading.Thread(target=work, daemon=True)
+    spinner.start()
+    worker.start()
+    worker.join(timeout=300)
+    stop.set()
+    spinner.join()
+    assert not worker.is_alive(), "the campaign did not finish: GIL held by the caller?"
+    assert len(result["c"].runs) == 8 and len(seen) == 8
+    assert seen[-1] > seen[0], seen
