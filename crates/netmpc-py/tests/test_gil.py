@@ -5,12 +5,14 @@ import netmpc
 from conftest import TEXTBOOK
 
 SCEN = TEXTBOOK / "within-bounds.toml"
+RUNS = 100
 
 
 def test_campaign_releases_the_gil(fixture_design):
     # The progress callback runs on the campaign's worker threads and needs the GIL: if the
     # calling thread kept it during the campaign, the workers would block forever. The
-    # spinning thread can only count while the GIL is free.
+    # spinning thread can only count while the GIL is free: it advanced while the
+    # campaign ran (between its first and its last run).
     counter = [0]
     stop = threading.Event()
     seen = []
@@ -22,7 +24,7 @@ def test_campaign_releases_the_gil(fixture_design):
     result = {}
 
     def work():
-        result["c"] = netmpc.campaign(fixture_design, SCEN, runs=8, seed=2, threads=2,
+        result["c"] = netmpc.campaign(fixture_design, SCEN, runs=RUNS, seed=2, threads=1,
                                       progress=lambda k, n: seen.append(counter[0]))
 
     spinner = threading.Thread(target=spin, daemon=True)
@@ -33,5 +35,5 @@ def test_campaign_releases_the_gil(fixture_design):
     stop.set()
     spinner.join()
     assert not worker.is_alive(), "the campaign did not finish: GIL held by the caller?"
-    assert len(result["c"].runs) == 8 and len(seen) == 8
+    assert len(result["c"].runs) == RUNS and len(seen) == RUNS
     assert seen[-1] > seen[0], seen
