@@ -15,4 +15,5 @@ pub mod matrix;
 pub mod model;
 pub mod model_file;
 pub mod robot;
+pub mod signals;
 pub mod to_core;

@@ -47,6 +47,7 @@ pub fn model_of(a: &DesignArtifact) -> Model {
             cover: Vec::new(),
         },
         robot: None,
+        signals: a.model.signals.clone(),
     }
 }
 
