@@ -926,3 +926,40 @@ fn deeply_nested_input_does_not_overflow_the_stack() {
     );
     parse_no_panic(&deep);
 }
+
+/// `[design] cover`: points read as given; a wrong length or a zero point is refused,
+/// naming the point.
+#[test]
+fn cover_points_are_read_and_checked() {
+    let m = parse_model(
+        &edit(
+            "horizon = 10\n",
+            "horizon = 10\ncover = [[0.5, -1.0], [1.0, 0.0]]\n",
+        ),
+        FILE,
+    )
+    .unwrap();
+    assert_eq!(m.options.cover, vec![vec![0.5, -1.0], vec![1.0, 0.0]]);
+    assert!(parse_model(BASE, FILE).unwrap().options.cover.is_empty());
+    let e = expect(
+        &edit(
+            "horizon = 10\n",
+            "horizon = 10\ncover = [[0.5, -1.0, 2.0]]\n",
+        ),
+        K::Dimension,
+        "design.cover[0]",
+    );
+    assert!(
+        e.to_string().contains("3 entries, the plant has 2 states"),
+        "{e}"
+    );
+    let e = expect(
+        &edit(
+            "horizon = 10\n",
+            "horizon = 10\ncover = [[1.0, 1.0], [0.0, 0.0]]\n",
+        ),
+        K::InvalidValue,
+        "design.cover[1]",
+    );
+    assert!(e.to_string().contains("zero"), "{e}");
+}

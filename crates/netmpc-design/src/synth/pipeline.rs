@@ -564,7 +564,7 @@ fn iod_terminal(ctx: &Ctx) -> Result<Terminal, DesignError> {
             Some(hb) => format!(
                 "; the law exists up to h = {hb}: set network.mati <= {} (and tau_max <= {}) or shorten the delays",
                 hb + 1,
-                (hb + 1) / 2
+                hb.div_ceil(2) // floor((hb + 1) / 2): (24) with mati = hb + 1
             ),
             None => "; it is infeasible for every h >= 1 too: the plant is not robustly stabilisable with one sample of delay under these input bounds (widen u_max, change T_c or the weights, docs/tuning.md)".into(),
         };
