@@ -8,7 +8,7 @@ use crate::errors::{other, scenario_error};
 use netmpc_core::codec::ScalarWidth;
 use netmpc_core::predict::Compensation;
 use netmpc_sim::campaign::{
-    aggregate, parse_runs_csv, run_campaign, run_seed, runs_header, shard_runs, RunRow,
+    aggregate, parse_runs_csv, run_campaign, run_seed, shard_runs, write_runs_csv, RunRow,
 };
 use netmpc_sim::manifest::{merge_shards, Manifest, Shard};
 use netmpc_sim::ncs_roles::NcsOptions;
@@ -106,7 +106,10 @@ pub fn simulate<'py>(
     let opts = ncs_options(precision, &sc, wire, compensation)?;
     let seed = seed.unwrap_or(sc.seed);
     let a = &design.inner;
-    let output = netmpc_sim::run::OutputOptions { trace_every };
+    let output = netmpc_sim::run::OutputOptions {
+        trace_every,
+        keep_trace: false,
+    };
     let res = py.detach(|| {
         netmpc_sim::run::run_ncs_with(a, &sc, seed, opts, Some(out_dir.as_path()), output)
     });
@@ -166,13 +169,9 @@ pub fn campaign_runs(
 }
 
 fn runs_text(rows: &[RunRow]) -> String {
-    let mut s = runs_header();
-    s.push('\n');
-    for r in rows {
-        s.push_str(&r.csv());
-        s.push('\n');
-    }
-    s
+    // The CLI's writer, so that the text is byte-identical to `runs.csv`.
+    let bytes = write_runs_csv(Vec::new(), rows).unwrap_or_default();
+    String::from_utf8(bytes).unwrap_or_default()
 }
 
 /// Merge shard results as `netmpc campaign --merge` does (`merge_shards`: every shard
