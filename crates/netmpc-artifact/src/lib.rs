@@ -9,6 +9,7 @@
 //! nodes depend on it directly.
 pub mod artifact;
 pub mod certify;
+pub mod export;
 pub mod fsio;
 pub mod load;
 pub mod matrix;

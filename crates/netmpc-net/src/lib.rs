@@ -3,13 +3,14 @@
 //! NCS-MPC over real UDP (docs/network.md): the plant and controller nodes, the UDP
 //! impairment relay, the clock-offset exchange, packet authentication (BLAKE3 keyed hash)
 //! and replay protection. The nodes run the very same role implementations as the
-//! simulator (`netmpc_sim::roles`), moved over a [`transport::UdpTransport`].
+//! simulator (`netmpc_roles::roles`), moved over a [`transport::UdpTransport`].
 pub mod clock;
 pub mod counters;
 pub mod filter;
 pub mod mac;
 pub mod node;
 pub mod ready;
+#[cfg(feature = "plant")]
 pub mod relay;
 pub mod replay;
 pub mod setup;

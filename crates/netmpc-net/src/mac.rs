@@ -121,7 +121,7 @@ impl Key {
         s.push('\n');
         // Mode 0600 from creation, exclusive temporary file, renamed into place.
         use std::io::Write;
-        let mut f = netmpc_design::fsio::AtomicFile::create_private(path)?;
+        let mut f = netmpc_artifact::fsio::AtomicFile::create_private(path)?;
         f.write_all(s.as_bytes())?;
         f.commit()
     }

@@ -1,6 +1,6 @@
 //! How a node or relay announces that it is up: one JSON line on stdout
 //! (`{"ready":"<role>","addr":"127.0.0.1:PORT","pid":N}`) and, when asked, the same
-//! object written atomically to a ready file (`netmpc_design::fsio::write_atomic`), which
+//! object written atomically to a ready file (`netmpc_artifact::fsio::write_atomic`), which
 //! `netmpc run` polls to build `nodes.json`.
 use std::io::Write;
 use std::net::SocketAddr;
@@ -33,8 +33,8 @@ pub fn announce(
     Ok(())
 }
 
-/// Write a file atomically (`netmpc_design::fsio::write_atomic`: exclusive temporary file
+/// Write a file atomically (`netmpc_artifact::fsio::write_atomic`: exclusive temporary file
 /// under a random name, fsync, rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    netmpc_design::fsio::write_atomic(path, bytes)
+    netmpc_artifact::fsio::write_atomic(path, bytes)
 }

@@ -1,21 +1,28 @@
 //! Building the nodes from a design artifact and a scenario: the NCS-MPC roles of
-//! `netmpc_sim::ncs_roles` (the very ones the simulator runs) wrapped by
+//! `netmpc_roles::ncs_roles` (the very ones the simulator runs) wrapped by
 //! [`crate::signed`], the plant of `netmpc_sim::run::build_plant`, the filter bounds from
 //! the design's network record.
+#[cfg(feature = "plant")]
 use crate::clock::TimeBase;
 use crate::filter::{FilterConfig, PacketFilter};
 use crate::mac::{Blake3Mac, Key, DOMAIN_CLOCK, DOMAIN_CONTROL};
 use crate::node::controller::{ControllerNode, ControllerNodeConfig};
+#[cfg(feature = "plant")]
 use crate::node::plant::{PlantNode, PlantNodeConfig};
-use crate::signed::{Auth, SignedActuator, SignedController, SignedSensor};
+use crate::signed::{Auth, SignedController};
+#[cfg(feature = "plant")]
+use crate::signed::{SignedActuator, SignedSensor};
 use crate::udp::UdpTransport;
+use netmpc_artifact::artifact::DesignArtifact;
 use netmpc_core::auth::NoAuth;
 use netmpc_core::codec::Kind;
-use netmpc_design::artifact::DesignArtifact;
-use netmpc_sim::ncs_roles::{ncs_scheme, NcsOptions};
+use netmpc_roles::ncs_roles::{ncs_scheme, NcsOptions};
+#[cfg(feature = "plant")]
 use netmpc_sim::run::build_plant;
+#[cfg(feature = "plant")]
 use netmpc_sim::scenario::Scenario;
 use std::net::SocketAddr;
+#[cfg(feature = "plant")]
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -44,10 +51,11 @@ impl AuthMode {
 /// Why a node could not be built.
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {
+    #[cfg(feature = "plant")]
     #[error("{0}")]
     Run(#[from] netmpc_sim::run::RunError),
     #[error("NCS-MPC roles: {0}")]
-    Ncs(#[from] netmpc_sim::ncs_roles::NcsError),
+    Ncs(#[from] netmpc_roles::ncs_roles::NcsError),
     #[error("cannot bind {addr}: {source}")]
     Bind {
         addr: SocketAddr,
@@ -71,6 +79,7 @@ pub fn filter_config(a: &DesignArtifact, accept: Kind) -> FilterConfig {
     }
 }
 
+#[cfg(feature = "plant")]
 /// Options of the plant node.
 #[derive(Clone, Debug)]
 pub struct PlantOptions {
@@ -89,6 +98,7 @@ pub struct PlantOptions {
     pub ncs: NcsOptions,
 }
 
+#[cfg(feature = "plant")]
 impl Default for PlantOptions {
     fn default() -> Self {
         PlantOptions {
@@ -104,6 +114,7 @@ impl Default for PlantOptions {
     }
 }
 
+#[cfg(feature = "plant")]
 /// Build the plant node (binds `listen`).
 pub fn plant_node(
     a: &DesignArtifact,

@@ -1,11 +1,11 @@
 //! Graceful stop on SIGINT / SIGTERM: the handler only sets an atomic flag, which the
 //! node and relay loops poll at least every few milliseconds before writing their
-//! counters and outputs. The flag is `netmpc_sim::stop`'s, so the same handlers also
+//! counters and outputs. The flag is `netmpc_roles::stop`'s, so the same handlers also
 //! stop a simulation or a campaign cleanly (`netmpc simulate`, `netmpc campaign`).
 
 #[cfg(unix)]
 extern "C" fn on_signal(_sig: libc::c_int) {
-    netmpc_sim::stop::request();
+    netmpc_roles::stop::request();
 }
 
 /// Install the SIGINT/SIGTERM handlers (idempotent).
@@ -22,12 +22,12 @@ pub fn install() {
 
 /// Whether a stop was requested (by a signal or [`request`]).
 pub fn requested() -> bool {
-    netmpc_sim::stop::requested()
+    netmpc_roles::stop::requested()
 }
 
 /// Request a stop from inside the process.
 pub fn request() {
-    netmpc_sim::stop::request();
+    netmpc_roles::stop::request();
 }
 
 /// Send SIGTERM to a child process (used by `netmpc run` to stop its nodes gracefully).

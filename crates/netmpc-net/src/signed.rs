@@ -1,6 +1,6 @@
 //! Authenticated roles: wrappers that put the keyed MAC on the datagrams of any scheme
 //! whose roles encode with the codec and [`netmpc_core::auth::NoAuth`] (as
-//! `netmpc_sim::ncs_roles` does, for the simulator).
+//! `netmpc_roles::ncs_roles` does, for the simulator).
 //!
 //! - outgoing: the inner role's packet (header tag length 0) gets its header tag-length
 //!   nibble set to `tag_len / 4` and the tag appended. The result is byte-for-byte what
@@ -13,7 +13,7 @@
 use crate::mac::verify_trailing;
 use netmpc_core::auth::{tag_len_supported, Authenticator};
 use netmpc_core::codec::Header;
-use netmpc_sim::roles::{
+use netmpc_roles::roles::{
     ActuatorReport, ActuatorRole, ControllerReport, ControllerRole, SensorRole, Tick,
 };
 use std::sync::Arc;

@@ -10,7 +10,7 @@ use crate::clock::{is_sync, NodeClock, TimeBase};
 use crate::counters::Counters;
 use crate::filter::{Accepted, PacketFilter};
 use netmpc_core::auth::Authenticator;
-use netmpc_sim::roles::{Tick, Transport};
+use netmpc_roles::roles::{Tick, Transport};
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::Arc;
 use std::time::Duration;

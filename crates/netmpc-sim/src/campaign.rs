@@ -12,8 +12,8 @@ use crate::ncs_roles::NcsOptions;
 use crate::output::Summary;
 use crate::run::{run_ncs, splitmix64, RunError};
 use crate::scenario::Scenario;
-use netmpc_design::artifact::DesignArtifact;
-use netmpc_design::fsio::fmt_f64;
+use netmpc_artifact::artifact::DesignArtifact;
+use netmpc_artifact::fsio::fmt_f64;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 

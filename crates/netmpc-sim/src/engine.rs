@@ -7,7 +7,7 @@
 //! let mut engine = Engine::new(cfg, scheme, plant, sc_transport, ca_transport)?;
 //! let summary = engine.run(&mut |rec: &StepRecord| { /* trace row */ });
 //! ```
-//! - [`Scheme`]: boxed [`SensorRole`], [`ControllerRole`], [`ActuatorRole`] (any scheme).
+//! - [`Scheme`]: boxed [`SensorRole`](crate::roles::SensorRole), [`ControllerRole`](crate::roles::ControllerRole), [`ActuatorRole`](crate::roles::ActuatorRole) (any scheme).
 //! - plant: `Box<dyn Plant>` ([`crate::plant`]).
 //! - transports: `Box<dyn SimTransport>`, i.e. a [`Transport`] that also tells the
 //!   send tick of every datagram it delivered in its last `recv` (the simulated channel
@@ -45,11 +45,9 @@
 use crate::disturbance::Disturbance;
 use crate::output::{Summary, SummaryBuilder};
 use crate::plant::Plant;
-use crate::roles::{
-    ActuatorReport, ActuatorRole, ControllerReport, ControllerRole, SensorRole, Tick, Transport,
-};
-use netmpc_design::matrix::Mat;
-use netmpc_design::model::InputSet;
+use crate::roles::{ActuatorReport, ControllerReport, Tick, Transport};
+use netmpc_artifact::matrix::Mat;
+use netmpc_artifact::model::InputSet;
 use std::time::Instant;
 
 /// A [`Transport`] that also reports the send ticks of the datagrams its last
@@ -58,14 +56,8 @@ pub trait SimTransport: Transport {
     fn last_delivered_sent_ticks(&self) -> &[Tick];
 }
 
-/// The three roles of one scheme.
-pub struct Scheme {
-    /// Name written to the summary (`"ncs-mpc"`, `"mpc-ndc"`, ...).
-    pub name: String,
-    pub sensor: Box<dyn SensorRole>,
-    pub controller: Box<dyn ControllerRole>,
-    pub actuator: Box<dyn ActuatorRole>,
-}
+/// The three roles of one scheme (defined with the role traits in `netmpc-roles`).
+pub use netmpc_roles::roles::Scheme;
 
 /// Engine settings.
 #[derive(Clone, Debug)]

@@ -11,18 +11,19 @@
 //! - [`scenario`]: the scenario file (`docs/scenario-format.md`);
 //! - [`output`]: `trace.csv` and `summary.json`;
 //! - [`simple_roles`]: a minimal linear state-feedback scheme (tests, example of roles).
+// The role traits, the NCS-MPC roles and the stop flag live in `netmpc-roles` (the UDP
+// controller node uses them without the simulator); re-exported under their old paths.
+pub use netmpc_roles::{ncs_roles, roles, stop};
+
 pub mod campaign;
 pub mod channel;
 pub mod disturbance;
 pub mod engine;
 pub mod limits;
 pub mod manifest;
-pub mod ncs_roles;
 pub mod ndc;
 pub mod output;
 pub mod plant;
-pub mod roles;
 pub mod run;
 pub mod scenario;
 pub mod simple_roles;
-pub mod stop;

@@ -9,7 +9,7 @@
 //! `solve_ns` the controller's own reported computation time, `tx_bits` the bits of the
 //! command datagram sent controller -> actuator in that sample.
 use crate::engine::StepRecord;
-use netmpc_design::fsio::{fmt_f64, write_atomic, AtomicFile};
+use netmpc_artifact::fsio::{fmt_f64, write_atomic, AtomicFile};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -33,7 +33,7 @@ pub fn trace_header(n: usize, m: usize) -> String {
 enum TraceSink {
     Any(std::io::BufWriter<Box<dyn Write + Send>>),
     /// `trace.csv` under a temporary name until [`TraceWriter::commit`]
-    /// (`netmpc_design::fsio::AtomicFile`).
+    /// (`netmpc_artifact::fsio::AtomicFile`).
     File(AtomicFile),
 }
 
@@ -125,7 +125,7 @@ impl TraceWriter {
     }
 }
 
-/// Compact round-trip decimal (`netmpc_design::fsio::fmt_f64`).
+/// Compact round-trip decimal (`netmpc_artifact::fsio::fmt_f64`).
 fn fmt_f(v: f64) -> String {
     fmt_f64(v)
 }
@@ -223,9 +223,9 @@ pub struct Summary {
     /// Chattering: share of samples with an input on the boundary of U (ratio >= 1 - 1e-6).
     #[serde(default)]
     pub saturated_fraction: f64,
-    /// How the design was checked at load (`netmpc_design::load`); set by the CLI.
+    /// How the design was checked at load (`netmpc_artifact::load`); set by the CLI.
     #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub design_check: Option<netmpc_design::load::LoadRecord>,
+    pub design_check: Option<netmpc_artifact::load::LoadRecord>,
     /// The physical input limits `input_violations` counts against, and their source.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub input_limits: Option<crate::scenario::InputLimits>,

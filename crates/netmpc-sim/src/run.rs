@@ -14,8 +14,8 @@ use crate::plant::polytopic::{AdversarySets, PolytopicError};
 use crate::plant::robot::{PathPoint, RobotError};
 use crate::plant::{Plant, PolytopicPlant, RobotPlant};
 use crate::scenario::{BoundaryFamily, InitialState, PlantSpec, Scenario};
-use netmpc_design::artifact::DesignArtifact;
-use netmpc_design::matrix::Mat;
+use netmpc_artifact::artifact::DesignArtifact;
+use netmpc_artifact::matrix::Mat;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
@@ -369,7 +369,7 @@ pub fn run_scheme(
 }
 
 /// [`run_scheme`] with output options. Every file is written atomically
-/// (`netmpc_design::fsio`); an interrupted run commits none.
+/// (`netmpc_artifact::fsio`); an interrupted run commits none.
 pub fn run_scheme_with(
     a: &DesignArtifact,
     sc: &Scenario,
@@ -431,8 +431,8 @@ pub fn run_scheme_with(
 
 /// Write `robot_path.csv`: `t,x,y,theta,x_ref,y_ref,theta_ref`.
 pub fn write_path(path: &Path, p: &[PathPoint]) -> std::io::Result<()> {
-    use netmpc_design::fsio::fmt_f64 as f;
-    let mut w = netmpc_design::fsio::AtomicFile::create(path)?;
+    use netmpc_artifact::fsio::fmt_f64 as f;
+    let mut w = netmpc_artifact::fsio::AtomicFile::create(path)?;
     writeln!(w, "t,x,y,theta,x_ref,y_ref,theta_ref")?;
     for q in p {
         writeln!(

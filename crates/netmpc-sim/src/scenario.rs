@@ -77,12 +77,8 @@ impl ScenarioError {
     }
 }
 
-/// Numeric precision of the NCS-MPC core and codec.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Precision {
-    F64,
-    F32,
-}
+/// Numeric precision of the NCS-MPC core and codec (defined with the NCS-MPC roles).
+pub use netmpc_roles::ncs_roles::Precision;
 
 /// Which set an initial state on a boundary is drawn on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -220,7 +216,7 @@ pub struct Scenario {
     pub precision: Precision,
     pub plant: PlantSpec,
     /// The plant's physical input limits (`[plant] u_max`/`u_radius`), if given.
-    pub input_limits: Option<netmpc_design::model::InputSet>,
+    pub input_limits: Option<netmpc_artifact::model::InputSet>,
     pub sc: ChannelSource,
     pub ca: ChannelSource,
     /// `[scheme]` delay-compensation options (unset fields keep the defaults of

@@ -59,6 +59,8 @@ enum Command {
     Relay(cmd::relay::Args),
     /// Run plant, controller and two relays on loopback for a bounded time.
     Run(cmd::run::Args),
+    /// Write a design as constants for the no_std core (docs/deploy.md).
+    Export(cmd::export::Args),
 }
 
 fn main() -> ExitCode {
@@ -73,6 +75,7 @@ fn main() -> ExitCode {
         Command::Node(a) => cmd::node::run(a),
         Command::Relay(a) => cmd::relay::run(a),
         Command::Run(a) => cmd::run::run(a),
+        Command::Export(a) => cmd::export::run(a),
     };
     match result {
         Ok(code) => code,
@@ -87,18 +90,7 @@ fn main() -> ExitCode {
 /// already contains (a `thiserror` `"{path}: {source}"` that also marks `#[source]`) is
 /// not repeated.
 fn render_error(e: &anyhow::Error) -> String {
-    let mut out = String::new();
-    for cause in e.chain() {
-        let t = cause.to_string();
-        if t.is_empty() || out.contains(&t) {
-            continue;
-        }
-        if !out.is_empty() {
-            out.push_str(": ");
-        }
-        out.push_str(&t);
-    }
-    out
+    netmpc_controller::cli::render_error(e)
 }
 
 #[cfg(test)]

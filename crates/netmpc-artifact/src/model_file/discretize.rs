@@ -85,6 +85,12 @@ const THETA13: f64 = 5.371920351148152;
 
 /// Matrix exponential by scaling and squaring with a Padé(13) approximant (Higham 2005).
 /// Errors on a non-square or non-finite input, a singular Padé denominator, or overflow.
+///
+/// Kept instead of nalgebra's `Matrix::exp` (the same Higham 2005 Padé(13) scaling and
+/// squaring): nalgebra 0.33 solves the Padé system with `lu().solve(..).unwrap()` and so
+/// panics on a singular denominator, where a model file must get an error naming the
+/// field (the project's bad-input rule); this version returns that error and also rejects
+/// non-finite input and overflow of the result.
 pub fn expm(a: &Mat) -> Result<Mat, String> {
     let n = a.nrows();
     if a.ncols() != n {

@@ -5,7 +5,7 @@ use super::CONTROLLER_PHASE;
 use crate::clock::{NodeClock, SyncClient, SyncEstimate, TimeBase};
 use crate::udp::{SharedAuth, UdpTransport};
 use crate::Counters;
-use netmpc_sim::roles::{ControllerRole, Transport};
+use netmpc_roles::roles::{ControllerRole, Transport};
 use std::path::PathBuf;
 use std::time::Instant;
 

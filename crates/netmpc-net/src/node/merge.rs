@@ -8,9 +8,9 @@
 //! the newest measurement the controller had used. They are counted in
 //! `controller_branches["offline"]` of the summary.
 use super::log::{ControllerRow, PlantRow};
+use netmpc_roles::roles::{ActuatorReport, ControllerReport};
 use netmpc_sim::engine::StepRecord;
 use netmpc_sim::output::{Summary, SummaryBuilder, TraceWriter};
-use netmpc_sim::roles::{ActuatorReport, ControllerReport};
 use std::collections::{BTreeMap, HashMap};
 
 /// Controller branch written for samples without a controller.

@@ -13,7 +13,9 @@
 //! (`netmpc_sim::engine`); a relay delay of `d` samples delivers in sample `t + d`.
 pub mod controller;
 pub mod log;
+#[cfg(feature = "plant")]
 pub mod merge;
+#[cfg(feature = "plant")]
 pub mod plant;
 
 /// Phase of the controller's step inside a tick.

@@ -14,11 +14,11 @@ use super::ACTUATOR_PHASE;
 use crate::clock::{sync_respond, NodeClock, TimeBase};
 use crate::udp::{SharedAuth, UdpTransport};
 use crate::Counters;
-use netmpc_design::matrix::Mat;
-use netmpc_design::model::InputSet;
+use netmpc_artifact::matrix::Mat;
+use netmpc_artifact::model::InputSet;
+use netmpc_roles::roles::{ActuatorRole, SensorRole, Transport};
 use netmpc_sim::engine::quad_form;
 use netmpc_sim::plant::Plant;
-use netmpc_sim::roles::{ActuatorRole, SensorRole, Transport};
 use std::path::PathBuf;
 
 /// Plant node settings.

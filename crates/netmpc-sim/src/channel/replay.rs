@@ -1,4 +1,5 @@
-//! Replay of a recorded delay-and-loss trace (CSV `t,delay,lost`, one row per packet).
+//! Replay of a recorded delay-and-loss trace (CSV `t,delay,lost`, one row per packet), read
+//! with the `csv` crate (quoted headers and fields, as Wireshark exports them, load).
 //!
 //! `t` is the send time in **seconds**, `delay` in samples, `lost` is `0`/`1` (or
 //! `true`/`false`). Other column names may be chosen (e.g. replay the `tau_sc` column of
@@ -58,7 +59,9 @@ impl ReplayTrace {
         &self.rows
     }
 
-    /// Parse CSV text. `lost_column = None`: a negative delay means lost.
+    /// Parse CSV text (read with the `csv` crate: quoted fields and headers, as Wireshark
+    /// exports them, surrounding spaces trimmed). `lost_column = None`: a negative delay
+    /// means lost.
     pub fn parse(
         text: &str,
         file: &str,
@@ -67,40 +70,57 @@ impl ReplayTrace {
         delay_column: &str,
         lost_column: Option<&str>,
     ) -> Result<Self, ReplayError> {
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty());
-        let (_, header) = lines.next().ok_or_else(|| ReplayError::Empty {
+        let csv_err = |e: csv::Error| ReplayError::Io {
             file: file.to_string(),
-        })?;
-        let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+            source: std::io::Error::new(std::io::ErrorKind::InvalidData, e.to_string()),
+        };
+        let mut rdr = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .flexible(true)
+            .from_reader(text.as_bytes());
+        let cols: Vec<String> = rdr
+            .headers()
+            .map_err(csv_err)?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        if cols.iter().all(|c| c.is_empty()) {
+            return Err(ReplayError::Empty {
+                file: file.to_string(),
+            });
+        }
+        let header = cols.join(",");
         let find = |c: &str| {
             cols.iter()
-                .position(|h| *h == c)
+                .position(|h| h == c)
                 .ok_or_else(|| ReplayError::Column {
                     file: file.to_string(),
                     column: c.to_string(),
-                    header: header.to_string(),
+                    header: header.clone(),
                 })
         };
         let it = find(time_column)?;
         let id = find(delay_column)?;
         let il = lost_column.map(find).transpose()?;
         let mut rows = Vec::new();
-        for (no, line) in lines {
-            let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        for rec in rdr.records() {
+            let rec = rec.map_err(csv_err)?;
+            if rec.iter().all(str::is_empty) {
+                continue;
+            }
+            let no = rec.position().map_or(0, |p| p.line() as usize);
+            let f: Vec<&str> = rec.iter().collect();
             let get = |i: usize, c: &str| {
                 f.get(i).copied().ok_or_else(|| ReplayError::Value {
                     file: file.to_string(),
-                    line: no + 1,
+                    line: no,
                     column: c.to_string(),
                     reason: format!("the row has only {} fields", f.len()),
                 })
             };
             let bad = |c: &str, reason: String| ReplayError::Value {
                 file: file.to_string(),
-                line: no + 1,
+                line: no,
                 column: c.to_string(),
                 reason,
             };
@@ -184,6 +204,31 @@ impl ReplayTrace {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Wireshark's "Export Packet Dissections as CSV" quotes every header and field.
+    #[test]
+    fn quoted_headers_and_fields_load() {
+        let text = "\"t\",\"delay\",\"lost\"\n\"0.0\",\"3\",\"0\"\n\"0.05\",\"2\",\"1\"\n";
+        let tr = ReplayTrace::parse(text, "ws.csv", 0.01, "t", "delay", Some("lost")).unwrap();
+        assert_eq!(tr.rows().len(), 2);
+        assert_eq!(tr.fate(0).delay, Some(3));
+        assert_eq!(tr.fate(5).delay, None);
+        // A quoted field may hold the separator.
+        let text = "\"No.\",\"t\",\"Info\",\"delay\"\n\"1\",\"0.0\",\"a, b\",\"4\"\n";
+        let tr = ReplayTrace::parse(text, "ws.csv", 0.01, "t", "delay", None).unwrap();
+        assert_eq!(tr.fate(0).delay, Some(4));
+    }
+
+    /// A bad value names the file, the (1-based) line and the column.
+    #[test]
+    fn bad_value_names_line_and_column() {
+        let text = "t,delay\n\n0.0,1\n0.01,x\n";
+        let e = ReplayTrace::parse(text, "x.csv", 0.01, "t", "delay", None).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "x.csv:4: column `delay`: `x` is not a number"
+        );
+    }
 
     #[test]
     fn parses_and_replays_step_function() {

@@ -24,8 +24,8 @@ use crate::ndc::{
 use crate::output::{Percentiles, Summary};
 use crate::run::{build_plant, disturbance_for, sub_seed, RunError};
 use crate::scenario::Scenario;
+use netmpc_artifact::artifact::DesignArtifact;
 use netmpc_core::predict::Compensation;
-use netmpc_design::artifact::DesignArtifact;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::Ordering;
 use std::sync::Arc;

@@ -12,7 +12,7 @@
 //! `|u_k,i| <= u_max[i]` on every element.
 use crate::ndc::NdcError;
 use nalgebra::DMatrix;
-use netmpc_design::model::Vertex;
+use netmpc_artifact::model::Vertex;
 
 /// The nominal prediction model `x+ = A x + B u` of the NDC controller.
 #[derive(Clone, Debug, PartialEq)]

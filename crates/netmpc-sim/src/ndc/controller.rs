@@ -232,7 +232,7 @@ mod tests {
     use super::*;
     use crate::ndc::{NdcSettings, NominalModel};
     use nalgebra::DMatrix;
-    use netmpc_design::model::InputSet;
+    use netmpc_artifact::model::InputSet;
 
     fn design(nc: usize) -> NdcDesign {
         let model = NominalModel::new(

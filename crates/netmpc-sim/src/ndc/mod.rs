@@ -61,7 +61,7 @@ pub use qp::{BoxQp, QpMethod, QpOutcome, QpSettings, QpStatus};
 pub use roles::{NdcActuatorRole, NdcControllerRole, NdcSensorRole};
 
 use nalgebra::DMatrix;
-use netmpc_design::model::{InputSet, Vertex};
+use netmpc_artifact::model::{InputSet, Vertex};
 
 /// Bad input to the NDC construction (a solve outcome is a [`QpStatus`], not an error).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -19,7 +19,9 @@
 //! "NCS-MPC vs MPC-NDC"). The outcome of a solve is a [`QpStatus`], never an error.
 use crate::ndc::active_set::{ActiveSetSettings, DualActiveSet};
 use crate::ndc::NdcError;
+#[cfg(feature = "clarabel-qp")]
 use clarabel::algebra::CscMatrix;
+#[cfg(feature = "clarabel-qp")]
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
@@ -124,17 +126,26 @@ pub struct BoxQp {
     ubar: Vec<f64>,
     d: usize,
     lipschitz: f64,
-    clarabel: Option<DefaultSolver<f64>>,
     active: Option<DualActiveSet>,
-    p_csc: CscMatrix<f64>,
-    a_csc: CscMatrix<f64>,
-    b: Vec<f64>,
+    #[cfg(feature = "clarabel-qp")]
+    clarabel: ClarabelQp,
     // FISTA workspace
     y: Vec<f64>,
     x_prev: Vec<f64>,
     grad: Vec<f64>,
 }
 
+/// The Clarabel form of the QP (feature `clarabel-qp`): `P`, `A`, `b` and the solver once
+/// built.
+#[cfg(feature = "clarabel-qp")]
+struct ClarabelQp {
+    solver: Option<DefaultSolver<f64>>,
+    p_csc: CscMatrix<f64>,
+    a_csc: CscMatrix<f64>,
+    b: Vec<f64>,
+}
+
+#[cfg(feature = "clarabel-qp")]
 fn clarabel_settings(tol: f64, max_iter: u32) -> DefaultSettings<f64> {
     let mut s = DefaultSettingsBuilder::default()
         .verbose(false)
@@ -168,6 +179,55 @@ impl BoxQp {
                 "QP: H must be positive definite (eigenvalues in [{lmin:e}, {lmax:e}])"
             )));
         }
+        if matches!(
+            settings.method,
+            QpMethod::Clarabel | QpMethod::ClarabelRebuild
+        ) && !cfg!(feature = "clarabel-qp")
+        {
+            return Err(NdcError::Solver(format!(
+                "QP method `{}` needs netmpc-sim's cargo feature `clarabel-qp` (this build has no Clarabel)",
+                settings.method.name()
+            )));
+        }
+        let mut hrm = vec![0.0; d * d];
+        for i in 0..d {
+            for j in 0..d {
+                hrm[i * d + j] = h[(i, j)];
+            }
+        }
+        let mut qp = Self {
+            settings,
+            h: hrm,
+            ubar: ubar.to_vec(),
+            d,
+            lipschitz: lmax,
+            active: None,
+            #[cfg(feature = "clarabel-qp")]
+            clarabel: ClarabelQp::new(h, ubar),
+            y: vec![0.0; d],
+            x_prev: vec![0.0; d],
+            grad: vec![0.0; d],
+        };
+        #[cfg(feature = "clarabel-qp")]
+        if qp.settings.method == QpMethod::Clarabel {
+            qp.clarabel.solver = Some(qp.build_clarabel(&vec![0.0; d])?);
+        }
+        if qp.settings.method == QpMethod::ActiveSet {
+            let s = ActiveSetSettings {
+                primal_tol: qp.settings.tol,
+                max_iter: qp.settings.max_iter,
+                ..Default::default()
+            };
+            qp.active = Some(DualActiveSet::new(h, ubar, s)?);
+        }
+        Ok(qp)
+    }
+}
+
+#[cfg(feature = "clarabel-qp")]
+impl ClarabelQp {
+    fn new(h: &DMatrix<f64>, ubar: &[f64]) -> Self {
+        let d = ubar.len();
         // Upper triangle of H in CSC.
         let mut colptr = vec![0usize];
         let mut rowval = Vec::new();
@@ -193,49 +253,25 @@ impl BoxQp {
         }
         let a_csc = CscMatrix::new(2 * d, d, colptr, rowval, nzval);
         let b: Vec<f64> = ubar.iter().chain(ubar.iter()).copied().collect();
-        let mut hrm = vec![0.0; d * d];
-        for i in 0..d {
-            for j in 0..d {
-                hrm[i * d + j] = h[(i, j)];
-            }
-        }
-        let mut qp = Self {
-            settings,
-            h: hrm,
-            ubar: ubar.to_vec(),
-            d,
-            lipschitz: lmax,
-            clarabel: None,
-            active: None,
+        ClarabelQp {
+            solver: None,
             p_csc,
             a_csc,
             b,
-            y: vec![0.0; d],
-            x_prev: vec![0.0; d],
-            grad: vec![0.0; d],
-        };
-        if qp.settings.method == QpMethod::Clarabel {
-            qp.clarabel = Some(qp.build_clarabel(&vec![0.0; d])?);
         }
-        if qp.settings.method == QpMethod::ActiveSet {
-            let s = ActiveSetSettings {
-                primal_tol: qp.settings.tol,
-                max_iter: qp.settings.max_iter,
-                ..Default::default()
-            };
-            qp.active = Some(DualActiveSet::new(h, ubar, s)?);
-        }
-        Ok(qp)
     }
+}
 
+impl BoxQp {
+    #[cfg(feature = "clarabel-qp")]
     fn build_clarabel(&self, g: &[f64]) -> Result<DefaultSolver<f64>, NdcError> {
         let cones = [SupportedConeT::NonnegativeConeT(2 * self.d)];
         let max_iter = self.settings.max_iter.min(200);
         DefaultSolver::new(
-            &self.p_csc,
+            &self.clarabel.p_csc,
             g,
-            &self.a_csc,
-            &self.b,
+            &self.clarabel.a_csc,
+            &self.clarabel.b,
             &cones,
             clarabel_settings(self.settings.tol.max(1e-10), max_iter),
         )
@@ -307,11 +343,22 @@ impl BoxQp {
         }
     }
 
+    /// Without the `clarabel-qp` feature a Clarabel method is refused by [`BoxQp::new`].
+    #[cfg(not(feature = "clarabel-qp"))]
+    fn clarabel_solve(&mut self, _g: &[f64], _u: &mut [f64]) -> QpOutcome {
+        QpOutcome {
+            status: QpStatus::NumericalError,
+            iterations: 0,
+        }
+    }
+
+    #[cfg(feature = "clarabel-qp")]
     fn clarabel_solve(&mut self, g: &[f64], u: &mut [f64]) -> QpOutcome {
-        let rebuild = self.settings.method == QpMethod::ClarabelRebuild || self.clarabel.is_none();
+        let rebuild =
+            self.settings.method == QpMethod::ClarabelRebuild || self.clarabel.solver.is_none();
         if rebuild {
             match self.build_clarabel(g) {
-                Ok(s) => self.clarabel = Some(s),
+                Ok(s) => self.clarabel.solver = Some(s),
                 Err(_) => {
                     return QpOutcome {
                         status: QpStatus::NumericalError,
@@ -320,7 +367,7 @@ impl BoxQp {
                 }
             }
         }
-        let solver = self.clarabel.as_mut().expect("just built");
+        let solver = self.clarabel.solver.as_mut().expect("just built");
         if !rebuild && solver.update_q(&g.to_vec()).is_err() {
             return QpOutcome {
                 status: QpStatus::NumericalError,
@@ -452,6 +499,7 @@ mod tests {
     }
 
     /// FISTA and Clarabel agree on the objective of random dense box QPs with active bounds.
+    #[cfg(feature = "clarabel-qp")]
     #[test]
     fn fista_agrees_with_clarabel() {
         for seed in 0..5u64 {

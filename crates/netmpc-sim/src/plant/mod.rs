@@ -26,7 +26,7 @@ pub trait Plant: Send {
     /// `alpha` policy uses the selected set; other plants ignore it.
     fn observe_controller(&mut self, _report: &ControllerReport) {}
     /// Whether the model the design relies on is valid at the current state (robot: the
-    /// PLDI box, [`netmpc_design::robot::pldi_valid`]); `None` when not applicable.
+    /// PLDI box, [`netmpc_artifact::robot::pldi_valid`]); `None` when not applicable.
     fn pldi_valid(&self) -> Option<bool> {
         None
     }

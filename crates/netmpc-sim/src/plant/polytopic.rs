@@ -2,8 +2,8 @@
 //! with a policy for `alpha(t)` in the unit simplex (2).
 use super::Plant;
 use crate::roles::{ControllerReport, Tick};
-use netmpc_design::matrix::Mat;
-use netmpc_design::model::Vertex;
+use netmpc_artifact::matrix::Mat;
+use netmpc_artifact::model::Vertex;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Exp1};

@@ -1,7 +1,7 @@
 //! The nonlinear robot of paper section 5 (docs/theory.md, "The robot example") as a simulated plant.
 //!
 //! - The **reference** is generated with the same truth model
-//!   ([`netmpc_design::robot::dynamics`]): it starts at `(0, 0, v_ref, 0, omega_r(0))` and is
+//!   ([`netmpc_artifact::robot::dynamics`]): it starts at `(0, 0, v_ref, 0, omega_r(0))` and is
 //!   driven by the zero-order-hold nominal torques
 //!   `u_hat(t) = nominal_torques(omega_r(t), omega_r'(t))` of a smooth turn-rate profile
 //!   ([`ReferenceProfile`], `|omega_r| <= omega_ref_max`).
@@ -10,11 +10,11 @@
 //!   actuator applied.
 //! - The controlled state is the path-frame error `e = tracking_error(s, r)` (the `x0..x4`
 //!   of the trace); the PLDI box is checked at every sample with
-//!   [`netmpc_design::robot::pldi_valid`] (tolerance 1e-9) at the reference's actual turn
+//!   [`netmpc_artifact::robot::pldi_valid`] (tolerance 1e-9) at the reference's actual turn
 //!   rate `r[4]`.
 use super::Plant;
 use crate::roles::Tick;
-use netmpc_design::robot::{self, RobotParams};
+use netmpc_artifact::robot::{self, RobotParams};
 
 /// The reference turn-rate profile `omega_r(t)` (rad/s), `t` in seconds.
 #[derive(Clone, Debug, PartialEq)]

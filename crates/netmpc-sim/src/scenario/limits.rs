@@ -3,12 +3,12 @@
 //! The simulator counts `input_violations` against these limits, not against the input
 //! set of the design under test, so that a wrong design shows up as a violation. Without
 //! them the design's own `model.input` is used; that is sound only because every command
-//! loads a design through `netmpc_design::load::load_verified`, whose certificates
+//! loads a design through `netmpc_artifact::load::load_verified`, whose certificates
 //! (`F.terminal.input`, `F.seq.input.setI`, the recorded margins and the content hash)
 //! fail for an edited input set. `summary.json` records which limits were used
 //! (`input_limits.source`).
 use super::{Cx, ScenarioError};
-use netmpc_design::model::InputSet;
+use netmpc_artifact::model::InputSet;
 use serde::{Deserialize, Serialize};
 
 /// The limits a run used and where they came from.
@@ -88,7 +88,7 @@ impl Cx<'_> {
 #[cfg(test)]
 mod tests {
     use crate::scenario::parse_scenario;
-    use netmpc_design::model::InputSet;
+    use netmpc_artifact::model::InputSet;
     use std::path::Path;
 
     const BASE: &str = "duration = 1.0\n[plant]\nkind = \"polytopic\"\nalpha = \"random_vertex\"\ninitial_state = [0.0, 0.0]\n";

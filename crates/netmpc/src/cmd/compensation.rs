@@ -1,63 +1,18 @@
 //! The delay-compensation options shared by `run`, `node plant` and `node controller`
-//! (`docs/theory.md`, "Delay compensation"). The plant's actuator and sensor and the
-//! controller must agree on them: `netmpc run` passes the resolved values to both nodes.
-use netmpc_core::predict::Compensation;
-use netmpc_sim::ncs_roles::{DeliveryOption, NcsOptions};
+//! (`docs/theory.md`, "Delay compensation"): the flags are
+//! [`netmpc_controller::compensation::CompensationArgs`] (the controller node's own binary
+//! parses the same ones); a scenario's `[scheme]` is the base they override.
+pub use netmpc_controller::compensation::CompensationArgs;
+use netmpc_sim::ncs_roles::NcsOptions;
 use netmpc_sim::scenario::Scenario;
 
-#[derive(clap::Args, Clone, Debug, Default)]
-pub struct CompensationArgs {
-    /// `predict` (default: predict the state at the instant the command acts) or `none`
-    /// (the paper's NCS-MPC-Algorithm as printed). Default: the scenario's.
-    #[arg(long, value_parser = ["none", "predict"])]
-    pub compensation: Option<String>,
-    /// How the controller learns when its commands act: `playback` (the actuator applies
-    /// the command issued at `s` at `s + d`) or `last_seen` (the paper's actuator; the
-    /// controller assumes the last reported lag). Default: the scenario's, else playback.
-    #[arg(long, value_parser = ["playback", "last_seen"])]
-    pub delivery: Option<String>,
-    /// Playback delay `d` in samples (default 0: act on arrival).
-    #[arg(long)]
-    pub playback_delay: Option<u32>,
-}
-
-impl CompensationArgs {
-    /// Defaults, then the scenario's `[scheme]` (if any), then these flags.
-    pub fn resolve(&self, scenario: Option<&Scenario>) -> NcsOptions {
-        let mut o = NcsOptions::default();
-        if let Some(sc) = scenario {
-            o.precision = sc.precision;
-            sc.compensation.apply(&mut o);
-        }
-        match self.compensation.as_deref() {
-            Some("none") => o.compensation = Compensation::None,
-            Some("predict") => o.compensation = Compensation::Predict,
-            _ => {}
-        }
-        match self.delivery.as_deref() {
-            Some("last_seen") => o.delivery = DeliveryOption::LastSeen,
-            Some("playback") => o.delivery = DeliveryOption::Playback(self.playback_delay),
-            _ => {
-                if let (Some(d), DeliveryOption::Playback(_)) = (self.playback_delay, o.delivery) {
-                    o.delivery = DeliveryOption::Playback(Some(d));
-                }
-            }
-        }
-        o
-    }
-
-    /// Command-line flags that reproduce `o` exactly (for the nodes `run` spawns).
-    pub fn flags(o: &NcsOptions) -> Vec<String> {
-        let mut v = vec!["--compensation".into(), o.compensation.as_str().into()];
-        match o.delivery {
-            DeliveryOption::LastSeen => v.extend(["--delivery".into(), "last_seen".into()]),
-            DeliveryOption::Playback(d) => {
-                v.extend(["--delivery".into(), "playback".into()]);
-                if let Some(d) = d {
-                    v.extend(["--playback-delay".into(), d.to_string()]);
-                }
-            }
-        }
-        v
-    }
+/// Defaults, then the scenario's precision and `[scheme]` (the flags go over this with
+/// [`CompensationArgs::resolve_over`]).
+pub fn scenario_ncs(sc: &Scenario) -> NcsOptions {
+    let mut o = NcsOptions {
+        precision: sc.precision,
+        ..NcsOptions::default()
+    };
+    sc.compensation.apply(&mut o);
+    o
 }

@@ -5,38 +5,16 @@ pub mod campaign;
 pub mod compare;
 pub mod compensation;
 pub mod design;
+pub mod export;
 pub mod node;
 pub mod relay;
 pub mod run;
 pub mod simulate;
 pub mod verify;
 
-use netmpc_design::load::{load_verified, LoadPolicy, LoadedDesign};
-
-/// Help text of the `--unverified` flag of every command that uses a design.
-pub const UNVERIFIED_HELP: &str = "Use the design even if its load checks fail (content hash, \
-certificates; docs/guarantees.md \"What is checked at load\"). The failures are recorded as \
-`design_check` in the results";
-
-/// Load a design for use: content hash and the fast certificate checks
-/// (`netmpc_design::load::load_verified`). Refused on failure unless `unverified`, which
-/// prints a warning; the outcome is in `LoadedDesign::record` for the results.
-pub fn load_design(path: &std::path::Path, unverified: bool) -> anyhow::Result<LoadedDesign> {
-    let policy = if unverified {
-        LoadPolicy::Unverified
-    } else {
-        LoadPolicy::Verified
-    };
-    let d = load_verified(path, policy)?;
-    if !d.record.verified {
-        eprintln!(
-            "warning: {}: --unverified: using a design that fails its load checks ({}); recorded as design_check in the results",
-            path.display(),
-            d.record.failed.join(", ")
-        );
-    }
-    Ok(d)
-}
+/// The `--unverified` help and design loading with the load checks, shared with the
+/// controller node binary.
+pub use netmpc_controller::cli::{load_design, UNVERIFIED_HELP};
 
 /// What a UDP run's merged `summary.json` records about how it ran: the compensation mode,
 /// the design's load check and the input limits violations were counted against (the

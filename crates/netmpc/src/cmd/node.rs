@@ -1,14 +1,12 @@
 //! `netmpc node plant|controller`: one real-time UDP node (docs/network.md, "Nodes").
-use crate::cmd::compensation::CompensationArgs;
+use crate::cmd::compensation::{scenario_ncs, CompensationArgs};
 use anyhow::Context;
 use netmpc_design::artifact::DesignArtifact;
 use netmpc_design::load::LoadRecord;
-use netmpc_net::node::controller::ControllerNodeConfig;
 use netmpc_net::node::merge::{merge, MergeConfig};
-use netmpc_net::setup::{controller_node, plant_node, AuthMode, PlantOptions};
-use netmpc_net::{ready, shutdown, Key};
+use netmpc_net::setup::{plant_node, PlantOptions};
+use netmpc_net::{ready, shutdown};
 use netmpc_sim::output::TraceWriter;
-use netmpc_sim::scenario::Precision;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -27,27 +25,7 @@ pub enum Role {
     Controller(ControllerArgs),
 }
 
-/// Authentication flags (exactly one).
-#[derive(clap::Args, Clone)]
-#[group(required = true, multiple = false)]
-pub struct AuthArgs {
-    /// 32-byte key file (raw or 64 hex characters), mode 0600.
-    #[arg(long)]
-    pub key: Option<PathBuf>,
-    /// Send and accept unauthenticated packets (explicit opt-out of the MAC).
-    #[arg(long)]
-    pub insecure_no_auth: bool,
-}
-
-impl AuthArgs {
-    pub fn mode(&self) -> anyhow::Result<AuthMode> {
-        match (&self.key, self.insecure_no_auth) {
-            (Some(p), false) => Ok(AuthMode::Key(Key::load(p)?)),
-            (None, true) => Ok(AuthMode::Insecure),
-            _ => anyhow::bail!("give exactly one of --key FILE or --insecure-no-auth"),
-        }
-    }
-}
+pub use netmpc_controller::cli::{AuthArgs, ControllerArgs};
 
 #[derive(clap::Args)]
 pub struct PlantArgs {
@@ -92,43 +70,11 @@ pub struct PlantArgs {
     pub unverified: bool,
 }
 
-#[derive(clap::Args)]
-pub struct ControllerArgs {
-    #[arg(long)]
-    pub design: PathBuf,
-    #[command(flatten)]
-    pub comp: CompensationArgs,
-    /// Address to receive measurements (and clock-sync responses) on.
-    #[arg(long)]
-    pub listen: SocketAddr,
-    /// Where commands go (a relay in front of the plant).
-    #[arg(long)]
-    pub plant: SocketAddr,
-    #[command(flatten)]
-    pub auth: AuthArgs,
-    /// Wall seconds to run (default: until SIGINT/SIGTERM).
-    #[arg(long)]
-    pub duration: Option<f64>,
-    /// Core arithmetic.
-    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
-    pub precision: String,
-    /// Answered clock-sync rounds wanted.
-    #[arg(long, default_value_t = 8)]
-    pub sync_rounds: u32,
-    /// Output directory: controller.jsonl (appended), counters-controller.json.
-    #[arg(long, default_value = ".")]
-    pub out: PathBuf,
-    #[arg(long)]
-    pub ready_file: Option<PathBuf>,
-    #[arg(long, help = super::UNVERIFIED_HELP)]
-    pub unverified: bool,
-}
-
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     shutdown::install();
     match a.role {
         Role::Plant(p) => plant(p),
-        Role::Controller(c) => controller(c),
+        Role::Controller(c) => netmpc_controller::cli::run(c),
     }
 }
 
@@ -159,7 +105,7 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
         hold_limit: a.hold_limit,
         seed: a.seed,
         log: Some(log),
-        ncs: a.comp.resolve(Some(&sc)),
+        ncs: a.comp.resolve_over(scenario_ncs(&sc)),
     };
     let mut node = plant_node(&design, &sc, a.listen, a.controller, &auth, &opts)?;
     anyhow::ensure!(
@@ -198,7 +144,7 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
     let mut summary = merge(&cfg, &run.rows, &[], Some(&mut w))?;
     super::record_udp_run(
         &mut summary,
-        &a.comp.resolve(Some(&sc)),
+        &a.comp.resolve_over(scenario_ncs(&sc)),
         design_check,
         &sc,
         &design,
@@ -206,45 +152,5 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
     w.commit()?;
     summary.save(&a.out.join("summary.json"))?;
     out_dir.keep();
-    Ok(ExitCode::SUCCESS)
-}
-
-fn controller(a: ControllerArgs) -> anyhow::Result<ExitCode> {
-    let auth = a.auth.mode()?;
-    let (design, _) = load_design(&a.design, a.unverified)?;
-    // Removed again if this command fails before writing into it.
-    let out_dir = netmpc_design::fsio::DirGuard::create(&a.out)
-        .with_context(|| format!("creating {}", a.out.display()))?;
-    let mut ncs = a.comp.resolve(None);
-    ncs.precision = if a.precision == "f32" {
-        Precision::F32
-    } else {
-        Precision::F64
-    };
-    // Several controller lifetimes (restarts) write their own counters file.
-    let counters = a
-        .out
-        .join(format!("counters-controller-{}.json", std::process::id()));
-    let cfg = ControllerNodeConfig {
-        sync_rounds: a.sync_rounds.max(1),
-        duration_ns: a.duration.map(|d| (d * 1e9) as i64),
-        log: Some(a.out.join("controller.jsonl")),
-        counters: Some(counters),
-        ..Default::default()
-    };
-    let mut node = controller_node(&design, ncs, a.listen, a.plant, &auth, cfg)?;
-    let addr = node.io.local_addr()?;
-    ready::announce(
-        "controller",
-        addr,
-        serde_json::json!({}),
-        a.ready_file.as_deref(),
-    )?;
-    let run = node.run(&shutdown::requested)?;
-    out_dir.keep();
-    if run.sync.is_none() {
-        eprintln!("netmpc node controller: clock sync with the plant did not complete");
-        return Ok(ExitCode::from(3));
-    }
     Ok(ExitCode::SUCCESS)
 }

@@ -12,7 +12,7 @@
 //! `summary.json` in the simulator's format (`summary.json` adds `nodes` with every
 //! node's and relay's packet counters, `clock` with the offset/RTT estimates and `udp`
 //! with the run settings), and the raw logs in `DIR/nodes/`.
-use crate::cmd::compensation::CompensationArgs;
+use crate::cmd::compensation::{scenario_ncs, CompensationArgs};
 use anyhow::{bail, Context};
 use netmpc_net::clock::NodeClock;
 use netmpc_net::node::log::{read_rows, ControllerRow, PlantRow};
@@ -296,7 +296,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         if let Some(h) = a.hold_limit {
             plant_args.extend([s(&"--hold-limit"), s(&h)]);
         }
-        let comp = CompensationArgs::flags(&a.comp.resolve(Some(&sc)));
+        let comp = CompensationArgs::flags(&a.comp.resolve_over(scenario_ncs(&sc)));
         plant_args.extend(comp.iter().cloned());
         plant_args.extend(auth_args.iter().cloned());
         if a.unverified {
@@ -449,7 +449,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let mut summary = merge(&cfg, &plant_rows, &ctrl_rows, Some(&mut w))?;
     super::record_udp_run(
         &mut summary,
-        &a.comp.resolve(Some(&sc)),
+        &a.comp.resolve_over(scenario_ncs(&sc)),
         design_check,
         &sc,
         &design,

@@ -4,7 +4,7 @@
 //!
 //! - `precision` selects the core arithmetic (`f64` or `f32`), `wire` the codec scalar
 //!   width (default f32: the paper's 96-bit command payload, `32 + 2*32` for `m = 2`);
-//! - the design is loaded with [`netmpc_design::to_core::load_core`] into the robot
+//! - the design is loaded with [`netmpc_artifact::to_core::load_core`] into the robot
 //!   capacity ([`RobotDesign`]: n = 5, m = 2, l = 16, N + 1 = 51) when it fits, else the
 //!   default capacity ([`DefaultDesign`]: 8, 4, 16, 64);
 //! - the controller's step is timed with [`std::time::Instant`] at every sample
@@ -14,11 +14,12 @@
 //!   (`undecodable`, `future`, `bad_dimension`, `superseded`, `duplicates`,
 //!   `older_than_buffer`) plus one `uncertified:<reason>` entry per reason the command is
 //!   not certified (see [`netmpc_core::outcome::Reason`]).
-use crate::engine::Scheme;
+use crate::roles::Scheme;
 use crate::roles::{
     ActuatorReport, ActuatorRole, ControllerReport, ControllerRole, SensorRole, Tick,
 };
-use crate::scenario::Precision;
+use netmpc_artifact::artifact::DesignArtifact;
+use netmpc_artifact::to_core::{load_core, CoreLoadError};
 use netmpc_core::actuator::{Actuator, ActuatorSettings};
 use netmpc_core::auth::NoAuth;
 use netmpc_core::codec::{EncodeOptions, ScalarWidth};
@@ -27,10 +28,15 @@ use netmpc_core::design::{CoreDesign, DefaultDesign, Family, Float, RobotDesign}
 use netmpc_core::outcome::Branch;
 use netmpc_core::predict::{Compensation, Delivery, NominalModel, PredictionSettings};
 use netmpc_core::sensor::Sensor;
-use netmpc_design::artifact::DesignArtifact;
-use netmpc_design::to_core::{load_core, CoreLoadError};
 use std::sync::Arc;
 use std::time::Instant;
+
+/// Numeric precision of the NCS-MPC core and codec.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Precision {
+    F64,
+    F32,
+}
 
 /// Largest datagram any role writes (header + stamp + 8 f64 + max tag).
 const MAX_DATAGRAM: usize = 160;

@@ -1,7 +1,8 @@
 //! The process-wide stop request (SIGINT/SIGTERM): the signal handlers of
-//! `netmpc_net::shutdown` set it, the [`crate::engine::Engine`] polls it once per sample
-//! and ends the run early, and [`crate::run::run_scheme`] then reports
-//! [`crate::run::RunError::Interrupted`] so that no partial output is committed.
+//! `netmpc_net::shutdown` set it, the simulator's engine (`netmpc_sim::engine::Engine`)
+//! polls it once per sample and ends the run early, and `netmpc_sim::run::run_scheme` then
+//! reports `RunError::Interrupted` so that no partial output is committed; the controller
+//! node polls it too.
 use std::sync::atomic::{AtomicBool, Ordering};
 
 static STOP: AtomicBool = AtomicBool::new(false);

@@ -85,3 +85,12 @@ pub trait Transport: Send {
     /// Every datagram delivered by time `now` and not yet received.
     fn recv(&mut self, now: Tick, into: &mut Vec<Vec<u8>>);
 }
+
+/// The three roles of one scheme.
+pub struct Scheme {
+    /// Name written to the summary (`"ncs-mpc"`, `"mpc-ndc"`, ...).
+    pub name: String,
+    pub sensor: Box<dyn SensorRole>,
+    pub controller: Box<dyn ControllerRole>,
+    pub actuator: Box<dyn ActuatorRole>,
+}
