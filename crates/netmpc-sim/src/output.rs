@@ -8,7 +8,7 @@
 //! ([`decimal_time`]). No sentinels: a value that does not exist (an age before the first
 //! packet, no selected set, no branch) is an empty field.
 use crate::engine::StepRecord;
-use netmpc_design::fsio::{fmt_f64, write_atomic, AtomicFile};
+use netmpc_artifact::fsio::{fmt_f64, write_atomic, AtomicFile};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -73,7 +73,7 @@ fn exact_product(k: u64, tc: f64) -> Option<String> {
 enum TraceSink {
     Any(csv::Writer<Box<dyn Write + Send>>),
     /// `trace.csv` under a temporary name until [`TraceWriter::commit`]
-    /// (`netmpc_design::fsio::AtomicFile`).
+    /// (`netmpc_artifact::fsio::AtomicFile`).
     File(csv::Writer<AtomicFile>),
 }
 
@@ -371,9 +371,9 @@ pub struct Summary {
     /// Chattering: share of samples with an input on the boundary of U (ratio >= 1 - 1e-6).
     #[serde(default)]
     pub saturated_fraction: f64,
-    /// How the design was checked at load (`netmpc_design::load`); set by the CLI.
+    /// How the design was checked at load (`netmpc_artifact::load`); set by the CLI.
     #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub design_check: Option<netmpc_design::load::LoadRecord>,
+    pub design_check: Option<netmpc_artifact::load::LoadRecord>,
     /// The physical input limits `input_violations` counts against, and their source.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub input_limits: Option<crate::scenario::InputLimits>,

@@ -51,7 +51,7 @@ pub struct Provenance {
     /// The command (`simulate`, `campaign`, ...).
     pub command: String,
     /// The design file as given, the sha256 of its bytes (`sha256:<hex>`) and its
-    /// recomputed content hash (`netmpc_design::load::LoadRecord::content_hash`).
+    /// recomputed content hash (`netmpc_artifact::load::LoadRecord::content_hash`).
     pub design_file: String,
     pub design_sha256: String,
     pub design_content_hash: String,
