@@ -161,3 +161,41 @@ fn ball_input_uses_the_sound_bound_or_falls_back_to_sampling() {
     assert_eq!(c.status, ClaimStatus::Certified);
     assert!((c.margin - (1.0 - 129.61 / 131.0)).abs() < 1e-12);
 }
+
+/// `certified` needs a proof with a rounding-error bound (issue 17, docs/theory.md
+/// "Rigorous certificates"): a terminal set equal to its level set to the last bit, or
+/// exceeding it by one rounding (the old `verify` certified margins down to -1e-9), is
+/// only `marginal`; nesting of two identical sets likewise. With a clear margin the same
+/// claims are certified.
+#[test]
+fn claims_within_the_rounding_error_are_marginal_not_certified() {
+    let mut a = analytic_design(4);
+    let (lp, ls) = (
+        a.dd.terminal.lk_p.clone().unwrap(),
+        a.dd.terminal.lk_s.clone().unwrap(),
+    );
+    let h = a.dd.terminal.delay as f64;
+    // T_0 = E(P + h S) exactly, then 1 ulp larger than allowed.
+    a.dd.sets[0] = &lp + &ls * h;
+    let r = certify(&a, &settings());
+    let t0 = r.get("dd.terminal.t0").unwrap();
+    assert_eq!(t0.status, ClaimStatus::Marginal, "{t0:?}");
+    assert_eq!(
+        r.get("dd.terminal.invariance").unwrap().status,
+        ClaimStatus::Marginal
+    );
+    a.dd.sets[0] = (&lp + &ls * h) * (1.0 - 1e-15);
+    let t0 = certify(&a, &settings())
+        .get("dd.terminal.t0")
+        .unwrap()
+        .clone();
+    assert!(t0.margin < 0.0 && t0.margin >= -1e-9, "{t0:?}");
+    assert_eq!(t0.status, ClaimStatus::Marginal, "{t0:?}");
+    // A clear margin is proved.
+    a.dd.sets[0] = (&lp + &ls * h) * (1.0 + 1e-6);
+    let t0 = certify(&a, &settings())
+        .get("dd.terminal.t0")
+        .unwrap()
+        .clone();
+    assert_eq!(t0.status, ClaimStatus::Certified, "{t0:?}");
+}

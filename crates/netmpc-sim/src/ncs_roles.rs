@@ -227,6 +227,7 @@ fn uncertified_key(r: &str) -> &'static str {
         "prediction_model_uncertified" => "uncertified:prediction_model_uncertified",
         "prediction_tightening" => "uncertified:prediction_tightening",
         "prediction_beyond_horizon" => "uncertified:prediction_beyond_horizon",
+        "claim_not_certified" => "uncertified:claim_not_certified",
         _ => "uncertified:other",
     }
 }

@@ -309,7 +309,8 @@ fn campaign_compare_and_bench_check_the_design_too() {
 }
 
 /// `examples/textbook/within-bounds.toml` states which commands are uncertified and
-/// why; `simulate` agrees (every uncertified step is `age_beyond_margin`).
+/// why; `simulate` agrees (every uncertified step is `age_beyond_margin` or, for the
+/// fixture's `free` IOD family, `claim_not_certified`).
 #[test]
 fn within_bounds_example_states_what_simulate_reports() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
@@ -320,7 +321,7 @@ fn within_bounds_example_states_what_simulate_reports() {
             && !text.contains("largest certified measurement age"),
         "the example claims a certified measurement age"
     );
-    assert!(text.contains("age_beyond_margin"));
+    assert!(text.contains("age_beyond_margin") && text.contains("claim_not_certified"));
     let d = tmp("within");
     let design = root.join("crates/netmpc-design/tests/fixtures/designs/textbook.json");
     // The statement is about the paper's scheme as printed (the predictive scheme's
@@ -331,9 +332,16 @@ fn within_bounds_example_states_what_simulate_reports() {
     let s = json(&d.join("out/summary.json"));
     let unc = s["uncertified_steps"].as_u64().unwrap();
     assert!(unc > 0, "the example says some commands are uncertified");
-    assert_eq!(
-        s["rejected"]["controller.uncertified:age_beyond_margin"].as_u64(),
-        Some(unc),
+    let key = |k: &str| s["rejected"][k].as_u64().unwrap_or(0);
+    let free = key("controller.uncertified:claim_not_certified");
+    assert!(
+        free > 0,
+        "the free IOD family certifies nothing: {}",
+        s["rejected"]
+    );
+    assert_eq!(key("controller.uncertified:other"), 0, "{}", s["rejected"]);
+    assert!(
+        free + key("controller.uncertified:age_beyond_margin") >= unc,
         "{}",
         s["rejected"]
     );

@@ -39,7 +39,8 @@ fn valid_design_verifies_with_exit_0() {
     );
     assert!(out.contains("VERIFIED"), "{out}");
     assert!(out.contains("dd.seq.step1") && out.contains("certified"));
-    assert!(out.contains("empirical checks are measurements"));
+    assert!(out.contains("empirical = measured") && out.contains("vacuous = nothing is claimed"));
+    assert!(out.contains("substantive claims"), "{out}");
 }
 
 #[test]

@@ -173,6 +173,8 @@ pub enum ControllerError {
     ZeroMati,
     /// The prediction's nominal model names a vertex the design does not have.
     BadNominalModel,
+    /// A solver setting is out of range.
+    SocpSettings(crate::socp::SocpSettingsError),
 }
 
 impl core::fmt::Display for ControllerError {
@@ -184,6 +186,7 @@ impl core::fmt::Display for ControllerError {
             ControllerError::BadNominalModel => {
                 f.write_str("the prediction model names a vertex the design does not have")
             }
+            ControllerError::SocpSettings(e) => write!(f, "{e}"),
         }
     }
 }
@@ -254,7 +257,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
             .ok_or(ControllerError::BadNominalModel)?;
         Ok(Controller {
             settings,
-            solver: OnlineSolver::new(settings.socp),
+            solver: OnlineSolver::try_new(settings.socp).map_err(ControllerError::SocpSettings)?,
             buffer: None,
             counters: ControllerCounters::default(),
             n: design.n(),

@@ -65,6 +65,10 @@ use merit::pd_solve_merit;
 /// * `stall_tol_rel = max(1e-8, 1e4 eps)` (f64: 1e-8, f32: 1.2e-3): if the line search
 ///   stalls (round-off, typically f32) at a point whose gap and dual residual are below
 ///   this (relative) tolerance, that point is returned as `Solved`.
+///
+/// Ranges are checked at construction ([`SocpSettings::validate`],
+/// [`OnlineSolver::try_new`]; `Controller::new` refuses out-of-range settings with
+/// `ControllerError::SocpSettings`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SocpSettings<T> {
     pub tol_rel: T,
@@ -352,7 +356,69 @@ struct Dims {
     capped: bool,
 }
 
+/// A setting of [`SocpSettings`] outside its valid range (named by field).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SocpSettingsError {
+    /// `tol_rel`, `tol_abs`, `tol_feas`, `stall_tol_rel` must be finite and `> 0`.
+    Tolerance(&'static str),
+    /// `max_iter` must be at least 2 (half for Mehrotra, half for the safeguard).
+    MaxIter,
+    /// `mu` must be finite and `> 1`.
+    Mu,
+    /// `start_margin` must be finite and `> 0`.
+    StartMargin,
+}
+
+impl core::fmt::Display for SocpSettingsError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            SocpSettingsError::Tolerance(name) => {
+                write!(f, "SOCP setting {name} must be finite and positive")
+            }
+            SocpSettingsError::MaxIter => f.write_str("SOCP setting max_iter must be at least 2"),
+            SocpSettingsError::Mu => f.write_str("SOCP setting mu must be finite and > 1"),
+            SocpSettingsError::StartMargin => {
+                f.write_str("SOCP setting start_margin must be finite and positive")
+            }
+        }
+    }
+}
+
+impl<T: Float> SocpSettings<T> {
+    /// Check every field's range (the documented defaults pass).
+    pub fn validate(&self) -> Result<(), SocpSettingsError> {
+        let pos = |v: T| v.is_finite() && v > T::zero();
+        for (name, v) in [
+            ("tol_rel", self.tol_rel),
+            ("tol_abs", self.tol_abs),
+            ("tol_feas", self.tol_feas),
+            ("stall_tol_rel", self.stall_tol_rel),
+        ] {
+            if !pos(v) {
+                return Err(SocpSettingsError::Tolerance(name));
+            }
+        }
+        if self.max_iter < 2 {
+            return Err(SocpSettingsError::MaxIter);
+        }
+        if !(self.mu.is_finite() && self.mu > T::one()) {
+            return Err(SocpSettingsError::Mu);
+        }
+        if !pos(self.start_margin) {
+            return Err(SocpSettingsError::StartMargin);
+        }
+        Ok(())
+    }
+}
+
 impl<T: Float, const NX: usize, const NU: usize, const NV: usize> OnlineSolver<T, NX, NU, NV> {
+    /// A solver with validated settings.
+    pub fn try_new(settings: SocpSettings<T>) -> Result<Self, SocpSettingsError> {
+        settings.validate()?;
+        Ok(Self::new(settings))
+    }
+
+    /// A solver with the given settings, unchecked (see [`OnlineSolver::try_new`]).
     pub fn new(settings: SocpSettings<T>) -> Self {
         OnlineSolver {
             settings,
@@ -551,6 +617,36 @@ pub fn evaluate<T: Float, const NX: usize, const NU: usize, const NV: usize, con
         }
     }
     Some((smax, slack))
+}
+
+#[cfg(test)]
+mod settings_tests {
+    use super::*;
+
+    #[test]
+    fn settings_are_validated_at_construction() {
+        assert_eq!(SocpSettings::<f64>::new().validate(), Ok(()));
+        assert_eq!(SocpSettings::<f32>::new().validate(), Ok(()));
+        let bad = |f: &dyn Fn(&mut SocpSettings<f64>)| {
+            let mut s = SocpSettings::<f64>::new();
+            f(&mut s);
+            OnlineSolver::<f64, 2, 1, 2>::try_new(s).err()
+        };
+        assert_eq!(
+            bad(&|s| s.tol_rel = 0.0),
+            Some(SocpSettingsError::Tolerance("tol_rel"))
+        );
+        assert_eq!(
+            bad(&|s| s.tol_feas = f64::NAN),
+            Some(SocpSettingsError::Tolerance("tol_feas"))
+        );
+        assert_eq!(bad(&|s| s.max_iter = 1), Some(SocpSettingsError::MaxIter));
+        assert_eq!(bad(&|s| s.mu = 1.0), Some(SocpSettingsError::Mu));
+        assert_eq!(
+            bad(&|s| s.start_margin = -0.1),
+            Some(SocpSettingsError::StartMargin)
+        );
+    }
 }
 
 #[cfg(test)]
