@@ -109,7 +109,12 @@ fn row_major(m: &Mat) -> Vec<f64> {
         .collect()
 }
 
-fn family(g: &mut Gen, id: FamilyId, fr: &FamilyRecord) -> Result<(), ExportError> {
+fn family(
+    g: &mut Gen,
+    id: FamilyId,
+    fr: &FamilyRecord,
+    claims_certified: bool,
+) -> Result<(), ExportError> {
     let up = id.as_str().to_uppercase();
     let name = id.as_str();
     let sets: Vec<_> = fr.sets.iter().map(row_major).collect();
@@ -128,8 +133,11 @@ fn family(g: &mut Gen, id: FamilyId, fr: &FamilyRecord) -> Result<(), ExportErro
     })?;
     let _ = writeln!(
         g.out,
-        "pub const {up}_DELAY_BOUND: u32 = {};\npub const {up}_CERTIFIED_DELAY_MARGIN: u32 = {};\npub const {up}_CERTIFIED_PREDICTIVE_MARGIN: u32 = {};\n",
-        fr.delay_bound, fr.certified_delay_margin, fr.certified_predictive_margin
+        "pub const {up}_DELAY_BOUND: u32 = {};\npub const {up}_CERTIFIED_DELAY_MARGIN: u32 = {};\npub const {up}_CERTIFIED_PREDICTIVE_MARGIN: u32 = {};\n/// The design certified every claim a command of this family relies on\n/// (`DesignArtifact::family_claims_certified`).\npub const {up}_CLAIMS_CERTIFIED: bool = {};\n",
+        fr.delay_bound,
+        fr.certified_delay_margin,
+        fr.certified_predictive_margin,
+        claims_certified
     );
     Ok(())
 }
@@ -208,8 +216,18 @@ pub const T_SUP: SetRef = SetRef {{ family: Family::{tsf}, index: {tsi} }};
     })?;
     g.table("G", "NX * NU", &gg, &|j| format!("model.vertices[{j}].g"))?;
     let _ = writeln!(g.out);
-    family(&mut g, FamilyId::Dd, &a.dd)?;
-    family(&mut g, FamilyId::Iod, &a.iod)?;
+    family(
+        &mut g,
+        FamilyId::Dd,
+        &a.dd,
+        a.family_claims_certified(FamilyId::Dd),
+    )?;
+    family(
+        &mut g,
+        FamilyId::Iod,
+        &a.iod,
+        a.family_claims_certified(FamilyId::Iod),
+    )?;
     g.out.push_str(BUILD);
     Ok(g.out)
 }
@@ -226,6 +244,7 @@ fn load_family(
     delay_bound: u32,
     certified_delay_margin: u32,
     certified_predictive_margin: u32,
+    claims_certified: bool,
 ) -> Result<(), DesignError> {
     for i in 0..sets.len() {
         d.push_set(fam, &sets[i], &gains[i], &radii[i])?;
@@ -239,6 +258,7 @@ fn load_family(
     if !pred_radii.is_empty() {
         f.certified_predictive_margin = certified_predictive_margin;
     }
+    f.claims_certified = claims_certified;
     Ok(())
 }
 
@@ -258,6 +278,7 @@ pub fn design() -> Result<Design, DesignError> {
         DD_DELAY_BOUND,
         DD_CERTIFIED_DELAY_MARGIN,
         DD_CERTIFIED_PREDICTIVE_MARGIN,
+        DD_CLAIMS_CERTIFIED,
     )?;
     load_family(
         &mut d,
@@ -269,6 +290,7 @@ pub fn design() -> Result<Design, DesignError> {
         IOD_DELAY_BOUND,
         IOD_CERTIFIED_DELAY_MARGIN,
         IOD_CERTIFIED_PREDICTIVE_MARGIN,
+        IOD_CLAIMS_CERTIFIED,
     )?;
     d.tau_max = TAU_MAX;
     d.mati = MATI;

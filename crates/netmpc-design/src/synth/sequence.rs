@@ -300,6 +300,11 @@ pub fn one_step_with(
             wv[(i, j)] += dv[(a, b)];
         }
     }
+    // Strict nesting: `(1 + mu) (W, Y)` keeps the gain and makes `W >= (1 + mu) W_k`, so
+    // the nesting claim has a margin the rigorous check can prove (the frozen rows of
+    // `W - W_k` are otherwise exactly zero, docs/theory.md "Rigorous certificates"). The
+    // room comes from the X_op tightening: `(1 + mu)^steps - 1 <= XOP_SHRINK / 4`.
+    wv *= 1.0 + nest_strict(spec.steps);
     // Certify, don't trust: re-check the step with the nominal radii; a step whose
     // re-check fails is a failed step.
     let margin = check_step(spec, wk, &wv, &kv, r);
@@ -323,6 +328,12 @@ pub fn one_step_with(
         );
     }
     Ok((wv, kv, margin, rec))
+}
+
+/// The relative enlargement `mu` of each solved step ([`one_step_with`]): a quarter of the
+/// X_op room [`XOP_SHRINK`] spread over the `steps` of the sequence.
+pub fn nest_strict(steps: usize) -> f64 {
+    0.25 * XOP_SHRINK / steps.max(1) as f64
 }
 
 /// Relative relaxation of the nesting in the step SDP, `W >= (1 - NEST_RELAX) W_k`
