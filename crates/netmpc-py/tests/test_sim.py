@@ -11,8 +11,13 @@ from conftest import FIXTURE_DESIGN, TEXTBOOK, TIMING_SUMMARY
 SCEN = TEXTBOOK / "within-bounds.toml"
 
 
+# What ran (command, file hashes, machine, time written) is the CLI's record of itself;
+# the results are compared without it.
+PROVENANCE = {"provenance", "schema", "schema_version"}
+
+
 def _strip(s):
-    return {k: v for k, v in s.items() if k not in TIMING_SUMMARY}
+    return {k: v for k, v in s.items() if k not in TIMING_SUMMARY | PROVENANCE}
 
 
 def test_simulate_matches_the_cli(fixture_design, cli, tmp_path):
