@@ -228,12 +228,34 @@ pub struct Labels {
     pub angle: Vec<bool>,
 }
 
-/// The labels of a design: the robot's named error states and torque deviations, or
-/// `x0..`, `u0..` for any other plant.
+/// The labels of a design: the names and units of the model file's `[[state]]` and
+/// `[[input]]` tables (`ModelRecord::signals`, docs/model-format.md "Named states and
+/// inputs"); for an unnamed robot design its error states and torque deviations; `x0..`,
+/// `u0..` for any other plant.
 pub fn labels(design: &netmpc_design::artifact::DesignArtifact) -> Labels {
     let n = design.model.vertices[0].phi.nrows();
     let m = design.model.vertices[0].g.ncols();
-    if design.model.robot.is_some() && n == 5 && m == 2 {
+    let robot = design.model.robot.is_some() && n == 5 && m == 2;
+    let mut angle = vec![false; n];
+    if robot {
+        angle[3] = true;
+    }
+    let label = |s: &netmpc_design::signals::Signal| {
+        if s.unit.is_empty() {
+            s.name.clone()
+        } else {
+            format!("{} ({})", s.name, s.unit)
+        }
+    };
+    if !design.model.signals.is_empty() {
+        let sig = design.model.signals();
+        return Labels {
+            states: sig.states.iter().map(label).collect(),
+            inputs: sig.inputs.iter().map(label).collect(),
+            angle,
+        };
+    }
+    if robot {
         let states = [
             "e_x (m)",
             "e_y (m)",
@@ -245,13 +267,13 @@ pub fn labels(design: &netmpc_design::artifact::DesignArtifact) -> Labels {
         Labels {
             states: states.iter().map(|s| s.to_string()).collect(),
             inputs: inputs.iter().map(|s| s.to_string()).collect(),
-            angle: vec![false, false, false, true, false],
+            angle,
         }
     } else {
         Labels {
             states: (0..n).map(|i| format!("x{i}")).collect(),
             inputs: (0..m).map(|i| format!("u{i}")).collect(),
-            angle: vec![false; n],
+            angle,
         }
     }
 }
