@@ -94,7 +94,7 @@ impl RunRow {
             infeasible_steps: s.infeasible_steps,
             iae: s.iae,
             ise: s.ise,
-            final_index: u64::try_from(s.final_index).ok(),
+            final_index: s.final_index,
             final_family: s.final_family.clone(),
             settling_time: s.settling_time,
             max_state_norm: s.max_state_norm,
@@ -372,7 +372,7 @@ mod tests {
         // No sentinel: a missing value is an empty field and reads back as None.
         s.settling_time = None;
         s.pldi_validity_violations = None;
-        s.final_index = -1;
+        s.final_index = None;
         let r2 = RunRow::new(2, &s);
         let t = String::from_utf8(write_runs_csv(Vec::new(), std::slice::from_ref(&r2)).unwrap())
             .unwrap();

@@ -325,8 +325,8 @@ pub struct Summary {
     pub iae: f64,
     /// `sum_t T_c x(t)'x(t)`.
     pub ise: f64,
-    /// Index of the set selected at the last sample (-1: none).
-    pub final_index: i64,
+    /// Index of the set selected at the last sample (`null`: none).
+    pub final_index: Option<u64>,
     /// Family of the set selected at the last sample (`dd`, `iod`, `none`).
     pub final_family: String,
     /// `||x||_2` at the last sample and its maximum over the run.
@@ -412,7 +412,7 @@ impl SummaryBuilder {
             s: Summary {
                 scheme: scheme.to_string(),
                 seed,
-                final_index: -1,
+                final_index: None,
                 final_family: "none".into(),
                 ..Default::default()
             },
@@ -453,7 +453,7 @@ impl SummaryBuilder {
         s.iae += self.tc * sq.sqrt();
         s.ise += self.tc * sq;
         self.norms.push(sq.sqrt());
-        s.final_index = r.controller.index.map_or(-1, |i| i as i64);
+        s.final_index = r.controller.index.map(|i| i as u64);
         s.final_family = r.controller.family.unwrap_or("none").to_string();
         self.ctrl_ns.push(r.controller_ns);
         self.solve_ns.push(r.controller.solve_ns);

@@ -280,6 +280,7 @@ pub fn print_summary(s: &Summary, name: &str, wall: f64) {
         s.final_state_norm,
         s.final_family,
         s.final_index
+            .map_or_else(|| "-".to_string(), |i| i.to_string())
     );
     let payload = s
         .payload_bits_per_step
