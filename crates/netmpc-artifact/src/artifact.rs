@@ -174,7 +174,7 @@ pub struct FamilyRecord {
     pub certified_predictive_margin: u32,
     /// Runs `[a, b]` of sets that are bit-identical copies of `T_{a-1}` (`P`, `K` and radii):
     /// the sequence stopped growing and repeats the last set (docs/design-format.md,
-    /// "Copies"). The sets stay stored in full so that indices keep their meaning; the
+    /// "A family"). The sets stay stored in full so that indices keep their meaning; the
     /// certificate states one `F.seq.copies` claim for them instead of repeating every
     /// claim of `T_{a-1}`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -394,7 +394,7 @@ pub enum ArtifactError {
 
 impl DesignArtifact {
     /// Whether the design certified what a command of family `id` relies on
-    /// (docs/online.md, "Certification"): the `global` increment model, every stored
+    /// (docs/online.md, "The selection rule and certification"): the `global` increment model, every stored
     /// claim of the family that is not sampled (`F.*` but `F.sampled.*`,
     /// `F.terminal.sampled`) `certified` or `vacuous`, and likewise `cond21`,
     /// `cond22.tsup`. Empirical-by-construction claims (sampling) do not certify and do

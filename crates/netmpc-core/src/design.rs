@@ -204,7 +204,7 @@ pub struct FamilySets<T, const NX: usize, const NU: usize, const NV: usize, cons
     /// Whether the offline design certified what a command of this family relies on: the
     /// increment model is `global` and every deterministic claim of the family (terminal
     /// law, sets, steps, radii) and (21)-(22) is `certified` or `vacuous`, none `marginal`
-    /// (docs/online.md, "Certification"). `false` makes every command of the family
+    /// (docs/online.md, "The selection rule and certification"). `false` makes every command of the family
     /// uncertified ([`crate::outcome::Reason::ClaimNotCertified`]). Hand-built designs
     /// default to `true` (the builder vouches for its sets); the artifact loader sets it
     /// from the design's claims.

@@ -1,4 +1,4 @@
-//! Run-time certification matches the design (issue 17, docs/online.md "Certification"):
+//! Run-time certification matches the design (issue 17, docs/online.md "The selection rule and certification"):
 //! the artifact loader marks a family `claims_certified` only when its increment model is
 //! `global` and the design certified its claims; a `free` family never certifies.
 use netmpc_core::design::Family;

@@ -1,5 +1,5 @@
-//! What ran: the provenance block of `summary.json` and `campaign.json` (docs/results.md,
-//! "Provenance"). The CLI fills it (it hashes the files); this module only holds the data.
+//! What ran: the provenance block of `summary.json` and `campaign.json` (docs/scenario-format.md,
+//! "Outputs"). The CLI fills it (it hashes the files); this module only holds the data.
 use serde::{Deserialize, Serialize};
 
 /// Schema name of `summary.json`.

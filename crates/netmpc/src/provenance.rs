@@ -1,5 +1,5 @@
 //! Filling the provenance block of the result files (`netmpc_sim::provenance`,
-//! docs/results.md "Provenance"): sha256 of the design and scenario files, the seeds, the
+//! docs/scenario-format.md "Outputs"): sha256 of the design and scenario files, the seeds, the
 //! version and the machine.
 use anyhow::Context;
 use netmpc_sim::provenance::{Machine, Provenance};

@@ -589,7 +589,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
         x: &[T],
     ) -> ([T; NU], Option<SocpReport>, Reasons) {
         let mut reasons = Reasons::NONE;
-        // Certified only by a claim the design certified (docs/online.md, "Certification").
+        // Certified only by a claim the design certified (docs/online.md, "The selection rule and certification").
         if !d.family(family).claims_certified {
             reasons.insert(Reason::ClaimNotCertified);
         }

@@ -14,7 +14,7 @@
 //! - [`sequence_lk`]: LK window sequences (docs/theory.md, "LK window sequences"; library only);
 //! - [`conditions`]: (21), (22) and `T_sup` (docs/theory.md, "Online phase");
 //! - [`coverage`]: the largest `t` with `t x` in `T_N` (docs/theory.md, "Coverage");
-//! - [`stabilisable`]: the PBH precondition of every design (docs/theory.md, "When a design fails");
+//! - [`stabilisable`]: the PBH precondition of every design (docs/tuning.md, "Read the error first");
 //! - [`prediction`]: the prediction-error bound of the delay-compensated mode and the
 //!   certified predictive margins (`docs/theory.md`, "Delay compensation");
 //! - [`pipeline`], [`settings`], [`summary`]: `design(model, settings, progress)`.

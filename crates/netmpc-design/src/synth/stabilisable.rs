@@ -1,4 +1,4 @@
-//! Stabilisability precondition (docs/theory.md, "When a design fails"): every vertex
+//! Stabilisability precondition (docs/tuning.md, "Read the error first"): every vertex
 //! `(Phi_j, G_j)` must be stabilisable, because the plant may sit at any vertex for ever.
 //! The PBH test: a mode `lambda` of `Phi_j` with `|lambda| >= 1` is uncontrollable when
 //! `rank [Phi_j - lambda I, G_j] < n`, measured by the smallest singular value of that

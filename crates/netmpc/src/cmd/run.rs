@@ -1,6 +1,6 @@
 //! `netmpc run`: plant, controller and two impairment relays as separate processes on
-//! loopback, for a bounded time, with the simulator's outputs (docs/network.md, "netmpc
-//! run").
+//! loopback, for a bounded time, with the simulator's outputs (docs/network.md, "One
+//! command").
 //!
 //! Start-up: the relays start first on ephemeral ports (their destinations are filled in
 //! later through a file), then the nodes; each child reports its bound address in a ready

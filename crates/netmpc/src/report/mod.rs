@@ -2,7 +2,7 @@
 //! design) that a control engineer reads first: what ran (design hash, scenario, seeds,
 //! netmpc version, machine), the headline numbers, the figures (SVG inline) and the claims
 //! table of the design. No external file, script, font or network access: the page opens
-//! from disk in any browser (docs/results.md, "report.html").
+//! from disk in any browser (docs/results.md, "Reports").
 mod claims;
 mod html;
 pub mod pages;
