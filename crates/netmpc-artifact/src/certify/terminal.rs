@@ -121,12 +121,28 @@ fn bsym(m: &Mat) -> Bounded {
     Bounded::rounded(sym(m), 1)
 }
 
-/// Status summary of the parts of an aggregate claim: proved when every part is
-/// certified, within tolerance when none is violated.
-fn aggregate(parts: &[&Check]) -> (bool, bool) {
-    (
-        parts.iter().all(|c| c.status == ClaimStatus::Certified),
-        parts.iter().all(|c| c.status != ClaimStatus::Violated),
+/// The invariance statement `{pre}.invariance` of a terminal, built from its parts
+/// `{pre}.{part}` already in `out`: proved when every part is certified, failed when any part
+/// is violated; `margins` are the parts' margins (the statement's margin is their minimum).
+fn invariance_check(
+    out: &[Check],
+    pre: &str,
+    parts: [&str; 5],
+    margins: [f64; 5],
+    tol: f64,
+    detail: String,
+) -> Check {
+    let names = parts.map(|x| format!("{pre}.{x}"));
+    let parts: Vec<&Check> = out.iter().filter(|c| names.contains(&c.name)).collect();
+    let all_proved = parts.iter().all(|c| c.status == ClaimStatus::Certified);
+    let all_hold = parts.iter().all(|c| c.status != ClaimStatus::Violated);
+    let mn = margins.into_iter().fold(f64::INFINITY, f64::min);
+    Check::proved(
+        format!("{pre}.invariance"),
+        all_proved,
+        if all_hold { mn.max(-tol) } else { mn.min(-1.0) },
+        tol,
+        detail,
     )
 }
 
@@ -362,19 +378,15 @@ pub fn check_terminal(
                 format!("E(sets[0]) inside E(P + h S) = {{V <= 1}} for a constant history (t0_choice {:?}; relative difference from P + h S: {eq:.2e})", f.terminal.t0_choice),
             ));
             // The certified invariance statement: proved when every part is.
-            let mn = [lmi, rsm, mp.min(ms), input, t0]
-                .into_iter()
-                .fold(f64::INFINITY, f64::min);
-            let names = ["lmi", "rs12", "lk_pd", "input", "t0"].map(|x| format!("{pre}.{x}"));
-            let parts: Vec<&Check> = out.iter().filter(|c| names.contains(&c.name)).collect();
-            let (all_proved, all_hold) = aggregate(&parts);
-            out.push(Check::proved(
-                format!("{pre}.invariance"),
-                all_proved,
-                if all_hold { mn.max(-tol) } else { mn.min(-1.0) },
+            let inv = invariance_check(
+                &out,
+                &pre,
+                ["lmi", "rs12", "lk_pd", "input", "t0"],
+                [lmi, rsm, mp.min(ms), input, t0],
                 tol,
                 format!("entry: a constant history in T_0 (or any window with V <= 1 whose samples x(t-1..t-{h}) lie in E(lk_p)); for every delay sequence in [0, {h}] and time-varying (A, B) in the polytope, u = K x(t - tau) keeps x in E(lk_p) (V non-increasing) and u in U. Invariance of T_0 itself is not certified (see {}.terminal.sampled)", id.as_str()),
-            ));
+            );
+            out.push(inv);
             (
                 out,
                 Some(TerminalLyap {
@@ -492,19 +504,15 @@ pub fn check_terminal(
                 tol,
                 format!("E(sets[0]) inside E(Q^-1) (t0_choice {:?}; relative difference from Q^-1: {eq:.2e})", f.terminal.t0_choice),
             ));
-            let mn = [pm, lmi, qm, input, t0]
-                .into_iter()
-                .fold(f64::INFINITY, f64::min);
-            let names = ["params", "lmi", "q_pd", "input", "t0"].map(|x| format!("{pre}.{x}"));
-            let parts: Vec<&Check> = out.iter().filter(|c| names.contains(&c.name)).collect();
-            let (all_proved, all_hold) = aggregate(&parts);
-            out.push(Check::proved(
-                format!("{pre}.invariance"),
-                all_proved,
-                if all_hold { mn.max(-tol) } else { mn.min(-1.0) },
+            let inv = invariance_check(
+                &out,
+                &pre,
+                ["params", "lmi", "q_pd", "input", "t0"],
+                [pm, lmi, qm, input, t0],
                 tol,
                 format!("for any delays (delay-independent) and time-varying (A, B) in the polytope, histories in E(Q^-1) stay in E(Q^-1) under u = K x(t - tau), with u in U; T_0 {} E(Q^-1)", if eq < st.consistency_rtol { "equals" } else { "lies inside" }),
-            ));
+            );
+            out.push(inv);
             (
                 out,
                 Some(TerminalLyap {
