@@ -354,6 +354,18 @@ pub struct SolveRecord {
     pub seconds: f64,
 }
 
+impl SolveRecord {
+    /// The record of a step that ended before any solve.
+    pub fn not_solved(step: impl Into<String>) -> Self {
+        Self {
+            step: step.into(),
+            status: "not solved".into(),
+            iterations: 0,
+            seconds: 0.0,
+        }
+    }
+}
+
 /// The whole design artifact.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DesignArtifact {

@@ -181,12 +181,7 @@ pub fn covering_ellipsoid(
         p.minimize(&tr);
         let s = p.solve(tol);
         let step = format!("{}, round {round}", z.label);
-        solves.push(SolveRecord {
-            step: step.clone(),
-            status: s.status.as_str().into(),
-            iterations: s.iterations,
-            seconds: s.seconds,
-        });
+        solves.push(s.record(step.clone()));
         if !s.status.is_ok() {
             return Err(IncrementFailure {
                 status: s.status,

@@ -324,6 +324,15 @@ pub struct Solution {
 }
 
 impl Solution {
+    /// The artifact's record of this solve, named `step`.
+    pub fn record(&self, step: impl Into<String>) -> crate::artifact::SolveRecord {
+        crate::artifact::SolveRecord {
+            step: step.into(),
+            status: self.status.as_str().into(),
+            iterations: self.iterations,
+            seconds: self.seconds,
+        }
+    }
     pub fn value(&self, e: &Affine) -> f64 {
         e.eval(&self.x)
     }

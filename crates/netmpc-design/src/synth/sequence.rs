@@ -262,12 +262,7 @@ pub fn one_step_with(
     let obj = add_logdet(&mut p, &w, &format!("{}.step{step}", spec.label));
     p.maximize(&obj);
     let s = p.solve(spec.tol);
-    let rec = SolveRecord {
-        step: format!("{} sequence step {step}", spec.label),
-        status: s.status.as_str().into(),
-        iterations: s.iterations,
-        seconds: s.seconds,
-    };
+    let rec = s.record(format!("{} sequence step {step}", spec.label));
     // Certify, don't trust: an iterate the solver stopped at without reaching its
     // tolerances (insufficient progress, iteration limit) is still a candidate; it is kept
     // only if the solver-free re-check below holds. Infeasibility certificates are final.

@@ -80,10 +80,10 @@ pub fn lk_step(spec: &LkSequenceSpec, m_prev: &Mat) -> Result<LkStep, (SolveStat
     let nn = n * (h + 1);
     let lp = m_prev.clone().cholesky().map(|c| c.l()).ok_or((
         SolveStatus::NumericalError,
-        record("lk step: M_{i-1} not PD", None),
+        SolveRecord::not_solved("lk step: M_{i-1} not PD"),
     ))?;
     let lpt = lp.transpose();
-    let fail = |s| (s, record("lk step", None));
+    let fail = |s| (s, SolveRecord::not_solved("lk step"));
     let mut c_ref = {
         let mut c = Mat::zeros(n, n);
         for a in 0..=h {
@@ -156,7 +156,7 @@ pub fn lk_step(spec: &LkSequenceSpec, m_prev: &Mat) -> Result<LkStep, (SolveStat
         };
         p.minimize(&trace_with(&ci, &c));
         let s = p.solve(spec.tol);
-        let rec = record(&format!("lk step, h={h}, linearisation {it}"), Some(&s));
+        let rec = s.record(format!("lk step, h={h}, linearisation {it}"));
         records.push(rec.clone());
         if !s.status.is_ok() {
             if best.is_none() {
@@ -173,15 +173,6 @@ pub fn lk_step(spec: &LkSequenceSpec, m_prev: &Mat) -> Result<LkStep, (SolveStat
     }
     let (m, k, c) = best.ok_or_else(|| fail(SolveStatus::NumericalError))?;
     Ok(LkStep { m, k, c, records })
-}
-
-fn record(step: &str, s: Option<&super::sdp::Solution>) -> SolveRecord {
-    SolveRecord {
-        step: step.into(),
-        status: s.map_or("not solved", |s| s.status.as_str()).into(),
-        iterations: s.map_or(0, |s| s.iterations),
-        seconds: s.map_or(0.0, |s| s.seconds),
-    }
 }
 
 /// Run `spec.steps` steps from the terminal window matrix `m0` (scaled). Stops at the

@@ -257,12 +257,10 @@ pub fn solve_dd(spec: &DdSpec) -> Result<DdSolution, (SolveStatus, SolveRecord)>
     }
     p.maximize(&sigma);
     let s = p.solve(spec.tol);
-    let record = SolveRecord {
-        step: format!("{lbl} terminal synthesis at h={} eps={}", spec.h, spec.eps),
-        status: s.status.as_str().into(),
-        iterations: s.iterations,
-        seconds: s.seconds,
-    };
+    let record = s.record(format!(
+        "{lbl} terminal synthesis at h={} eps={}",
+        spec.h, spec.eps
+    ));
     if !s.status.is_ok() {
         return Err((s.status, record));
     }

@@ -81,12 +81,7 @@ pub fn razumikhin(
             let obj = add_logdet(&mut p, &q, "iod.razumikhin");
             p.maximize(&obj);
             let s = p.solve(tol);
-            solves.push(SolveRecord {
-                step: format!("iod razumikhin lam={lam} al={al}"),
-                status: s.status.as_str().into(),
-                iterations: s.iterations,
-                seconds: s.seconds,
-            });
+            solves.push(s.record(format!("iod razumikhin lam={lam} al={al}")));
             if s.status.is_ok() {
                 let val = -s.objective;
                 let margin = p

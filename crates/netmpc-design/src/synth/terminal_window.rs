@@ -123,12 +123,9 @@ pub fn solve_window_terminal(
         }
         p.minimize(&obj);
         let s = p.solve(spec.tol);
-        let record = SolveRecord {
-            step: format!("fixed-gain window terminal h={h}, linearisation {it}"),
-            status: s.status.as_str().into(),
-            iterations: s.iterations,
-            seconds: s.seconds,
-        };
+        let record = s.record(format!(
+            "fixed-gain window terminal h={h}, linearisation {it}"
+        ));
         records.push(record.clone());
         if !s.status.is_ok() {
             if best.is_none() {
@@ -145,12 +142,10 @@ pub fn solve_window_terminal(
     }
     let (m, c) = best.ok_or((
         SolveStatus::NumericalError,
-        records.last().cloned().unwrap_or(SolveRecord {
-            step: "fixed-gain window terminal".into(),
-            status: "not solved".into(),
-            iterations: 0,
-            seconds: 0.0,
-        }),
+        records
+            .last()
+            .cloned()
+            .unwrap_or_else(|| SolveRecord::not_solved("fixed-gain window terminal")),
     ))?;
     Ok(WindowTerminal { m, c, records })
 }
