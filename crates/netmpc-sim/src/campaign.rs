@@ -51,10 +51,14 @@ pub struct RunRow {
     pub pldi_validity_violations: Option<u64>,
     /// `input_violations > 0 || escapes > 0`.
     pub failed: bool,
+    /// `min_F x0' P_N^F x0` ([`crate::run::start_level`]); the run starts inside the
+    /// largest set of a family iff `<= 1`. Empty when unknown.
+    #[serde(default)]
+    pub start_level: Option<f64>,
 }
 
 /// Column names of `runs.csv`, in order.
-pub const RUNS_COLUMNS: [&str; 22] = [
+pub const RUNS_COLUMNS: [&str; 23] = [
     "run",
     "seed",
     "steps",
@@ -77,6 +81,7 @@ pub const RUNS_COLUMNS: [&str; 22] = [
     "bits_per_step",
     "pldi_validity_violations",
     "failed",
+    "start_level",
 ];
 
 impl RunRow {
@@ -104,6 +109,7 @@ impl RunRow {
             bits_per_step: s.bits_per_step,
             pldi_validity_violations: s.pldi_validity_violations,
             failed: s.failed(),
+            start_level: s.start_level,
         }
     }
 
@@ -134,6 +140,7 @@ impl RunRow {
             fmt_f64(self.bits_per_step),
             opt(self.pldi_validity_violations.map(|v| v.to_string())),
             self.failed.to_string(),
+            opt(self.start_level.map(fmt_f64)),
         ]
     }
 }
@@ -157,6 +164,8 @@ pub fn write_runs_csv<W: std::io::Write>(w: W, rows: &[RunRow]) -> csv::Result<W
 /// Parse a (possibly concatenated) `runs.csv`: header lines may repeat and are skipped.
 pub fn parse_runs_csv(text: &str, file: &str) -> Result<Vec<RunRow>, String> {
     let header = csv::StringRecord::from(RUNS_COLUMNS.to_vec());
+    // Files written before `start_level` existed have one column fewer; they still load.
+    let old = csv::StringRecord::from(RUNS_COLUMNS[..RUNS_COLUMNS.len() - 1].to_vec());
     let mut rd = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
@@ -165,17 +174,18 @@ pub fn parse_runs_csv(text: &str, file: &str) -> Result<Vec<RunRow>, String> {
     for rec in rd.records() {
         let rec = rec.map_err(|e| format!("{file}: {e}"))?;
         let line = rec.position().map_or(0, |p| p.line());
-        if rec.len() == 1 && rec[0].trim().is_empty() || rec == header {
+        if rec.len() == 1 && rec[0].trim().is_empty() || rec == header || rec == old {
             continue;
         }
-        if rec.len() != RUNS_COLUMNS.len() {
+        let columns = if rec.len() == old.len() { &old } else { &header };
+        if rec.len() != RUNS_COLUMNS.len() && rec.len() != old.len() {
             return Err(format!(
                 "{file}:{line}: {} fields, expected {}",
                 rec.len(),
                 RUNS_COLUMNS.len()
             ));
         }
-        let row: RunRow = rec.deserialize(Some(&header)).map_err(|e| {
+        let row: RunRow = rec.deserialize(Some(columns)).map_err(|e| {
             let col = match e.kind() {
                 csv::ErrorKind::Deserialize { err, .. } => err
                     .field()
@@ -214,6 +224,12 @@ pub struct Aggregate {
     pub pldi_validity_violations: Option<u64>,
     /// Runs with at least one input violation or escape.
     pub failed_runs: u64,
+    /// Runs whose initial state is inside `T_N` of a family (`start_level <= 1`), and
+    /// how many of those failed: the Monte-Carlo evidence for the certified region.
+    #[serde(default)]
+    pub runs_started_inside: u64,
+    #[serde(default)]
+    pub failed_runs_started_inside: u64,
     pub runs_with_uncertified_steps: u64,
     pub runs_with_data_loss: u64,
     pub runs_settled: u64,
@@ -252,6 +268,10 @@ pub fn aggregate(rows: &[RunRow]) -> Aggregate {
             *a.pldi_validity_violations.get_or_insert(0) += v;
         }
         a.failed_runs += r.failed as u64;
+        if r.start_level.is_some_and(|l| l <= 1.0) {
+            a.runs_started_inside += 1;
+            a.failed_runs_started_inside += r.failed as u64;
+        }
         a.runs_with_uncertified_steps += (r.uncertified_steps > 0) as u64;
         a.runs_with_data_loss += (r.data_loss_steps > 0) as u64;
         a.runs_settled += r.settling_time.is_some() as u64;
@@ -332,6 +352,34 @@ mod tests {
     }
 
     #[test]
+    fn runs_started_inside_are_counted_with_their_failures() {
+        let row = |level: Option<f64>, escapes: u64| RunRow {
+            escapes,
+            failed: escapes > 0,
+            start_level: level,
+            ..Default::default()
+        };
+        let rows = [
+            row(Some(0.2), 0),
+            row(Some(1.0), 3),
+            row(Some(1.0 + 1e-12), 1),
+            row(None, 0),
+        ];
+        let a = aggregate(&rows);
+        assert_eq!((a.runs_started_inside, a.failed_runs_started_inside), (2, 1));
+        // A `runs.csv` written before `start_level` existed (one column fewer) loads.
+        let t = String::from_utf8(write_runs_csv(Vec::new(), &rows[..1]).unwrap()).unwrap();
+        let cut: String = t
+            .lines()
+            .map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n")
+            .collect();
+        let back = parse_runs_csv(&cut, "old.csv").unwrap();
+        assert_eq!(back[0].start_level, None);
+        assert_eq!(back[0].escapes, 0);
+        assert_eq!(parse_runs_csv(&t, "new.csv").unwrap()[0].start_level, Some(0.2));
+    }
+
+    #[test]
     fn shards_partition_the_runs() {
         let mut all: Vec<u64> = (0..3).flat_map(|i| shard_runs(10, i, 3)).collect();
         all.sort();
@@ -368,6 +416,7 @@ mod tests {
         assert_eq!(a.failing_seeds, vec![99]);
         assert_eq!(a.worst_escapes, Worst { value: 2, seed: 99 });
         assert_eq!(a.pldi_validity_violations, Some(2));
+        assert_eq!((a.runs_started_inside, a.failed_runs_started_inside), (0, 0));
         assert!(parse_runs_csv("1,2\n", "x").is_err());
         // No sentinel: a missing value is an empty field and reads back as None.
         s.settling_time = None;

@@ -329,6 +329,10 @@ pub struct Summary {
     pub final_index: Option<u64>,
     /// Family of the set selected at the last sample (`dd`, `iod`, `none`).
     pub final_family: String,
+    /// `min_F x0' P_N^F x0`: the initial state is inside the largest set of a family iff
+    /// `<= 1` (`null` in summaries written before this field existed).
+    #[serde(default)]
+    pub start_level: Option<f64>,
     /// `||x||_2` at the last sample and its maximum over the run.
     pub final_state_norm: f64,
     pub max_state_norm: f64,

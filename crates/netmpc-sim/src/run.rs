@@ -431,6 +431,7 @@ pub fn run_scheme_with(
     if crate::stop::requested() {
         return Err(RunError::Interrupted);
     }
+    summary.start_level = start_level(a, &x0);
     summary.input_limits = Some(crate::scenario::InputLimits::resolve(
         sc.input_limits.as_ref(),
         &a.model.input,
@@ -446,6 +447,19 @@ pub fn run_scheme_with(
         initial_state: x0,
         trace: mem,
     })
+}
+
+/// `min_F x0' P_N^F x0` over the families `F` (DD, IOD) with a largest set `T_N^F`: the
+/// initial state lies in the region the sequences cover (docs/theory.md, "Coverage") iff
+/// this is `<= 1`. `None` when `x0` has the wrong length or no family has a set.
+pub fn start_level(a: &DesignArtifact, x0: &[f64]) -> Option<f64> {
+    let x = nalgebra::DVector::from_column_slice(x0);
+    [&a.dd, &a.iod]
+        .into_iter()
+        .filter_map(|f| f.sets.last())
+        .filter(|p| p.nrows() == x.len())
+        .map(|p| x.dot(&(p * &x)))
+        .reduce(f64::min)
 }
 
 /// Write `robot_path.csv`: `t,x,y,theta,x_ref,y_ref,theta_ref`.

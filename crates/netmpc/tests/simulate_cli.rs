@@ -223,6 +223,8 @@ fn campaign_shards_merge_with_checks() {
         "input_violations",
         "uncertified_steps",
         "failed_runs",
+        "runs_started_inside",
+        "failed_runs_started_inside",
     ] {
         assert_eq!(a[k], m[k], "{k}");
     }

@@ -379,6 +379,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         "{} runs ({} steps) in {:.1} s: {} failing runs, {} input violations, {} escapes, {} uncertified steps, {} data-loss steps",
         agg.runs, agg.steps, wall, agg.failed_runs, agg.input_violations, agg.escapes, agg.uncertified_steps, agg.data_loss_steps
     );
+    outln!(
+        "  {} of {} runs start inside T_N of a family (x0'P_N x0 <= 1); {} of those failed",
+        agg.runs_started_inside,
+        agg.runs,
+        agg.failed_runs_started_inside
+    );
     if let Some(p) = agg.pldi_validity_violations {
         outln!("  PLDI validity violations: {p}");
     }

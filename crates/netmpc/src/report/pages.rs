@@ -100,6 +100,10 @@ pub fn campaign_rows(a: &Aggregate) -> Vec<(String, String)> {
             "failing runs (input violation or escape)".into(),
             a.failed_runs.to_string(),
         ),
+        (
+            "runs starting inside T_N (of them failing)".into(),
+            format!("{} ({})", a.runs_started_inside, a.failed_runs_started_inside),
+        ),
         ("escapes (all runs)".into(), a.escapes.to_string()),
         (
             "input violations (all runs)".into(),
