@@ -177,7 +177,11 @@ pub fn parse_runs_csv(text: &str, file: &str) -> Result<Vec<RunRow>, String> {
         if rec.len() == 1 && rec[0].trim().is_empty() || rec == header || rec == old {
             continue;
         }
-        let columns = if rec.len() == old.len() { &old } else { &header };
+        let columns = if rec.len() == old.len() {
+            &old
+        } else {
+            &header
+        };
         if rec.len() != RUNS_COLUMNS.len() && rec.len() != old.len() {
             return Err(format!(
                 "{file}:{line}: {} fields, expected {}",
@@ -366,7 +370,10 @@ mod tests {
             row(None, 0),
         ];
         let a = aggregate(&rows);
-        assert_eq!((a.runs_started_inside, a.failed_runs_started_inside), (2, 1));
+        assert_eq!(
+            (a.runs_started_inside, a.failed_runs_started_inside),
+            (2, 1)
+        );
         // A `runs.csv` written before `start_level` existed (one column fewer) loads.
         let t = String::from_utf8(write_runs_csv(Vec::new(), &rows[..1]).unwrap()).unwrap();
         let cut: String = t
@@ -376,7 +383,10 @@ mod tests {
         let back = parse_runs_csv(&cut, "old.csv").unwrap();
         assert_eq!(back[0].start_level, None);
         assert_eq!(back[0].escapes, 0);
-        assert_eq!(parse_runs_csv(&t, "new.csv").unwrap()[0].start_level, Some(0.2));
+        assert_eq!(
+            parse_runs_csv(&t, "new.csv").unwrap()[0].start_level,
+            Some(0.2)
+        );
     }
 
     #[test]
@@ -416,7 +426,10 @@ mod tests {
         assert_eq!(a.failing_seeds, vec![99]);
         assert_eq!(a.worst_escapes, Worst { value: 2, seed: 99 });
         assert_eq!(a.pldi_validity_violations, Some(2));
-        assert_eq!((a.runs_started_inside, a.failed_runs_started_inside), (0, 0));
+        assert_eq!(
+            (a.runs_started_inside, a.failed_runs_started_inside),
+            (0, 0)
+        );
         assert!(parse_runs_csv("1,2\n", "x").is_err());
         // No sentinel: a missing value is an empty field and reads back as None.
         s.settling_time = None;

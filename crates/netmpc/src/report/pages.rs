@@ -102,7 +102,10 @@ pub fn campaign_rows(a: &Aggregate) -> Vec<(String, String)> {
         ),
         (
             "runs starting inside T_N (of them failing)".into(),
-            format!("{} ({})", a.runs_started_inside, a.failed_runs_started_inside),
+            format!(
+                "{} ({})",
+                a.runs_started_inside, a.failed_runs_started_inside
+            ),
         ),
         ("escapes (all runs)".into(), a.escapes.to_string()),
         (
