@@ -100,6 +100,10 @@ pub struct ControllerArgs {
     /// Answered clock-sync rounds wanted.
     #[arg(long, default_value_t = 8)]
     pub sync_rounds: u32,
+    /// Rehearse each step on a copy of the state this many microseconds before its
+    /// deadline, so that the real step runs with warm caches (0: never).
+    #[arg(long, default_value_t = 300)]
+    pub rehearse_us: u32,
     /// Output directory: controller.jsonl (appended), counters-controller.json.
     #[arg(long, default_value = ".")]
     pub out: PathBuf,
@@ -133,6 +137,7 @@ pub fn run(a: ControllerArgs) -> anyhow::Result<ExitCode> {
         duration_ns: a.duration.map(|d| (d * 1e9) as i64),
         log: Some(a.out.join("controller.jsonl")),
         counters: Some(counters),
+        rehearse_lead_ns: i64::from(a.rehearse_us) * 1000,
         ..Default::default()
     };
     let mut node = controller_node(&design, ncs, a.listen, a.plant, &auth, cfg)?;

@@ -215,6 +215,15 @@ impl<
     fn state_bytes(&self) -> usize {
         Controller::<T, NX, NU, NV>::state_bytes()
     }
+    fn rehearse(&self, t: Tick) {
+        // The same path as `step` (lookup, selection, SOCP on the newest buffered
+        // measurement) on copies of the state and of the output buffer.
+        let mut dry = self.ctl.clone();
+        let mut buf = [0u8; MAX_DATAGRAM];
+        let none: &[Vec<u8>] = &[];
+        let out = dry.step_datagrams(&self.design, t as u32, none, &NoAuth, &mut buf);
+        std::hint::black_box(out);
+    }
 }
 
 /// `uncertified:<reason>` as a static string.

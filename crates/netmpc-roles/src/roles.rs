@@ -67,6 +67,13 @@ pub trait ControllerRole: Send {
     fn step(&mut self, t: Tick, arrived: &[Vec<u8>], out: &mut Vec<u8>) -> ControllerReport;
     /// Bytes of controller state (buffers, workspace), for the memory comparison.
     fn state_bytes(&self) -> usize;
+    /// Rehearse sample `t` on a copy of the state, with no new datagrams, and drop the
+    /// result. Changes nothing: the next [`ControllerRole::step`] returns what it would
+    /// have returned without it. The real-time controller node calls it shortly before
+    /// each deadline so that the real step finds its code and data in cache (a step
+    /// after a sleep is about 2.5x slower than a step in a hot loop, BENCHMARKS.md,
+    /// "Controller step over UDP"). Default: nothing.
+    fn rehearse(&self, _t: Tick) {}
 }
 
 /// Plant-side actuator logic.

@@ -25,6 +25,12 @@ pub struct ControllerNodeConfig {
     /// Where to write the counters (and the clock estimate): rewritten atomically every
     /// 100 samples and at exit, so a killed controller leaves recent counters behind.
     pub counters: Option<PathBuf>,
+    /// Wall ns before each deadline at which the node rehearses the coming step on a
+    /// copy of its state ([`ControllerRole::rehearse`]), so that the real step runs with
+    /// warm caches (default 300 us; 0: never). Measured on the robot: a step after a
+    /// sleep takes about 2.5x a hot-loop step, and the rehearsal brings it back to
+    /// within 20 % (BENCHMARKS.md, "Controller step over UDP").
+    pub rehearse_lead_ns: i64,
 }
 
 impl Default for ControllerNodeConfig {
@@ -36,6 +42,7 @@ impl Default for ControllerNodeConfig {
             last_tick: None,
             log: None,
             counters: None,
+            rehearse_lead_ns: 300_000,
         }
     }
 }
@@ -170,6 +177,15 @@ impl ControllerNode {
             let due = base.at(t, CONTROLLER_PHASE);
             if due >= end {
                 break;
+            }
+            let lead = self.cfg.rehearse_lead_ns;
+            if lead > 0 && due - lead > clock.now_ns() {
+                self.io
+                    .poll_until(&clock, &base, due - lead, &mut on_sync, stop);
+                if stop() {
+                    break;
+                }
+                self.controller.rehearse(t);
             }
             self.io.poll_until(&clock, &base, due, &mut on_sync, stop);
             if stop() {

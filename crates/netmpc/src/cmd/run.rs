@@ -69,6 +69,10 @@ pub struct Args {
     /// as `design_check` in summary.json.
     #[arg(long)]
     pub unverified: bool,
+    /// Passed on to the controller node: rehearse each step this many microseconds
+    /// before its deadline (warm caches; 0: never).
+    #[arg(long, default_value_t = 300)]
+    pub rehearse_us: u32,
 }
 
 struct Proc {
@@ -318,6 +322,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             }),
             s(&"--out"),
             nodes_dir.display().to_string(),
+            s(&"--rehearse-us"),
+            s(&a.rehearse_us),
         ];
         ctrl_args.extend(comp.iter().cloned());
         ctrl_args.extend(auth_args.iter().cloned());

@@ -1,0 +1,86 @@
+//! Why the controller step is slower over UDP than in the simulator (issue 10, item 5),
+//! and what the controller node's rehearsal recovers. The NCS-MPC controller role is
+//! stepped on sensor datagrams of states drawn from the design's sets, and the step
+//! (`ControllerRole::step`, timed around the call as the UDP node times it) is measured
+//! in four schedules:
+//!
+//! - `hot`: back to back, as in the simulator;
+//! - `sleep`: after a 10 ms sleep, as the real-time node waits for each deadline;
+//! - `spin`: after a 10 ms busy wait (the core never idles: rules out idle states and
+//!   clock ramp-up as the cause);
+//! - `rehearse`: after a 9.7 ms sleep and `ControllerRole::rehearse` 300 us before the
+//!   step, as the UDP controller node does by default (`--rehearse-us 300`).
+//!
+//! ```text
+//! OPENBLAS_NUM_THREADS=1 cargo bench -p netmpc-sim --bench step_after_sleep
+//! ```
+//!
+//! Design: `NETMPC_BENCH_DESIGN` or the robot fixture. Prints p50, p99 and max per
+//! schedule (1,000 timed steps each after 100 untimed ones).
+use netmpc_design::artifact::DesignArtifact;
+use netmpc_sim::ncs_roles::{ncs_scheme, NcsOptions};
+use netmpc_sim::run::boundary_point;
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+fn wait(schedule: &str, rehearse: &mut dyn FnMut()) {
+    match schedule {
+        "sleep" => std::thread::sleep(Duration::from_millis(10)),
+        "spin" => {
+            let t0 = Instant::now();
+            while t0.elapsed() < Duration::from_millis(10) {
+                std::hint::spin_loop();
+            }
+        }
+        "rehearse" => {
+            std::thread::sleep(Duration::from_micros(9_700));
+            rehearse();
+            std::thread::sleep(Duration::from_micros(300));
+        }
+        _ => {}
+    }
+}
+
+fn main() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let design = std::env::var_os("NETMPC_BENCH_DESIGN")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join("crates/netmpc-design/tests/fixtures/designs/robot.json"));
+    let a = match DesignArtifact::load(&design) {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("step_after_sleep: skipped: {e}");
+            return;
+        }
+    };
+    for schedule in ["hot", "sleep", "spin", "rehearse"] {
+        let mut s = ncs_scheme(&a, NcsOptions::default()).expect("scheme");
+        let mut rng = StdRng::seed_from_u64(1);
+        let (mut meas, mut out, mut ns) = (Vec::new(), Vec::new(), Vec::new());
+        for t in 0..1_100u64 {
+            let fam = if rng.random::<bool>() { &a.dd } else { &a.iod };
+            let p = &fam.sets[rng.random_range(0..fam.sets.len())];
+            let x = boundary_point(p, rng.random_range(0.1..1.0), &mut rng);
+            s.sensor.measure(t, &x, &mut meas);
+            let arrived = [meas.clone()];
+            let ctl = &mut s.controller;
+            wait(schedule, &mut || ctl.rehearse(t));
+            let t0 = Instant::now();
+            std::hint::black_box(ctl.step(t, &arrived, &mut out));
+            let dt = t0.elapsed().as_nanos() as u64;
+            if t >= 100 {
+                ns.push(dt);
+            }
+        }
+        ns.sort_unstable();
+        let at = |q: f64| ns[((ns.len() - 1) as f64 * q).round() as usize];
+        println!(
+            "step_after_sleep {schedule:>8}: p50 {:>6} ns  p99 {:>6} ns  max {:>8} ns",
+            at(0.5),
+            at(0.99),
+            ns[ns.len() - 1]
+        );
+    }
+}
