@@ -128,8 +128,31 @@ fn normalise(text: &str) -> String {
         .join(" ")
 }
 
-/// `(page, title)` of every `docs/PAGE.md, "Title"` (or `PAGE.md "Title"`) reference.
-fn section_refs(text: &str) -> Vec<(String, String)> {
+/// A section reference: `docs/PAGE.md §N, "Title"`, `PAGE.md "Title"` or `PAGE.md §N`.
+#[derive(Debug, PartialEq)]
+struct SectionRef {
+    page: String,
+    number: Option<String>,
+    title: Option<String>,
+}
+
+/// The section number of a heading (`3` of `3. Terminal laws`, `3.1` of `3.1 A limit`)
+/// and its title.
+fn split_number(h: &str) -> (Option<&str>, &str) {
+    let end = h
+        .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .unwrap_or(h.len());
+    let num = h[..end].trim_end_matches('.');
+    if !num.is_empty() && h[end..].starts_with(' ') && num.chars().next().unwrap().is_ascii_digit()
+    {
+        (Some(num), h[end..].trim_start())
+    } else {
+        (None, h)
+    }
+}
+
+/// Every section reference of `text`.
+fn section_refs(text: &str) -> Vec<SectionRef> {
     let t = normalise(text);
     let mut out = Vec::new();
     let mut from = 0;
@@ -140,25 +163,69 @@ fn section_refs(text: &str) -> Vec<(String, String)> {
             .rfind(|c: char| !(c.is_alphanumeric() || c == '-' || c == '_'))
             .map_or(0, |k| k + 1);
         let page = &t[start..end];
-        let after = t[from..].trim_start_matches('`');
-        let after = after.strip_prefix(',').unwrap_or(after).trim_start();
-        let Some(q) = after.strip_prefix('"') else {
-            continue;
-        };
-        // A title starts like prose (a letter, a digit or a backtick); anything else is
-        // code that happens to follow a file name (`"x.md".into(), "..."`).
-        let prose = q
-            .chars()
-            .next()
-            .is_some_and(|c| c.is_alphanumeric() || c == '`');
-        if let Some(close) = q.find('"').filter(|_| prose) {
-            let title = &q[..close];
-            if !title.contains(';') {
-                out.push((format!("{page}.md"), title.to_string()));
+        let mut after = t[from..].trim_start_matches('`');
+        let mut number = None;
+        if let Some(r) = after.strip_prefix(" §") {
+            let k = r
+                .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+                .unwrap_or(r.len());
+            let n = r[..k].trim_end_matches('.');
+            if !n.is_empty() {
+                number = Some(n.to_string());
             }
+            after = &r[k..];
+        }
+        let after = after.strip_prefix(',').unwrap_or(after).trim_start();
+        let mut title = None;
+        if let Some(q) = after.strip_prefix('"') {
+            // A title starts like prose (a letter, a digit or a backtick); anything else
+            // is code that happens to follow a file name (`"x.md".into(), "..."`).
+            let prose = q
+                .chars()
+                .next()
+                .is_some_and(|c| c.is_alphanumeric() || c == '`');
+            if let Some(close) = q.find('"').filter(|_| prose) {
+                let tt = &q[..close];
+                if !tt.contains(';') {
+                    title = Some(tt.to_string());
+                }
+            }
+        }
+        if number.is_some() || title.is_some() {
+            out.push(SectionRef {
+                page: format!("{page}.md"),
+                number,
+                title,
+            });
         }
     }
     out
+}
+
+/// Why `r` does not resolve against the headings of its page, if it does not. On a page
+/// whose sections are numbered, a reference must cite the number.
+fn check_ref(r: &SectionRef, heads: &[String]) -> Option<String> {
+    let split: Vec<(Option<&str>, &str)> = heads.iter().map(|h| split_number(h)).collect();
+    let numbered = split.iter().any(|(n, _)| n.is_some());
+    match (&r.number, &r.title) {
+        (Some(n), title) => {
+            let Some((_, t)) = split.iter().find(|(k, _)| k == &Some(n.as_str())) else {
+                return Some(format!("no section §{n}"));
+            };
+            match title {
+                Some(want) if !t.starts_with(want.as_str()) => {
+                    Some(format!("§{n} is \"{t}\", not \"{want}\""))
+                }
+                _ => None,
+            }
+        }
+        (None, Some(want)) => match split.iter().find(|(_, t)| t.starts_with(want.as_str())) {
+            None => Some("no heading with that title".into()),
+            Some((Some(n), _)) if numbered => Some(format!("cite the section number: §{n}")),
+            Some(_) => None,
+        },
+        (None, None) => None,
+    }
 }
 
 #[test]
@@ -169,14 +236,20 @@ fn section_references_name_a_heading() {
     let mut bad = Vec::new();
     let mut checked = 0;
     for f in files {
-        for (page, title) in section_refs(&read(&f)) {
-            let p = r.join("docs").join(&page);
+        for sr in section_refs(&read(&f)) {
+            let p = r.join("docs").join(&sr.page);
             if !p.exists() {
                 continue; // not a docs/ page (e.g. README.md, "...")
             }
             checked += 1;
-            if !headings(&p).iter().any(|h| h.starts_with(title.as_str())) {
-                bad.push(format!("{}: docs/{page}, \"{title}\"", f.display()));
+            if let Some(why) = check_ref(&sr, &headings(&p)) {
+                bad.push(format!(
+                    "{}: docs/{} {:?} {:?}: {why}",
+                    f.display(),
+                    sr.page,
+                    sr.number,
+                    sr.title
+                ));
             }
         }
     }
@@ -204,6 +277,37 @@ fn the_scanners_find_what_they_should() {
     let refs = section_refs("//! text (docs/theory.md, \"Growth and\n//! saturated directions\")");
     assert_eq!(
         refs,
-        [("theory.md".into(), "Growth and saturated directions".into())]
+        [SectionRef {
+            page: "theory.md".into(),
+            number: None,
+            title: Some("Growth and saturated directions".into())
+        }]
+    );
+    let refs = section_refs("see `docs/x.md` §3.1, \"A limit\" and x.md §12.");
+    assert_eq!(refs[0].number.as_deref(), Some("3.1"));
+    assert_eq!(refs[0].title.as_deref(), Some("A limit"));
+    assert_eq!(
+        (refs[1].number.as_deref(), refs[1].title.as_deref()),
+        (Some("12"), None)
+    );
+    let heads: Vec<String> = ["2. Terminal laws (paper 3.1)", "3.1 A limit"]
+        .map(String::from)
+        .to_vec();
+    let r = |n: Option<&str>, t: Option<&str>| SectionRef {
+        page: "theory.md".into(),
+        number: n.map(String::from),
+        title: t.map(String::from),
+    };
+    assert_eq!(
+        check_ref(&r(Some("2"), Some("Terminal laws")), &heads),
+        None
+    );
+    assert_eq!(check_ref(&r(Some("3.1"), None), &heads), None);
+    assert!(check_ref(&r(Some("3"), None), &heads).is_some());
+    assert!(check_ref(&r(Some("2"), Some("A limit")), &heads).is_some());
+    assert!(check_ref(&r(None, Some("Terminal laws")), &heads).is_some_and(|w| w.contains("§2")));
+    assert_eq!(
+        split_number("Conditions (21)-(24)"),
+        (None, "Conditions (21)-(24)")
     );
 }
