@@ -36,8 +36,10 @@ pub fn readable(sock: &UdpSocket, timeout: Duration) -> bool {
 
 #[cfg(test)]
 mod tests {
+    //! Properties that do not depend on the clock: what `readable` returns, never how
+    //! long it took. The timing (never early, finer than the scheduler tick) is measured
+    //! by `cargo bench -p netmpc-net --bench wait` (BENCHMARKS.md, "Waiting for a datagram").
     use super::*;
-    use std::time::Instant;
 
     fn idle_socket() -> UdpSocket {
         let a = UdpSocket::bind("127.0.0.1:0").unwrap();
@@ -45,71 +47,43 @@ mod tests {
         a
     }
 
-    /// The logic, with bounds that hold on a loaded machine: an idle socket is reported
-    /// not readable, never before the timeout and well within a generous bound (no hang);
-    /// a zero timeout returns at once.
+    /// An idle socket is reported not readable, for a short and for a zero timeout: the
+    /// timeout ends the wait with `false`.
     #[test]
-    fn timeout_returns_false_never_early() {
+    fn timeout_returns_not_readable() {
         let a = idle_socket();
         for _ in 0..5 {
-            let t0 = Instant::now();
             assert!(!readable(&a, Duration::from_micros(1500)));
-            let dt = t0.elapsed();
-            assert!(dt >= Duration::from_micros(1500), "returned early: {dt:?}");
-            assert!(dt < Duration::from_secs(2), "timeout not honoured: {dt:?}");
         }
-        let t0 = Instant::now();
         assert!(!readable(&a, Duration::ZERO));
-        assert!(t0.elapsed() < Duration::from_secs(2));
     }
 
-    /// The point of this module: a wait well below the 4 ms scheduler tick that
-    /// `SO_RCVTIMEO` rounds to. Load delays single wake-ups, so the bound is on the best
-    /// of many waits: a tick-rounded wait would never come in under 4 ms.
-    #[test]
-    fn timeout_is_finer_than_the_scheduler_tick() {
-        let a = idle_socket();
-        let best = (0..50)
-            .map(|_| {
-                let t0 = Instant::now();
-                assert!(!readable(&a, Duration::from_micros(1500)));
-                t0.elapsed()
-            })
-            .min()
-            .unwrap();
-        assert!(
-            best >= Duration::from_micros(1500) && best < Duration::from_millis(4),
-            "best of 50 waits of 1.5 ms: {best:?}"
-        );
-    }
-
-    /// Readiness ends the wait, not the timeout: a datagram already queued, and one sent
-    /// while waiting, return `true` long before a 20 s timeout; once drained, the socket
-    /// is idle again.
+    /// Readiness ends the wait with `true` (a timeout would return `false`): a datagram
+    /// already queued, and one sent from another thread while this one waits for up to
+    /// 60 s; once drained, the socket is idle again.
     #[test]
     fn data_wakes_the_wait() {
         let a = idle_socket();
         let b = UdpSocket::bind("127.0.0.1:0").unwrap();
         let to = a.local_addr().unwrap();
-        let long = Duration::from_secs(20);
+        let long = Duration::from_secs(60);
         b.send_to(b"x", to).unwrap();
-        let t0 = Instant::now();
-        assert!(readable(&a, long));
-        assert!(t0.elapsed() < Duration::from_secs(10), "{:?}", t0.elapsed());
+        assert!(readable(&a, long), "queued datagram not reported");
         let mut buf = [0u8; 8];
         assert_eq!(a.recv_from(&mut buf).unwrap().0, 1);
-        assert!(!readable(&a, Duration::from_millis(1)), "drained socket");
+        assert!(!readable(&a, Duration::ZERO), "drained socket");
         // sent from another thread while this one waits
         let sender = std::thread::spawn(move || {
             std::thread::sleep(Duration::from_millis(20));
             b.send_to(b"y", to).unwrap();
         });
-        let t0 = Instant::now();
-        assert!(readable(&a, long));
-        let dt = t0.elapsed();
+        assert!(
+            readable(&a, long),
+            "datagram sent while waiting not reported"
+        );
         sender.join().unwrap();
-        assert!(dt < Duration::from_secs(10), "woke by timeout? {dt:?}");
         assert_eq!(a.recv_from(&mut buf).unwrap().0, 1);
         assert_eq!(&buf[..1], b"y");
+        assert!(!readable(&a, Duration::ZERO), "drained socket");
     }
 }
