@@ -124,7 +124,8 @@ pub enum Reason {
     IodAgeAtMati = 2,
     /// The state (or `x_{-1}`) lies outside every stored set.
     OutsideSets = 3,
-    /// The SOCP did not return an admissible optimum; its fallback was sent.
+    /// The SOCP did not return its own iterate (status neither `Solved` nor
+    /// `AlmostSolved`); its fallback was sent.
     SolverFallback = 4,
     /// 1.2.2 resent a command that was itself not certified.
     HeldUncertified = 5,

@@ -60,7 +60,9 @@
 //! section 4. A command is **certified** only if every check passes; every failure is a
 //! [`Reason`] in the outcome and is counted in [`ControllerCounters`]:
 //! - the state was inside a stored set ([`Reason::OutsideSets`]);
-//! - the SOCP returned its optimum ([`Reason::SolverFallback`] otherwise);
+//! - the SOCP returned its own iterate, re-checked against (27) in the original form
+//!   (`Solved` or `AlmostSolved`, [`crate::socp::SocpStatus::is_accepted`];
+//!   [`Reason::SolverFallback`] otherwise);
 //! - the age is within the certified delay margin of the family used: `h_d`
 //!   (`certified_delay_margin`) for `i > 0`, the terminal law's `delay_bound` for `i = 0`
 //!   ([`Reason::AgeBeyondMargin`]);
@@ -602,7 +604,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
         // b-: solve (26)-(27) with target T_{i-1} of the same family.
         let p = OnlineProblem::new(family, i - 1, x);
         let sol = self.solver.solve(d, &p);
-        if !sol.status.is_optimal() {
+        if sol.status.used_fallback() {
             reasons.insert(Reason::SolverFallback);
         }
         let socp = Some(SocpReport {
@@ -639,7 +641,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
             }));
         let sol = self.solver.solve(d, &p);
         let mut reasons = Reasons::from(Reason::OutsideSets);
-        if !sol.status.is_optimal() {
+        if sol.status.used_fallback() {
             reasons.insert(Reason::SolverFallback);
         }
         Computed {
@@ -708,7 +710,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
                 .with_tightening(tightening)
                 .with_fallback(FallbackLaw::Input([T::zero(); NU]));
             let sol = self.solver.solve(d, &p);
-            if !sol.status.is_optimal() {
+            if sol.status.used_fallback() {
                 reasons.insert(Reason::SolverFallback);
             }
             o.socp = Some(SocpReport {

@@ -322,3 +322,14 @@ pub(super) fn residuals<T: Float, const NX: usize, const NU: usize, const NV: us
     let rdual2 = linalg::dot(&rd, &rd, m) + rds * rds;
     Residuals { eta, uu, rdual2 }
 }
+
+/// The status of an iteration that cannot continue (step below machine precision, or a
+/// Newton system that cannot be factored): `AlmostSolved` when the current point meets the
+/// relaxed tolerance `stall_tol_rel`, else `InsufficientProgress`.
+pub(super) fn stalled(relaxed: bool) -> SocpStatus {
+    if relaxed {
+        SocpStatus::AlmostSolved
+    } else {
+        SocpStatus::InsufficientProgress
+    }
+}

@@ -11,14 +11,14 @@ use super::kernels::*;
 
 /// Primal-dual interior-point iteration (Boyd & Vandenberghe, Algorithm 11.2) on the QCQP
 /// `min sigma` s.t. `f_i(z) <= 0`, `z = (u, sigma)`, from the strictly feasible `u`.
-/// Returns the final `u` and the iteration count, or the failure status.
+/// Returns the last iterate with its status, iteration count and residuals.
 pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usize>(
     ws: &mut SocpWorkspace<T, NX, NU, NV>,
     input: &InputBound<T, NU>,
     dims: Dims,
     st: &SocpSettings<T>,
     u0: [T; NU],
-) -> Result<([T; NU], u32), (SocpStatus, u32)> {
+) -> IpmExit<T, NU> {
     let (m, l) = (dims.m, dims.l);
     let zero = T::zero();
     let one = T::one();
@@ -38,12 +38,22 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
     loop {
         // --- residuals at the current point ---
         let Residuals { eta, uu, rdual2 } = residuals(ws, dims, &rows, &u, &lhi, &llo, lb);
+        let exit = move |status, u, iterations| IpmExit {
+            status,
+            u,
+            iterations,
+            gap: eta,
+            dual_residual: rdual2.sqrt(),
+        };
+        // the relaxed tolerance of `AlmostSolved`
+        let relaxed = eta <= st.tol_abs.max(st.stall_tol_rel * sigma)
+            && rdual2 <= st.stall_tol_rel * st.stall_tol_rel;
         let gap_tol = st.tol_abs.max(st.tol_rel * sigma);
         if eta <= gap_tol && rdual2 <= st.tol_feas * st.tol_feas {
-            return Ok((u, iters));
+            return exit(SocpStatus::Solved, u, iters);
         }
         if iters >= st.max_iter {
-            return Err((SocpStatus::MaxIter, iters));
+            return exit(SocpStatus::MaxIter, u, iters);
         }
         iters += 1;
         // --- Newton matrix H = sum lambda_i hess f_i + sum (lambda_i / -f_i) a_i a_i' ---
@@ -96,7 +106,7 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
         }
         let mut lsch = [[zero; NU]; NU];
         if linalg::cholesky(&sch, m, &mut lsch).is_err() {
-            return Err((SocpStatus::MaxIter, iters));
+            return exit(stalled(relaxed), u, iters);
         }
         // reduced solve for RHS weights rho_i (constraint i contributes a_i rho_i / ... ):
         // H dz = -(grad f0 + sum a_i rho_i), rho_i = (1/t + kappa_i) / (-f_i)
@@ -217,7 +227,7 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
         }
         let (du, ds_) = solve(&gu, gs);
         if !ds_.is_finite() || du[..m].iter().any(|v| !v.is_finite()) {
-            return Err((SocpStatus::MaxIter, iters));
+            return exit(stalled(relaxed), u, iters);
         }
         // --- dual direction and the largest step keeping lambda >= 0 ---
         let mut smax = one;
@@ -291,13 +301,8 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
             s = s * half;
         }
         if !accepted || !(s > T::epsilon()) {
-            // stalled (round-off): accept the current point if already accurate enough
-            if eta <= st.tol_abs.max(st.stall_tol_rel * sigma)
-                && rdual2 <= st.stall_tol_rel * st.stall_tol_rel
-            {
-                return Ok((u, iters));
-            }
-            return Err((SocpStatus::MaxIter, iters));
+            // stalled (round-off): the current point, if it meets the relaxed tolerance
+            return exit(stalled(relaxed), u, iters);
         }
         for c in 0..m {
             u[c] = u[c] + s * du[c];

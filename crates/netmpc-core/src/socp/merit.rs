@@ -13,14 +13,14 @@ use super::kernels::*;
 /// Algorithm 11.2, residual-norm line search), run when the Mehrotra iteration fails.
 /// Same problem on the QCQP
 /// `min sigma` s.t. `f_i(z) <= 0`, `z = (u, sigma)`, from the strictly feasible `u`.
-/// Returns the final `u` and the iteration count, or the failure status.
+/// Returns the last iterate with its status, iteration count and residuals.
 pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const NV: usize>(
     ws: &mut SocpWorkspace<T, NX, NU, NV>,
     input: &InputBound<T, NU>,
     dims: Dims,
     st: &SocpSettings<T>,
     u0: [T; NU],
-) -> Result<([T; NU], u32), (SocpStatus, u32)> {
+) -> IpmExit<T, NU> {
     let (m, l) = (dims.m, dims.l);
     let zero = T::zero();
     let one = T::one();
@@ -41,12 +41,30 @@ pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const N
     loop {
         // --- residuals at the current point ---
         let Residuals { eta, uu, rdual2 } = residuals(ws, dims, &rows, &u, &lhi, &llo, lb);
+        let exit = move |status, u, iterations| IpmExit {
+            status,
+            u,
+            iterations,
+            gap: eta,
+            dual_residual: rdual2.sqrt(),
+        };
+        // the relaxed tolerance of `AlmostSolved`
+        let relaxed = eta <= st.tol_abs.max(st.stall_tol_rel * sigma)
+            && rdual2 <= st.stall_tol_rel * st.stall_tol_rel;
         let gap_tol = st.tol_abs.max(st.tol_rel * sigma);
         if eta <= gap_tol && rdual2 <= st.tol_feas * st.tol_feas {
-            return Ok((u, iters));
+            return exit(SocpStatus::Solved, u, iters);
         }
         if iters >= st.max_iter {
-            return Err((SocpStatus::MaxIter, iters));
+            return exit(
+                if relaxed {
+                    SocpStatus::AlmostSolved
+                } else {
+                    SocpStatus::MaxIter
+                },
+                u,
+                iters,
+            );
         }
         iters += 1;
         let t = st.mu * ncon / eta;
@@ -119,11 +137,11 @@ pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const N
             du[c] = -g[c] + hus[c] * gs * ihss;
         }
         if linalg::spd_solve_in_place(&mut sch, m, &mut du).is_err() {
-            return Err((SocpStatus::MaxIter, iters));
+            return exit(stalled(relaxed), u, iters);
         }
         let ds_ = (-gs - linalg::dot(&hus, &du, m)) * ihss;
         if !ds_.is_finite() {
-            return Err((SocpStatus::MaxIter, iters));
+            return exit(stalled(relaxed), u, iters);
         }
         // --- dual direction and the largest step keeping lambda >= 0 ---
         let mut smax = one;
@@ -193,13 +211,8 @@ pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const N
             s = s * half;
         }
         if !accepted {
-            // stalled (round-off): accept the current point if already accurate enough
-            if eta <= st.tol_abs.max(st.stall_tol_rel * sigma)
-                && rdual2 <= st.stall_tol_rel * st.stall_tol_rel
-            {
-                return Ok((u, iters));
-            }
-            return Err((SocpStatus::MaxIter, iters));
+            // stalled (round-off): the current point, if it meets the relaxed tolerance
+            return exit(stalled(relaxed), u, iters);
         }
         for c in 0..m {
             u[c] = u[c] + s * du[c];

@@ -31,6 +31,20 @@
 //! below `tol_feas`. If it fails within half the iteration budget, the plain primal-dual
 //! iteration with a residual-norm line search (monotone, slower) runs with the rest.
 //!
+//! # Statuses (Clarabel-like)
+//!
+//! [`SocpStatus::Solved`]: the tolerances above hold. [`SocpStatus::AlmostSolved`]: the
+//! line search stalled or the budget ran out at a point that meets only the relaxed
+//! tolerance `stall_tol_rel` (gap and dual residual); the iterate is returned.
+//! [`SocpStatus::InsufficientProgress`]: the step length fell below machine precision (or
+//! the Newton system could not be factored) before even the relaxed tolerance held;
+//! [`SocpStatus::MaxIter`]: the budget ran out. Both `Solved` and `AlmostSolved` results
+//! pass the same re-check of (27) in the original form before they are returned (else
+//! [`SocpStatus::Fallback`]), so the command satisfies (27) either way and the controller
+//! counts both as its own solution ([`SocpStatus::is_accepted`]); only `Solved` is
+//! [`SocpStatus::is_optimal`]. Every solution reports its primal residual, dual residual,
+//! gap and iteration count ([`SocpSolution`]).
+//!
 //! # Always admissible
 //!
 //! The warm start is the design's fallback `K_{k+1} x` ([`FallbackLaw::NextGain`]), which is
@@ -219,10 +233,20 @@ impl<'a, T: Float, const NU: usize> OnlineProblem<'a, T, NU> {
 /// How a solve ended. Every status comes with an admissible `u`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SocpStatus {
-    /// Optimal to tolerance; constraints re-checked in the original form.
+    /// Optimal to tolerance (`tol_rel`, `tol_abs`, `tol_feas`); constraints re-checked in
+    /// the original form.
     Solved,
+    /// Converged only to the relaxed tolerance `stall_tol_rel` (the line search stalled,
+    /// typically on f32 round-off, or the budget ran out there); `u` is the solver's
+    /// iterate and passed the same original-form re-check of (27) as `Solved`, so (27)
+    /// holds at `u`; its objective is within the reported gap of the optimum.
+    AlmostSolved,
     /// Iteration cap reached; `u` is the fallback.
     MaxIter,
+    /// The step length fell below machine precision (line search or merit stall), or the
+    /// Newton system could not be factored, before the relaxed tolerance held; `u` is the
+    /// fallback.
+    InsufficientProgress,
     /// Converged, but the optimum failed the final constraint check (round-off); `u` is
     /// the fallback.
     Fallback,
@@ -235,13 +259,19 @@ pub enum SocpStatus {
 }
 
 impl SocpStatus {
-    /// `u` is the minimiser of (26)-(27).
+    /// `u` is the minimiser of (26)-(27) to the strict tolerances.
     pub fn is_optimal(self) -> bool {
         self == SocpStatus::Solved
     }
-    /// `u` is the fallback law, not the minimiser.
+    /// `u` is the solver's own iterate and satisfies (27) in the original form: `Solved`
+    /// or `AlmostSolved`. The controller certifies only such commands (docs/online.md,
+    /// "The selection rule and certification").
+    pub fn is_accepted(self) -> bool {
+        matches!(self, SocpStatus::Solved | SocpStatus::AlmostSolved)
+    }
+    /// `u` is the fallback law, not the solver's iterate.
     pub fn used_fallback(self) -> bool {
-        self != SocpStatus::Solved
+        !self.is_accepted()
     }
 }
 
@@ -258,6 +288,16 @@ pub struct SocpSolution<T, const NU: usize> {
     pub status: SocpStatus,
     /// Newton steps taken.
     pub iterations: u32,
+    /// Largest violation of (27) and of U at the returned `u`, in the original form
+    /// (`max(0, -min_slack)`; 0 whenever the status [`SocpStatus::is_accepted`]); NaN for
+    /// [`SocpStatus::InvalidInput`].
+    pub primal_residual: T,
+    /// Norm of the dual residual (`u` and `sigma` rows of the QCQP's Lagrangian gradient)
+    /// at the last interior-point iterate; NaN when no iteration ran (no start).
+    pub dual_residual: T,
+    /// Surrogate duality gap `eta = -f'lambda` at the last iterate: for an accepted `u`,
+    /// an upper bound on `J(u) - J*` up to the dual residual; NaN when no iteration ran.
+    pub gap: T,
 }
 
 impl<T: Float, const NU: usize> SocpSolution<T, NU> {
@@ -462,6 +502,9 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> OnlineSolver<T
                 min_slack: T::nan(),
                 status: SocpStatus::InvalidInput,
                 iterations: 0,
+                primal_residual: T::nan(),
+                dual_residual: T::nan(),
+                gap: T::nan(),
             };
         }
         let k = p.target;
@@ -511,18 +554,21 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> OnlineSolver<T
                 ws.c2[j] = cj * cj;
             }
         }
-        let fallback = |ws: &SocpWorkspace<T, NX, NU, NV>, status, iterations| {
+        let fallback = |ws: &SocpWorkspace<T, NX, NU, NV>, e: IpmExit<T, NU>| {
             let (s, slack) = evaluate_ws(ws, n, dims, &u_fb);
             SocpSolution {
                 u: u_fb,
                 s,
                 min_slack: slack,
-                status,
-                iterations,
+                status: e.status,
+                iterations: e.iterations,
+                primal_residual: primal_residual(dims, slack),
+                dual_residual: e.dual_residual,
+                gap: e.gap,
             }
         };
         if any_bad_cap {
-            return fallback(ws, SocpStatus::NotStrictlyFeasible, 0);
+            return fallback(ws, IpmExit::no_start());
         }
         // --- strictly feasible start: the fallback, slightly shrunk towards 0 if needed ---
         let mut u = [T::zero(); NU];
@@ -543,7 +589,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> OnlineSolver<T
             }
         }
         if !found {
-            return fallback(ws, SocpStatus::NotStrictlyFeasible, 0);
+            return fallback(ws, IpmExit::no_start());
         }
         let st = self.settings;
         // Mehrotra predictor-corrector with half the iteration budget; if it fails (rare),
@@ -552,33 +598,79 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> OnlineSolver<T
             max_iter: st.max_iter / 2,
             ..st
         };
-        let u = match pd_solve(ws, d.input(), dims, &st1, u) {
-            Ok((u, iters)) => (u, iters),
-            Err((_, it1)) => {
-                let st2 = SocpSettings {
-                    max_iter: st.max_iter.saturating_sub(it1),
-                    ..st
-                };
-                match pd_solve_merit(ws, d.input(), dims, &st2, u) {
-                    Ok((u, it2)) => (u, it1 + it2),
-                    Err((status, it2)) => return fallback(ws, status, it1 + it2),
-                }
+        let mut e = pd_solve(ws, d.input(), dims, &st1, u);
+        if !e.status.is_accepted() {
+            let it1 = e.iterations;
+            let st2 = SocpSettings {
+                max_iter: st.max_iter.saturating_sub(it1),
+                ..st
+            };
+            e = pd_solve_merit(ws, d.input(), dims, &st2, u);
+            e.iterations += it1;
+            if !e.status.is_accepted() {
+                return fallback(ws, e);
             }
-        };
-        let (mut u, iters) = u;
-        // --- final check in the original form, project into U ---
+        }
+        // --- final check in the original form (Solved and AlmostSolved alike), project
+        // into U ---
+        let mut u = e.u;
         d.project_input(&mut u);
         let (s, slack) = evaluate_ws(ws, n, dims, &u);
         if (dims.capped && !(slack >= T::zero())) || !s.is_finite() {
-            return fallback(ws, SocpStatus::Fallback, iters);
+            return fallback(
+                ws,
+                IpmExit {
+                    status: SocpStatus::Fallback,
+                    ..e
+                },
+            );
         }
         SocpSolution {
             u,
             s,
             min_slack: slack,
-            status: SocpStatus::Solved,
-            iterations: iters,
+            status: e.status,
+            iterations: e.iterations,
+            primal_residual: primal_residual(dims, slack),
+            dual_residual: e.dual_residual,
+            gap: e.gap,
         }
+    }
+}
+
+/// How one interior-point iteration ended: [`SocpStatus::Solved`],
+/// [`SocpStatus::AlmostSolved`], [`SocpStatus::MaxIter`] or
+/// [`SocpStatus::InsufficientProgress`], with its last iterate and residuals.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct IpmExit<T, const NU: usize> {
+    pub status: SocpStatus,
+    pub u: [T; NU],
+    pub iterations: u32,
+    pub gap: T,
+    pub dual_residual: T,
+}
+
+impl<T: Float, const NU: usize> IpmExit<T, NU> {
+    /// No strictly feasible start: no iteration ran.
+    fn no_start() -> Self {
+        IpmExit {
+            status: SocpStatus::NotStrictlyFeasible,
+            u: [T::zero(); NU],
+            iterations: 0,
+            gap: T::nan(),
+            dual_residual: T::nan(),
+        }
+    }
+}
+
+/// Violation of (27) at a `u` in U from its smallest slack (0 without radius rows).
+fn primal_residual<T: Float>(dims: Dims, min_slack: T) -> T {
+    if !dims.capped || min_slack >= T::zero() {
+        T::zero()
+    } else if min_slack.is_nan() {
+        T::nan()
+    } else {
+        -min_slack
     }
 }
 
@@ -798,6 +890,92 @@ mod tests {
         assert_eq!(sol.status, SocpStatus::MaxIter);
         assert_eq!(sol.u[0], 0.0); // K_1 = 0
         assert!(sol.iterations <= 2);
+    }
+
+    /// Clarabel-like statuses: strict tolerances that floating point cannot meet end as
+    /// `AlmostSolved` when the relaxed tolerance holds (the iterate is returned and meets
+    /// (27)), and as `InsufficientProgress` or `MaxIter` (the fallback) when even the
+    /// relaxed tolerance is unreachable. Closed form as in `check_scalar_cases`: two
+    /// vertices, `s* = x/2 * 2 = 0.2` at `u = -0.3`.
+    #[test]
+    fn unreachable_tolerances_give_almost_solved_or_insufficient_progress() {
+        let d = scalar_design::<f64>(&[(1.0, 1.0), (2.0, 1.0)], 4.0, 10.0);
+        let x = [0.2];
+        let strict = SocpSettings::<f64>::new()
+            .tol_rel(1e-300)
+            .tol_abs(1e-300)
+            .tol_feas(1e-300)
+            .max_iter(400);
+        let mut solver = OnlineSolver::<f64, 4, 2, 4>::try_new(strict).unwrap();
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
+        assert_eq!(sol.status, SocpStatus::AlmostSolved, "{sol:?}");
+        assert!(sol.status.is_accepted() && !sol.status.is_optimal());
+        assert!(!sol.status.used_fallback());
+        assert!((sol.s - 0.2).abs() < 1e-7, "{sol:?}");
+        assert!((sol.u[0] + 0.3).abs() < 1e-3, "{sol:?}");
+        assert_eq!(sol.primal_residual, 0.0);
+        assert!(sol.min_slack >= 0.0);
+        // the relaxed tolerance held at the returned iterate
+        assert!(
+            sol.gap <= 1e-8 * 0.04 + 1e-14 && sol.dual_residual <= 1e-8,
+            "{sol:?}"
+        );
+        // the relaxed tolerance unreachable too: no iterate is accepted
+        let mut solver =
+            OnlineSolver::<f64, 4, 2, 4>::try_new(strict.stall_tol_rel(1e-300)).unwrap();
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
+        assert!(
+            matches!(
+                sol.status,
+                SocpStatus::InsufficientProgress | SocpStatus::MaxIter
+            ),
+            "{sol:?}"
+        );
+        assert!(sol.status.used_fallback());
+        assert_eq!(sol.u[0], 0.0); // K_1 = 0
+        assert!(sol.iterations > 0 && sol.iterations <= 400);
+        // with a cap far above the stall point, the stall is what ends it
+        let mut solver =
+            OnlineSolver::<f64, 4, 2, 4>::try_new(strict.stall_tol_rel(1e-300).max_iter(100_000))
+                .unwrap();
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
+        assert_eq!(sol.status, SocpStatus::InsufficientProgress, "{sol:?}");
+        assert!(sol.iterations < 100_000);
+    }
+
+    /// The solution reports its own residuals: at a `Solved` result the gap and the dual
+    /// residual meet the tolerances, the primal residual is 0, and the gap bounds the
+    /// objective error against the closed form (`J(u) - J* <= gap`, weak duality, up to
+    /// the dual residual). A fallback reports the violation of (27) at the fallback.
+    #[test]
+    fn solution_reports_residuals_and_gap() {
+        let d = scalar_design::<f64>(&[(1.0, 1.0), (2.0, 1.0)], 4.0, 10.0);
+        let x = [0.2];
+        let st = SocpSettings::<f64>::new();
+        let mut solver = OnlineSolver::<f64, 4, 2, 4>::try_new(st).unwrap();
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &x));
+        assert_eq!(sol.status, SocpStatus::Solved, "{sol:?}");
+        let j_star = 0.2f64 * 0.2;
+        assert!(
+            sol.gap >= 0.0 && sol.gap <= st.tol_abs.max(st.tol_rel * 0.05),
+            "{sol:?}"
+        );
+        assert!(sol.dual_residual <= st.tol_feas, "{sol:?}");
+        assert_eq!(sol.primal_residual, 0.0);
+        assert!(sol.objective() - j_star <= sol.gap + 1e-15, "{sol:?}");
+        assert!(sol.iterations > 0);
+        // no start: the fallback's violation of (27), no iterate
+        let mut u_max = [0.0f64; 2];
+        u_max[0] = 0.1;
+        let mut d = D::<f64>::new(1, 1, 1, InputBound::Box { u_max }).unwrap();
+        d.set_vertex(0, &[1.0], &[1.0]).unwrap();
+        d.push_set(Family::Dd, &[1.0], &[0.0], &[0.9]).unwrap();
+        d.push_set(Family::Dd, &[0.25], &[-5.0], &[0.0]).unwrap();
+        let sol = solver.solve(&d, &OnlineProblem::new(Family::Dd, 0, &[1.5]));
+        assert_eq!(sol.status, SocpStatus::NotStrictlyFeasible);
+        // u = -0.1: ||1.5 - 0.1|| = 1.4 against c = 0.1
+        assert!((sol.primal_residual - 1.3).abs() < 1e-12, "{sol:?}");
+        assert!(sol.gap.is_nan() && sol.dual_residual.is_nan() && sol.iterations == 0);
     }
 
     #[test]

@@ -16,7 +16,7 @@ use netmpc_core::codec::Measurement;
 use netmpc_core::controller::{Controller, ControllerSettings};
 use netmpc_core::design::{CoreDesign, Family, Float};
 use netmpc_core::lookup::{find_set, Membership};
-use netmpc_core::socp::{OnlineProblem, OnlineSolver, SocpStatus};
+use netmpc_core::socp::{OnlineProblem, OnlineSolver};
 use serde::Serialize;
 use std::collections::HashMap;
 use std::time::Instant;
@@ -159,14 +159,10 @@ fn time_controller<T: Float, const NX: usize, const NU: usize, const NV: usize, 
         let dt = t0.elapsed().as_nanos() as u64;
         std::hint::black_box(&out);
         ns.push(dt);
-        targets.push(out.socp.map(|s| {
-            (
-                s.target.family,
-                s.target.index,
-                s.status == SocpStatus::Solved,
-                s.s,
-            )
-        }));
+        targets.push(
+            out.socp
+                .map(|s| (s.target.family, s.target.index, s.status.is_accepted(), s.s)),
+        );
     }
     Ok(Timed { ns, targets })
 }
@@ -217,7 +213,7 @@ fn run_cap<const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
             solves += 1;
             iters_sum += s.iterations as u64;
             iters_max = iters_max.max(s.iterations);
-            if s.status != SocpStatus::Solved {
+            if s.status.used_fallback() {
                 fallbacks += 1;
             }
         }
