@@ -8,6 +8,7 @@ use crate::linalg;
 use num_traits::Float;
 
 use super::kernels::*;
+use super::newton::{centring_rhs, Affine, NewtonSystem, Rhs};
 
 /// Primal-dual interior-point iteration (Boyd & Vandenberghe, Algorithm 11.2) on the QCQP
 /// `min sigma` s.t. `f_i(z) <= 0`, `z = (u, sigma)`, from the strictly feasible `u`.
@@ -56,72 +57,20 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
             return exit(SocpStatus::MaxIter, u, iters);
         }
         iters += 1;
-        // --- Newton matrix H = sum lambda_i hess f_i + sum (lambda_i / -f_i) a_i a_i' ---
-        let mut huu = [[zero; NU]; NU];
-        let mut hus = [zero; NU];
-        let mut hss = zero;
-        for j in 0..l {
-            let ds = ws.lam_s[j] * ws.ifs[j];
-            let mut dww = ds;
-            let mut lq = ws.lam_s[j];
-            hss = hss + ds;
-            if dims.capped {
-                dww = dww + ws.lam_c[j] * ws.ifc[j];
-                lq = lq + ws.lam_c[j];
-            }
-            for c in 0..m {
-                let wc = ws.w[j][c];
-                hus[c] = hus[c] - ds * wc;
-                for c2 in c..m {
-                    huu[c][c2] = huu[c][c2] + dww * wc * ws.w[j][c2] + two * lq * ws.q[j][c][c2];
-                }
-            }
-        }
+        // --- Newton system (shared with the safeguard, `newton.rs`), factored once for
+        // the predictor and the corrector solve ---
         let (mut nh, mut nl) = ([one; NU], [one; NU]);
         let nb = r2 - uu;
         if is_box {
             for c in 0..m {
                 nh[c] = ub[c] - u[c];
                 nl[c] = ub[c] + u[c];
-                huu[c][c] = huu[c][c] + lhi[c] / nh[c] + llo[c] / nl[c];
-            }
-        } else {
-            let db = lb / nb;
-            for c in 0..m {
-                for c2 in c..m {
-                    huu[c][c2] = huu[c][c2] + (two * two) * db * u[c] * u[c2];
-                }
-                huu[c][c] = huu[c][c] + two * lb;
             }
         }
-        // Schur complement on sigma, factored once for both solves
-        let ihss = one / hss;
-        let mut sch = [[zero; NU]; NU];
-        for c in 0..m {
-            for c2 in c..m {
-                let v = huu[c][c2] - hus[c] * hus[c2] * ihss;
-                sch[c][c2] = v;
-                sch[c2][c] = v;
-            }
-        }
-        let mut lsch = [[zero; NU]; NU];
-        if linalg::cholesky(&sch, m, &mut lsch).is_err() {
+        let Some(sys) = NewtonSystem::assemble(ws, dims, &rows, &u, uu, &lhi, &llo, lb) else {
             return exit(stalled(relaxed), u, iters);
-        }
-        // reduced solve for RHS weights rho_i (constraint i contributes a_i rho_i / ... ):
-        // H dz = -(grad f0 + sum a_i rho_i), rho_i = (1/t + kappa_i) / (-f_i)
-        let solve = |gu: &[T; NU], gs: T| -> ([T; NU], T) {
-            let mut rhs = [zero; NU];
-            for c in 0..m {
-                rhs[c] = -gu[c] + hus[c] * gs * ihss;
-            }
-            let mut y = [zero; NU];
-            let mut du = [zero; NU];
-            linalg::solve_lower(&lsch, m, &rhs, &mut y);
-            linalg::solve_lower_transpose(&lsch, m, &y, &mut du);
-            let dsg = (-gs - linalg::dot(&hus, &du, m)) * ihss;
-            (du, dsg)
         };
+        let solve = |gu: &[T; NU], gs: T| sys.solve(gu, gs);
         // --- predictor (affine) step: rho = 0 ---
         let (du_a, ds_a) = solve(&[zero; NU], one);
         let mut s_a = one;
@@ -193,38 +142,20 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
         let centring = ratio * ratio * ratio;
         let it = centring * eta / ncon;
         // --- corrector: rho_i = (1/t + kappa_i) / (-f_i), kappa_i = dlam_aff a_i'dz_aff ---
-        let mut gu = [zero; NU];
-        let mut gs = one;
-        for j in 0..l {
-            let ks = ws.dlam_s[j] * (ws.lin[j] - ds_a);
-            let rs = (it + ks) * ws.ifs[j];
-            ws.rho_s[j] = rs;
-            gs = gs - rs;
-            let mut rw = rs;
-            if dims.capped {
-                let kc = ws.dlam_c[j] * ws.lin[j];
-                let rc = (it + kc) * ws.ifc[j];
-                ws.rho_c[j] = rc;
-                rw = rw + rc;
-            }
-            for c in 0..m {
-                gu[c] = gu[c] + rw * ws.w[j][c];
-            }
-        }
-        let (mut rhi, mut rlo) = ([zero; NU], [zero; NU]);
-        let mut rb = zero;
-        if is_box {
-            for c in 0..m {
-                rhi[c] = (it + dhi_a[c] * du_a[c]) / nh[c];
-                rlo[c] = (it - dlo_a[c] * du_a[c]) / nl[c];
-                gu[c] = gu[c] + rhi[c] - rlo[c];
-            }
-        } else {
-            rb = (it + dlb_a * two * udu_a) / nb;
-            for c in 0..m {
-                gu[c] = gu[c] + two * u[c] * rb;
-            }
-        }
+        let aff = Affine {
+            du: &du_a,
+            dsigma: ds_a,
+            dhi: &dhi_a,
+            dlo: &dlo_a,
+            dlb: dlb_a,
+        };
+        let Rhs {
+            gu,
+            gs,
+            rhi,
+            rlo,
+            rb,
+        } = centring_rhs(ws, dims, &rows, &u, uu, it, Some(&aff));
         let (du, ds_) = solve(&gu, gs);
         if !ds_.is_finite() || du[..m].iter().any(|v| !v.is_finite()) {
             return exit(stalled(relaxed), u, iters);

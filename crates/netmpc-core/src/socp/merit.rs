@@ -8,6 +8,7 @@ use crate::linalg;
 use num_traits::Float;
 
 use super::kernels::*;
+use super::newton::{centring_rhs, NewtonSystem};
 
 /// Safeguard: the plain primal-dual interior-point iteration (Boyd & Vandenberghe,
 /// Algorithm 11.2, residual-norm line search), run when the Mehrotra iteration fails.
@@ -69,79 +70,33 @@ pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const N
         iters += 1;
         let t = st.mu * ncon / eta;
         let it = one / t;
-        // --- Newton system (reduced): H dz = -g ---
-        let mut huu = [[zero; NU]; NU];
-        let mut hus = [zero; NU];
-        let mut hss = zero;
-        let mut g = [zero; NU];
-        let mut gs = one;
+        // --- Newton system (shared with the Mehrotra iteration, `newton.rs`): H dz = -g ---
+        let Some(sys) = NewtonSystem::assemble(ws, dims, &rows, &u, uu, &lhi, &llo, lb) else {
+            return exit(stalled(relaxed), u, iters);
+        };
+        let g = centring_rhs(ws, dims, &rows, &u, uu, it, None);
+        let (du, ds_) = sys.solve(&g.gu, g.gs);
+        if !ds_.is_finite() || du[..m].iter().any(|v| !v.is_finite()) {
+            return exit(stalled(relaxed), u, iters);
+        }
+        // centrality residual (for the line search)
         let mut rcent2 = zero;
         for j in 0..l {
-            let ns = -ws.fs[j];
-            let ds = ws.lam_s[j] / ns;
-            let rc = ws.lam_s[j] * ns - it;
+            let rc = ws.lam_s[j] * -ws.fs[j] - it;
             rcent2 = rcent2 + rc * rc;
-            let mut dww = ds;
-            let mut gw = it / ns;
-            let mut lq = ws.lam_s[j];
-            gs = gs - it / ns;
-            hss = hss + ds;
             if dims.capped {
-                let nc = -ws.fc[j];
-                let dc = ws.lam_c[j] / nc;
-                let rc = ws.lam_c[j] * nc - it;
+                let rc = ws.lam_c[j] * -ws.fc[j] - it;
                 rcent2 = rcent2 + rc * rc;
-                dww = dww + dc;
-                gw = gw + it / nc;
-                lq = lq + ws.lam_c[j];
-            }
-            for c in 0..m {
-                let wc = ws.w[j][c];
-                hus[c] = hus[c] - ds * wc;
-                g[c] = g[c] + gw * wc;
-                for c2 in c..m {
-                    huu[c][c2] = huu[c][c2] + dww * wc * ws.w[j][c2] + two * lq * ws.q[j][c][c2];
-                }
             }
         }
         if is_box {
             for c in 0..m {
-                let (nh, nl) = (ub[c] - u[c], ub[c] + u[c]);
-                huu[c][c] = huu[c][c] + lhi[c] / nh + llo[c] / nl;
-                g[c] = g[c] + it / nh - it / nl;
-                let (r1, r2c) = (lhi[c] * nh - it, llo[c] * nl - it);
+                let (r1, r2c) = (lhi[c] * (ub[c] - u[c]) - it, llo[c] * (ub[c] + u[c]) - it);
                 rcent2 = rcent2 + r1 * r1 + r2c * r2c;
             }
         } else {
-            let nb = r2 - uu;
-            let db = lb / nb;
-            for c in 0..m {
-                g[c] = g[c] + two * u[c] * it / nb;
-                for c2 in c..m {
-                    huu[c][c2] = huu[c][c2] + (two * two) * db * u[c] * u[c2];
-                }
-                huu[c][c] = huu[c][c] + two * lb;
-            }
-            let rc = lb * nb - it;
+            let rc = lb * (r2 - uu) - it;
             rcent2 = rcent2 + rc * rc;
-        }
-        let ihss = one / hss;
-        let mut sch = [[zero; NU]; NU];
-        let mut du = [zero; NU];
-        for c in 0..m {
-            for c2 in c..m {
-                let v = huu[c][c2] - hus[c] * hus[c2] * ihss;
-                sch[c][c2] = v;
-                sch[c2][c] = v;
-            }
-            du[c] = -g[c] + hus[c] * gs * ihss;
-        }
-        if linalg::spd_solve_in_place(&mut sch, m, &mut du).is_err() {
-            return exit(stalled(relaxed), u, iters);
-        }
-        let ds_ = (-gs - linalg::dot(&hus, &du, m)) * ihss;
-        if !ds_.is_finite() {
-            return exit(stalled(relaxed), u, iters);
         }
         // --- dual direction and the largest step keeping lambda >= 0 ---
         let mut smax = one;

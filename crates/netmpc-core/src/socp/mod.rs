@@ -62,6 +62,7 @@ use num_traits::Float;
 mod kernels;
 mod mehrotra;
 mod merit;
+mod newton;
 use kernels::{evaluate_ws, strictly_capped, strictly_in_u};
 use mehrotra::pd_solve;
 use merit::pd_solve_merit;
