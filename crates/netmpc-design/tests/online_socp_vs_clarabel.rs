@@ -3,26 +3,30 @@
 //! in `T_i \ T_{i-1}` of random sets of both families, 10 % of them within 1e-9 of the
 //! boundary of `T_i`, targets `T_{i-1}`, and all three tightening variants.
 //!
-//! Checks: the objective `J = s^2` agrees within [`REL_GAP_MAX`] relative (objectives, not
-//! `u`: the optimum is flat, DEPENDENCY-NOTES); the core's `u` satisfies (27) and `u in U`
-//! within 1e-9 (f64), evaluated independently with nalgebra; every returned `u` is in U;
-//! the fallback is used only where the core says so, and at most [`FALLBACK_PER_MILLE`]
-//! per thousand instances. f32 is checked on the same instances with looser bounds
-//! (objective within [`F32_REL_GAP_MAX`], constraints within 1e-5). Instances that Clarabel
-//! ends as `AlmostSolved` at these tight tolerances are counted, bounded
-//! ([`ALMOST_SOLVED_PERCENT`]) and still compared, with [`ALMOST_REL_GAP_MAX`]; any other
-//! Clarabel status fails. Every drawn instance is accounted for (compared, `AlmostSolved`,
-//! core fallback, or in `T_0`). On real designs the lookup by bisection must agree with the
-//! linear scan unless the design violates nesting (counted). A missing fixture fails.
+//! Checks: the objective `J = s^2` agrees with Clarabel's within the bound cited for each
+//! design (objectives, not `u`: the optimum is flat, DEPENDENCY-NOTES); the core's `u`
+//! satisfies (27) and `u in U` within 1e-9 (f64), evaluated independently with nalgebra,
+//! and reports primal residual 0; every returned `u` is in U; the fallback is used only
+//! where the core says so. The core's `AlmostSolved` results (relaxed tolerance, re-checked
+//! against (27)) are compared like `Solved` and counted; Clarabel's `AlmostSolved` results
+//! (reduced accuracy at these tight tolerances) are compared with their own bound and
+//! counted; any other Clarabel status fails. f32 is checked on the same instances
+//! (constraints within 1e-5, its own gap bound, `AlmostSolved` and fallbacks counted).
+//! Every drawn instance is accounted for (compared, core fallback, or in `T_0`). On real
+//! designs the lookup by bisection must agree with the linear scan unless the design
+//! violates nesting (counted). A missing fixture fails.
 //!
-//! The bounds are about 10x the figures measured with
+//! The instances are seeded and the run is deterministic, so every count is asserted
+//! exactly and every gap against the figure cited in BENCHMARKS.md ("Online controller
+//! step", Correctness), the measured value rounded up in its second digit ([`Expect`]).
+//! Measured with
 //! `cargo test --release -p netmpc-design --test online_socp_vs_clarabel -- --nocapture`
-//! (2026-12-15; the instances are seeded, so the run is deterministic): 15,459 compared
-//! (robot 6,998 of 7,000, textbook 3,979 of 4,000, synthetic box 2,992 of 3,000, ball
-//! 1,490 of 1,500); max relative gap of J 2.6e-9 (textbook; robot 1.6e-9, box 2.1e-9,
-//! ball 2.4e-9); `AlmostSolved` 40 (robot 1, textbook 21 = 0.53 %, box 8, ball 10 =
-//! 0.67 %), their gap at most 3.6e-9; core fallbacks 1 (robot, `MaxIter`); max violation of
-//! (27) 0; f32 max relative gap 1.0e-4, f32 fallbacks 10 (at most 0.2 % per design).
+//! (2026-12-15): 15,500 compared (robot 7,000, textbook 4,000, synthetic box 3,000, ball
+//! 1,500), core fallbacks 0, core `AlmostSolved` 2 (box 1, ball 1); max relative gap of J
+//! against Clarabel `Solved` 4.25e-9 (textbook; robot 1.51e-9, box 2.15e-9, ball 2.37e-9);
+//! Clarabel `AlmostSolved` 41 (textbook 23, box 8, ball 10, robot 0), their gap at most
+//! 1.15e-8; max violation of (27) 0; f32 max relative gap 1.32e-4, f32 `AlmostSolved` 13,
+//! f32 fallbacks 5.
 #[path = "support/synthetic_design.rs"]
 mod synthetic_design;
 
@@ -36,21 +40,87 @@ use netmpc_design::to_core::socp_reference::ReferenceSocp;
 use netmpc_design::to_core::{load_core, CoreLoadError};
 use std::path::PathBuf;
 
+/// The figures each design must reproduce. The instances are seeded and the run is
+/// deterministic, so the counts are asserted exactly (a fallback is a listed instance,
+/// never a rate) and the gaps against the bound cited for them (BENCHMARKS.md, "Online
+/// controller step", Correctness; the measured figure rounded up in its second digit).
+/// Regenerate with
+/// `cargo test --release -p netmpc-design --test online_socp_vs_clarabel -- --nocapture`.
+struct Expect {
+    /// Instances compared (core `Solved` or `AlmostSolved`, Clarabel `Solved`).
+    compared: usize,
+    /// Instances where the core returned `AlmostSolved` (compared, counted).
+    core_almost_solved: usize,
+    /// Instances (by index) where the core fell back (`used_fallback`).
+    core_fallback_at: &'static [usize],
+    /// Instances where Clarabel ended `AlmostSolved` (compared with their own bound).
+    ref_almost_solved: usize,
+    /// Largest relative gap of `J` against Clarabel's `Solved` result.
+    rel_gap_max: f64,
+    /// Largest relative gap of `J` against Clarabel's `AlmostSolved` result.
+    almost_rel_gap_max: f64,
+    /// f32: instances ending `AlmostSolved` (compared) and falling back.
+    f32_almost_solved: usize,
+    f32_fallback: usize,
+    /// Largest relative gap of the f32 `J` (accepted f32 results).
+    f32_rel_gap_max: f64,
+}
+
+/// Synthetic box design (seed 7), 3,000 instances, seed 1: measured max gap 2.15e-9,
+/// Clarabel AlmostSolved gap 4.9e-11, f32 gap 9.5e-5.
+const SYNTHETIC_BOX: Expect = Expect {
+    compared: 3000,
+    core_almost_solved: 1,
+    core_fallback_at: &[],
+    ref_almost_solved: 8,
+    rel_gap_max: 2.2e-9,
+    almost_rel_gap_max: 5e-11,
+    f32_almost_solved: 5,
+    f32_fallback: 0,
+    f32_rel_gap_max: 9.6e-5,
+};
+/// Synthetic ball design (seed 11), 1,500 instances, seed 2: measured 2.37e-9, 1.6e-11,
+/// f32 8.2e-5.
+const SYNTHETIC_BALL: Expect = Expect {
+    compared: 1500,
+    core_almost_solved: 1,
+    core_fallback_at: &[],
+    ref_almost_solved: 10,
+    rel_gap_max: 2.4e-9,
+    almost_rel_gap_max: 1.6e-11,
+    f32_almost_solved: 5,
+    f32_fallback: 1,
+    f32_rel_gap_max: 8.3e-5,
+};
+/// `tests/fixtures/designs/robot.json`, 7,000 instances, seed 3: measured 1.51e-9, f32
+/// 1.32e-4.
+const ROBOT: Expect = Expect {
+    compared: 7000,
+    core_almost_solved: 0,
+    core_fallback_at: &[],
+    ref_almost_solved: 0,
+    rel_gap_max: 1.6e-9,
+    almost_rel_gap_max: 0.0,
+    f32_almost_solved: 2,
+    f32_fallback: 3,
+    f32_rel_gap_max: 1.4e-4,
+};
+/// `tests/fixtures/designs/textbook.json`, 4,000 instances, seed 4: measured 4.25e-9,
+/// Clarabel AlmostSolved gap 1.15e-8, f32 1.0e-4.
+const TEXTBOOK: Expect = Expect {
+    compared: 4000,
+    core_almost_solved: 0,
+    core_fallback_at: &[],
+    ref_almost_solved: 23,
+    rel_gap_max: 4.3e-9,
+    almost_rel_gap_max: 1.2e-8,
+    f32_almost_solved: 1,
+    f32_fallback: 1,
+    f32_rel_gap_max: 1.1e-4,
+};
+
 /// A checked-in design fixture. A missing or unreadable fixture fails the test: the
 /// comparison on real designs is the point of this file, so it must not pass by skipping.
-/// Largest relative gap of `J` against Clarabel (`Solved`): measured 2.6e-9.
-const REL_GAP_MAX: f64 = 3e-8;
-/// Largest relative gap of `J` against Clarabel's `AlmostSolved` result: measured 3.6e-9.
-const ALMOST_REL_GAP_MAX: f64 = 4e-8;
-/// Largest relative gap of the f32 `J`: measured 1.0e-4.
-const F32_REL_GAP_MAX: f64 = 1e-3;
-/// Clarabel `AlmostSolved`, in percent of the drawn instances: measured at most 0.67 %.
-const ALMOST_SOLVED_PERCENT: usize = 1;
-/// Core fallbacks (f64), per thousand drawn instances: measured 1 in 7,000 (0.14 per mille).
-const FALLBACK_PER_MILLE: usize = 1;
-/// f32 fallbacks, per thousand drawn instances: measured at most 2 per mille.
-const F32_FALLBACK_PER_MILLE: usize = 5;
-
 fn fixture(name: &str) -> DesignArtifact {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fixtures/designs")
@@ -101,8 +171,10 @@ fn independent_check(
 struct Tally {
     drawn: usize,
     compared: usize,
+    core_almost_solved: usize,
     core_fallback: usize,
-    /// Clarabel ended `AlmostSolved` (tight tolerances): not compared, counted and bounded.
+    core_fallback_at: Vec<usize>,
+    /// Clarabel ended `AlmostSolved` (tight tolerances): compared with its own bound, counted.
     ref_almost_solved: usize,
     /// Clarabel ended in any other non-`Solved` status: not compared, counted and bounded.
     ref_failed: usize,
@@ -112,12 +184,19 @@ struct Tally {
     max_violation: f64,
     f32_max_rel_gap: f64,
     f32_fallback: usize,
+    f32_almost_solved: usize,
     nesting_mismatch: usize,
     skipped_in_t0: usize,
 }
 
 /// Run `count` instances of design `a` with seed `seed`; asserts per instance.
-fn run_design(a: &DesignArtifact, count: usize, seed: u64, expect_nested: bool) -> Tally {
+fn run_design(
+    a: &DesignArtifact,
+    count: usize,
+    seed: u64,
+    expect_nested: bool,
+    e: &Expect,
+) -> Tally {
     let d64: Box<DefaultDesign<f64>> = load_core(a).expect("loads into f64 core storage");
     let d32: Box<DefaultDesign<f32>> = load_core(a).expect("loads into f32 core storage");
     let mut s64 = OnlineSolver::<f64, 8, 4, 16>::default();
@@ -162,7 +241,8 @@ fn run_design(a: &DesignArtifact, count: usize, seed: u64, expect_nested: bool) 
         let (s_ind, viol, ratio) =
             independent_check(a, it.family, k, scale, &it.x, &sol.u[..2.min(d64.m())]);
         assert!(ratio <= 1.0 + 1e-12, "u outside U (ratio {ratio})");
-        if sol.status != SocpStatus::Solved {
+        if sol.status.used_fallback() {
+            t.core_fallback_at.push(q);
             if t.core_fallback < 4 {
                 eprintln!(
                     "f64 {:?} after {} its, {tight:?}, k {k}",
@@ -172,6 +252,15 @@ fn run_design(a: &DesignArtifact, count: usize, seed: u64, expect_nested: bool) 
             t.core_fallback += 1;
             continue;
         }
+        // an accepted result: Solved, or AlmostSolved (re-checked against (27) by the core)
+        assert!(matches!(
+            sol.status,
+            SocpStatus::Solved | SocpStatus::AlmostSolved
+        ));
+        if sol.status == SocpStatus::AlmostSolved {
+            t.core_almost_solved += 1;
+        }
+        assert_eq!(sol.primal_residual, 0.0, "instance {q}: {sol:?}");
         assert!(
             (s_ind - sol.s).abs() <= 1e-9 * (1.0 + s_ind),
             "reported s differs from u's"
@@ -185,7 +274,7 @@ fn run_design(a: &DesignArtifact, count: usize, seed: u64, expect_nested: bool) 
         match rs.status {
             clarabel::solver::SolverStatus::Solved => {
                 assert!(
-                    rel <= REL_GAP_MAX,
+                    rel <= e.rel_gap_max,
                     "instance {q} (family {:?}, k {k}, {tight:?}): J core {j_core:e} vs Clarabel {j_ref:e} (rel {rel:e})",
                     it.family
                 );
@@ -195,13 +284,13 @@ fn run_design(a: &DesignArtifact, count: usize, seed: u64, expect_nested: bool) 
             clarabel::solver::SolverStatus::AlmostSolved => {
                 // Clarabel's reduced-accuracy stop: still compared, with its own bound.
                 assert!(
-                    rel <= ALMOST_REL_GAP_MAX,
+                    rel <= e.almost_rel_gap_max,
                     "instance {q} (Clarabel AlmostSolved, family {:?}, k {k}, {tight:?}): J core {j_core:e} vs Clarabel {j_ref:e} (rel {rel:e})",
                     it.family
                 );
                 t.almost_max_rel_gap = t.almost_max_rel_gap.max(rel);
                 t.ref_almost_solved += 1;
-                continue;
+                t.compared += 1;
             }
             other => {
                 if t.ref_failed < 3 {
@@ -224,7 +313,10 @@ fn run_design(a: &DesignArtifact, count: usize, seed: u64, expect_nested: bool) 
         let u32v: Vec<f64> = s32sol.u[..d64.m()].iter().map(|v| *v as f64).collect();
         let (s32_ind, viol32, ratio32) = independent_check(a, it.family, k, scale, &it.x, &u32v);
         assert!(ratio32 <= 1.0 + 1e-6, "f32 u outside U (ratio {ratio32})");
-        if s32sol.status == SocpStatus::Solved {
+        if s32sol.status.is_accepted() {
+            if s32sol.status == SocpStatus::AlmostSolved {
+                t.f32_almost_solved += 1;
+            }
             assert!(
                 viol32 <= 1e-5,
                 "f32 instance {q}: (27) violated by {viol32}"
@@ -232,7 +324,7 @@ fn run_design(a: &DesignArtifact, count: usize, seed: u64, expect_nested: bool) 
             let rel32 = (s32_ind * s32_ind - j_ref).abs() / j_ref.max(1e-6);
             t.f32_max_rel_gap = t.f32_max_rel_gap.max(rel32);
             assert!(
-                rel32 <= F32_REL_GAP_MAX,
+                rel32 <= e.f32_rel_gap_max,
                 "f32 instance {q}: rel gap {rel32:e}"
             );
         } else {
@@ -245,65 +337,74 @@ fn run_design(a: &DesignArtifact, count: usize, seed: u64, expect_nested: bool) 
             t.f32_fallback += 1;
         }
     }
-    check_tally(&t);
+    eprintln!("{t:?}");
+    check_tally(&t, e);
     t
 }
 
-/// The bounds that hold for every design (see the module documentation for the measured
-/// figures they are derived from).
-fn check_tally(t: &Tally) {
+/// Every instance is accounted for, and the design reproduces its figures exactly
+/// ([`Expect`]).
+fn check_tally(t: &Tally, e: &Expect) {
     assert_eq!(
-        t.compared + t.ref_almost_solved + t.ref_failed + t.core_fallback + t.skipped_in_t0,
+        t.compared + t.ref_failed + t.core_fallback + t.skipped_in_t0,
         t.drawn,
         "every instance is accounted for: {t:?}"
     );
     assert_eq!(t.ref_failed, 0, "Clarabel failed outright: {t:?}");
-    assert!(
-        t.ref_almost_solved * 100 <= t.drawn * ALMOST_SOLVED_PERCENT,
-        "too many Clarabel AlmostSolved: {t:?}"
+    assert!(t.max_violation <= 1e-9, "{t:?}");
+    assert_eq!(t.compared, e.compared, "compared: {t:?}");
+    assert_eq!(
+        t.core_almost_solved, e.core_almost_solved,
+        "core AlmostSolved: {t:?}"
     );
-    assert!(
-        t.core_fallback * 1000 <= t.drawn * FALLBACK_PER_MILLE,
-        "too many core fallbacks: {t:?}"
+    assert_eq!(
+        t.core_fallback_at, e.core_fallback_at,
+        "core fallbacks (instances): {t:?}"
     );
-    assert!(
-        t.f32_fallback * 1000 <= t.drawn * F32_FALLBACK_PER_MILLE,
-        "too many f32 fallbacks: {t:?}"
+    assert_eq!(
+        t.ref_almost_solved, e.ref_almost_solved,
+        "Clarabel AlmostSolved: {t:?}"
     );
-    assert!(t.compared > 0 && t.max_violation <= 1e-9, "{t:?}");
+    assert!(t.max_rel_gap <= e.rel_gap_max, "relative gap of J: {t:?}");
+    assert!(
+        t.almost_max_rel_gap <= e.almost_rel_gap_max,
+        "relative gap of J (Clarabel AlmostSolved): {t:?}"
+    );
+    assert_eq!(
+        t.f32_almost_solved, e.f32_almost_solved,
+        "f32 AlmostSolved: {t:?}"
+    );
+    assert_eq!(t.f32_fallback, e.f32_fallback, "f32 fallbacks: {t:?}");
+    assert!(t.f32_max_rel_gap <= e.f32_rel_gap_max, "f32 gap: {t:?}");
 }
 
 #[test]
 fn synthetic_box_design_matches_clarabel() {
     let a = synthetic_design::synthetic_artifact(7, false);
-    let t = run_design(&a, 3000, 1, true);
+    let t = run_design(&a, 3000, 1, true, &SYNTHETIC_BOX);
     eprintln!("synthetic box: {t:?}");
-    assert!(t.compared >= 2950, "{t:?}");
 }
 
 #[test]
 fn synthetic_ball_design_matches_clarabel() {
     let a = synthetic_design::synthetic_artifact(11, true);
     assert!(matches!(a.model.input, InputSet::Ball { .. }));
-    let t = run_design(&a, 1500, 2, true);
+    let t = run_design(&a, 1500, 2, true, &SYNTHETIC_BALL);
     eprintln!("synthetic ball: {t:?}");
-    assert!(t.compared >= 1470, "{t:?}");
 }
 
 #[test]
 fn robot_fixture_matches_clarabel() {
     let a = fixture("robot.json");
-    let t = run_design(&a, 7000, 3, false);
+    let t = run_design(&a, 7000, 3, false, &ROBOT);
     eprintln!("robot fixture: {t:?}");
-    assert!(t.compared >= 6900, "{t:?}");
 }
 
 #[test]
 fn textbook_fixture_matches_clarabel() {
     let a = fixture("textbook.json");
-    let t = run_design(&a, 4000, 4, false);
+    let t = run_design(&a, 4000, 4, false, &TEXTBOOK);
     eprintln!("textbook fixture: {t:?}");
-    assert!(t.compared >= 3940, "{t:?}");
 }
 
 #[test]
