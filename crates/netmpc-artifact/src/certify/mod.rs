@@ -18,6 +18,7 @@
 //! - sampled one-step feasibility and terminal simulations (empirical): [`sampling`].
 pub mod analytic;
 pub mod conditions;
+pub mod containment;
 pub mod coords;
 pub mod eig;
 pub mod prediction;

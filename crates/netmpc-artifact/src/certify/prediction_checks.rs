@@ -4,11 +4,13 @@
 //! certified predictive margin of each family. Every stored number is recomputed from
 //! the stored matrices and must agree (relative tolerance `consistency_rtol`), so an edit
 //! of any of them is a violation.
+use super::containment::prove_zonotopes_in_ellipsoid;
 use super::coords::Scaled;
 use super::eig::{chol, psd_margin, rel_diff, sym};
 use super::prediction::{family_pred_radii, gamma, predictive_margin, step_gauges, vertex_mean};
 use super::radii::max_zonotope_gauge_sq;
 use super::report::{CertifySettings, Check};
+use super::rigorous::Bounded;
 use super::sequence::FamilyScaled;
 use crate::artifact::{DesignArtifact, PredictionRecord};
 use crate::matrix::Mat;
@@ -136,15 +138,37 @@ fn check_containment(
         InputSet::Ball { u_radius } => (vec![*u_radius; sc.m], true),
     };
     let m = 1.0 - max_zonotope_gauge_sq(&ld, &maps, &sc.xbar, &u_box);
-    Check::certified(
+    // rigorous: D - v v' > 0 at every vertex, with the formation errors (scaled D and
+    // A_nom_hat: two roundings and the symmetrisation / the vertex mean; B_nom_hat one)
+    let proved = m > 0.0 && {
+        let a_nom_b = Bounded::rounded(a_nom_hat.clone(), 2);
+        let b_nom_b = Bounded::rounded(b_nom_hat.clone(), 1);
+        let bmaps: Vec<(Bounded, Bounded)> = (0..sc.a.len())
+            .map(|j| {
+                (
+                    Bounded::rounded(sc.a[j].clone(), 2).sub(&a_nom_b),
+                    Bounded::rounded(sc.b[j].clone(), 1).sub(&b_nom_b),
+                )
+            })
+            .collect();
+        prove_zonotopes_in_ellipsoid(
+            &Bounded::rounded(d_hat.clone(), 3),
+            &bmaps,
+            &sc.xbar,
+            &u_box,
+        )
+    };
+    Check::proved(
         name,
-        m >= -st.tol,
+        proved,
         m,
+        st.tol,
         format!(
-            "E(D) contains (Phi_j - A_nom) X_op + (G_j - B_nom) U for all j: every vertex of X_op x {} enumerated ({} x {}); margin = 1 - max gauge^2",
+            "E(D) contains (Phi_j - A_nom) X_op + (G_j - B_nom) U for all j: every vertex of X_op x {} enumerated ({} x {}); {}; margin = 1 - max gauge^2",
             if ball { "the bounding box of the ball U (sound, conservative)" } else { "U" },
             1usize << sc.n,
-            1usize << sc.m
+            1usize << sc.m,
+            if proved { "proved as D - v v' > 0 at every vertex v with a rounding-error bound" } else { "NOT proved with a rounding-error bound (holds within the tolerance at most)" }
         ),
     )
 }
@@ -205,21 +229,26 @@ fn check_family(
     } else {
         format!("a + 1 = {} fails", pm.margin + 1)
     };
-    out.push(Check::certified(
-        format!("{fam}.predictive_margin"),
-        stored == pm.margin,
-        match (stored == pm.margin, pm.holds_at_zero) {
-            (false, _) => -1.0,
-            (true, true) => pm.slack,
-            (true, false) => 0.0,
-        },
-        format!(
+    let detail = format!(
             "stored certified_predictive_margin = {stored}, recomputed {}: largest a <= a_max = {} with ||L_{{k-1}}'(Phi_j + G_j K_k) W_k^(1/2)|| + a rho_{{k-1,j}} <= 1 for every step k and vertex j, and K_k E(P_k) inside U ({}); {maximal}; binding step/vertex {:?}; margin = slack at a",
             pm.margin,
             a_max,
             if input_ok { "holds" } else { "FAILS" },
             pm.binding
+        );
+    let name = format!("{fam}.predictive_margin");
+    // The slack is evaluated from spectral norms without a rounding-error bound (not yet
+    // covered by `rigorous.rs`): certified only when it exceeds the tolerance, marginal
+    // within it (`Check::tolerance`). Margin 0 with a step failing at a = 0 claims nothing.
+    out.push(match (stored == pm.margin, pm.holds_at_zero) {
+        (false, _) => Check::certified(name, false, -1.0, detail),
+        (true, true) => Check::tolerance(name, pm.slack, st.tol, detail),
+        (true, false) => Check::vacuous(
+            name,
+            pm.margin == 0,
+            0.0,
+            format!("{detail}; a = 0 already fails: no predictive margin is claimed"),
         ),
-    ));
+    });
     out
 }

@@ -1,12 +1,13 @@
 //! Delay tightening of the sequences (Proposition 1; docs/theory.md, "One-step controllable sequences"): the stored radii
 //! must be at least `r_{k,j} = h_d ||P_k^(1/2) A_j D^(1/2)||_2`, and for the `global`
 //! increment model `E(D)` must contain every increment `(A_j - I) X_op + B_j U`.
+use super::containment::prove_zonotopes_in_ellipsoid;
 use super::coords::Scaled;
 use super::eig::{chol, lambda_max, psd_margin, solve_lower, spec_norm_sq, sym};
 use super::report::{CertifySettings, Check};
 use super::rigorous::{prove_pd, Bounded};
 use super::sequence::{BoundedScaled, FamilyScaled};
-use crate::artifact::FamilyRecord;
+use crate::artifact::{ClaimStatus, FamilyRecord};
 use crate::matrix::Mat;
 use crate::model::{IncrementModel, InputSet};
 use rand::rngs::StdRng;
@@ -172,8 +173,10 @@ fn prove_radius(p: &Bounded, a: &Bounded, d: Option<&Bounded>, r: f64, h: f64) -
 
 #[derive(PartialEq)]
 enum Containment {
+    /// Proved with a rounding-error bound.
     Proved,
-    Sampled,
+    /// Holds within the tolerance, or only on samples: not a proof.
+    Unproved,
     Violated,
 }
 
@@ -224,11 +227,32 @@ fn increment_containment(
                 .collect();
             let gmax = max_zonotope_gauge_sq(&ld, &maps, &sc.xbar, u_max);
             let m = 1.0 - gmax;
-            let ok = m >= -st.tol;
-            (
-                Check::certified(name, ok, m, format!("E(D) contains (A_j - I) X_op + B_j U for all j: every vertex of X_op x U enumerated ({} x {}); margin = 1 - max gauge^2", x_vertices.len(), u_vertices.len())),
-                if ok { Containment::Proved } else { Containment::Violated },
-            )
+            // rigorous: D - v v' > 0 at every vertex v, with the formation errors
+            // (scaled D: two roundings and the symmetrisation; A_hat two, B_hat one)
+            let proved = m > 0.0 && {
+                let id = Bounded::identity(n);
+                let bmaps: Vec<(Bounded, Bounded)> = (0..sc.a.len())
+                    .map(|j| {
+                        (
+                            Bounded::rounded(sc.a[j].clone(), 2).sub(&id),
+                            Bounded::rounded(sc.b[j].clone(), 1),
+                        )
+                    })
+                    .collect();
+                prove_zonotopes_in_ellipsoid(
+                    &Bounded::rounded(d.clone(), 3),
+                    &bmaps,
+                    &sc.xbar,
+                    u_max,
+                )
+            };
+            let c = Check::proved(name, proved, m, st.tol, format!("E(D) contains (A_j - I) X_op + B_j U for all j: every vertex of X_op x U enumerated ({} x {}); {}; margin = 1 - max gauge^2", x_vertices.len(), u_vertices.len(), if proved { "proved as D - v v' > 0 at every vertex v with a rounding-error bound" } else { "NOT proved with a rounding-error bound (holds within the tolerance at most)" }));
+            let status = match c.status {
+                ClaimStatus::Certified => Containment::Proved,
+                ClaimStatus::Violated => Containment::Violated,
+                _ => Containment::Unproved,
+            };
+            (c, status)
         }
         InputSet::Ball { u_radius } => {
             let mut bound = f64::NEG_INFINITY;
@@ -241,10 +265,15 @@ fn increment_containment(
                 }
             }
             if 1.0 - bound >= -st.tol {
-                return (
-                    Check::certified(name, true, 1.0 - bound, "E(D) contains (A_j - I) X_op + B_j U for all j (ball U: sound triangle bound)".into()),
-                    Containment::Proved,
-                );
+                // the triangle bound is evaluated without a rounding-error bound: certified
+                // only above the tolerance, marginal within it
+                let c = Check::tolerance(name, 1.0 - bound, st.tol, "E(D) contains (A_j - I) X_op + B_j U for all j (ball U: sound triangle bound (||L_D^-1 c|| + r ||L_D^-1 B||_2)^2, evaluated without a rounding-error bound: certified only when its margin exceeds the tolerance)".into());
+                let status = if c.status == ClaimStatus::Certified {
+                    Containment::Proved
+                } else {
+                    Containment::Unproved
+                };
+                return (c, status);
             }
             let mut rng = StdRng::seed_from_u64(st.seed);
             for j in 0..sc.a.len() {
@@ -262,7 +291,7 @@ fn increment_containment(
             let ok = m >= -st.tol;
             (
                 Check::empirical(name, ok, m, format!("ball U: triangle bound fails ({bound:.4}), sampled the sphere ({} points per X_op vertex and vertex): containment only measured", st.boundary_samples)),
-                if ok { Containment::Sampled } else { Containment::Violated },
+                if ok { Containment::Unproved } else { Containment::Violated },
             )
         }
     }
