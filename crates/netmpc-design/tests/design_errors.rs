@@ -70,9 +70,14 @@ horizon = 1
         matches!(design(&m, &settings(), &|_| {}), Err(DesignError::Model(w)) if w.contains("not stabilisable"))
     );
     let m = parse_model(&base("[[0.5, 0.0], [0.1, 1.0]]"), "m.toml").unwrap();
-    if let Err(DesignError::Model(w)) = design(&m, &settings(), &|_| {}) {
-        assert!(!w.contains("not stabilisable"), "{w}");
-    }
+    // Stabilisable: whatever the outcome, it is not the stabilisability error (asserted on
+    // every outcome, not only inside a matching branch).
+    let r = design(&m, &settings(), &|_| {});
+    assert!(
+        !matches!(&r, Err(DesignError::Model(w)) if w.contains("not stabilisable")),
+        "{:?}",
+        r.as_ref().err().map(|e| e.to_string())
+    );
 }
 
 const UNSTABLE: &str = r#"
