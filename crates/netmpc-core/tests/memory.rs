@@ -1,10 +1,13 @@
-//! The memory table of BENCHMARKS.md ("Online controller step", `core::mem::size_of`) is
+//! The memory tables of BENCHMARKS.md ("Online controller step", `core::mem::size_of`) and
+//! docs/online.md ("Memory") are
 //! asserted, not only printed: a change of the storage layout fails here and must update
 //! the table.
 use core::mem::size_of;
 use netmpc_core::actuator::Actuator;
 use netmpc_core::controller::Controller;
 use netmpc_core::design::RobotDesign;
+use netmpc_core::outcome::{ActuatorCounters, ControllerCounters};
+use netmpc_core::sensor::Sensor;
 
 const CONTROLLER_F64: usize = size_of::<Controller<f64, 5, 2, 16>>();
 const CONTROLLER_F32: usize = size_of::<Controller<f32, 5, 2, 16>>();
@@ -22,14 +25,49 @@ fn memory_table_of_benchmarks_holds() {
         ("RobotDesign f32", ROBOT_DESIGN_F32, 39_888),
         ("actuator f64", ACTUATOR_F64, 280),
         ("actuator f32", ACTUATOR_F32, 256),
+        // docs/online.md, "Memory"
+        (
+            "actuator buffer f64",
+            Actuator::<f64, 2>::buffer_bytes(),
+            32,
+        ),
+        (
+            "actuator buffer f32",
+            Actuator::<f32, 2>::buffer_bytes(),
+            20,
+        ),
+        (
+            "controller buffer f64",
+            Controller::<f64, 5, 2, 16>::buffer_bytes(),
+            80,
+        ),
+        (
+            "controller buffer f32",
+            Controller::<f32, 5, 2, 16>::buffer_bytes(),
+            52,
+        ),
+        ("sensor f64", Sensor::<f64, 5>::state_bytes(), 32),
+        ("sensor f32", Sensor::<f32, 5>::state_bytes(), 32),
+        ("controller counters", size_of::<ControllerCounters>(), 408),
+        ("actuator counters", size_of::<ActuatorCounters>(), 192),
+        (
+            "controller state_bytes f64",
+            Controller::<f64, 5, 2, 16>::state_bytes(),
+            CONTROLLER_F64,
+        ),
+        (
+            "actuator state_bytes f64",
+            Actuator::<f64, 2>::state_bytes(),
+            ACTUATOR_F64,
+        ),
     ];
     for (what, size, table) in got {
-        eprintln!("{what}: size_of = {size} B, BENCHMARKS.md says {table} B");
+        eprintln!("{what}: size_of = {size} B, the table says {table} B");
     }
     for (what, size, table) in got {
         assert_eq!(
             size, table,
-            "{what}: size_of = {size} B, BENCHMARKS.md says {table} B"
+            "{what}: size_of = {size} B, the table says {table} B"
         );
     }
 }
