@@ -178,6 +178,8 @@ pub const NV: usize = {l};
 pub const NS: usize = {ns};
 /// The core design at exactly this capacity.
 pub type Design = CoreDesign<Scalar, NX, NU, NV, NS>;
+/// Content hash of the exported artifact (the C API checks it, docs/deploy.md).
+pub const CONTENT_HASH: &str = \"{hash}\";
 
 pub const TAU_MAX: u32 = {tau_max};
 pub const MATI: u32 = {mati};

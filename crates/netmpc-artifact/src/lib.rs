@@ -10,6 +10,7 @@
 pub mod artifact;
 pub mod certify;
 pub mod export;
+pub mod export_c;
 pub mod fsio;
 pub mod load;
 pub mod matrix;

@@ -11,14 +11,14 @@
 #[rustfmt::skip]
 #[path = "export/robot_f32.rs"]
 mod exported;
+#[path = "export/replay.rs"]
+mod replay;
 
 use netmpc_core::auth::NoAuth;
-use netmpc_core::codec::{encode_measurement, EncodeOptions, Measurement};
 use netmpc_core::controller::{Controller, ControllerSettings};
 use netmpc_core::predict::Compensation;
 use netmpc_design::artifact::{DesignArtifact, FamilyId};
 use netmpc_design::to_core::load_core;
-use netmpc_design::to_core::sampling::draw_instances;
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -68,39 +68,6 @@ fn export_refuses_a_tampered_design() {
     assert!(err.contains("bad.json"), "{err}");
 }
 
-/// One packet sequence: a measurement per sample from drawn states, with a loss every
-/// 7th sample, a duplicate every 11th and the previous sample's packet arriving late
-/// every 5th.
-fn packets(a: &DesignArtifact, steps: u32) -> Vec<Vec<Vec<u8>>> {
-    let xs = draw_instances(a, 40, 0.2, 7);
-    assert!(xs.len() >= 20, "too few sampled states");
-    let mut prev: Option<Vec<u8>> = None;
-    (0..steps)
-        .map(|t| {
-            let inst = &xs[t as usize % xs.len()];
-            let x: Vec<f32> = inst.x.iter().map(|v| *v as f32).collect();
-            let m = Measurement::<f32, 5>::new(t, &x).unwrap();
-            let mut buf = [0u8; 128];
-            let k = encode_measurement(&m, &EncodeOptions::default(), &NoAuth, &mut buf).unwrap();
-            let pkt = buf[..k].to_vec();
-            let mut arrived = Vec::new();
-            if t % 5 == 4 {
-                if let Some(p) = prev.take() {
-                    arrived.push(p);
-                }
-            }
-            if t % 7 != 3 {
-                arrived.push(pkt.clone());
-                if t % 11 == 5 {
-                    arrived.push(pkt.clone());
-                }
-            }
-            prev = Some(pkt);
-            arrived
-        })
-        .collect()
-}
-
 #[test]
 fn exported_design_steps_bit_for_bit_like_the_host() {
     let text = std::fs::read_to_string(fixture()).unwrap();
@@ -108,7 +75,7 @@ fn exported_design_steps_bit_for_bit_like_the_host() {
     assert!(a.family(FamilyId::Dd).len() > 1);
     let host = load_core::<f32, 5, 2, 16, 51>(&a).unwrap();
     let gen = Box::new(exported::design().unwrap());
-    let seq = packets(&a, 300);
+    let seq = replay::packets(&a, 300);
     for comp in [Compensation::None, Compensation::Predict] {
         let s = ControllerSettings::<f32>::default().compensation(comp);
         let mut hc = Controller::new(&*host, s).unwrap();
@@ -136,4 +103,24 @@ fn exported_design_steps_bit_for_bit_like_the_host() {
             "{comp:?}: sent {sent}, solved {solved}"
         );
     }
+}
+
+#[test]
+fn replay_file_round_trips_and_host_lines_are_the_exported_designs() {
+    let text = std::fs::read_to_string(fixture()).unwrap();
+    let a: DesignArtifact = serde_json::from_str(&text).unwrap();
+    let seq = replay::packets(&a, 300);
+    let file = replay::encode(&seq);
+    assert_eq!(replay::decode(&file).as_ref(), Some(&seq));
+    assert_eq!(
+        replay::decode(&file[..file.len() - 1]),
+        None,
+        "truncated file"
+    );
+    // The reference lines the C program and the firmware are compared with: the host
+    // design's equal the exported module's (both modes, 300 samples each).
+    let host = replay::lines(&*load_core::<f32, 5, 2, 16, 51>(&a).unwrap(), &seq);
+    let gen = replay::lines(&*Box::new(exported::design().unwrap()), &seq);
+    assert_eq!(host.lines().count(), 600);
+    assert!(host == gen, "host and exported lines differ");
 }

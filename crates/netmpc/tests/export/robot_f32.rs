@@ -12,6 +12,8 @@ pub const NV: usize = 16;
 pub const NS: usize = 51;
 /// The core design at exactly this capacity.
 pub type Design = CoreDesign<Scalar, NX, NU, NV, NS>;
+/// Content hash of the exported artifact (the C API checks it, docs/deploy.md).
+pub const CONTENT_HASH: &str = "6d00a7dad26b6cbf945133f008198bd6a07ed513b0c299fd96f241d5c44af7b9";
 
 pub const TAU_MAX: u32 = 10;
 pub const MATI: u32 = 20;
