@@ -243,6 +243,8 @@ fn main() -> ! {
     if unsafe { netmpc_init(h.as_ptr().cast()) } != Status::Ok as i32 {
         fail("netmpc_init");
     }
+    let init_stack = stack_used(top);
+    let top = paint_stack();
     let (n1, t1, w1) = replay(&mut out, "none", 0);
     let (n2, t2, w2) = replay(&mut out, "predict", 1);
     let stack = stack_used(top);
@@ -251,11 +253,12 @@ fn main() -> ! {
     if let Some(e) = e.as_mut() {
         let _ = writeln!(
             e,
-            "firmware: steps {} systick_total {} systick_max {} calibration_2e6_insns {} stack_peak {} design_bytes {} controller_bytes {} actuator_bytes {}",
+            "firmware: steps {} systick_total {} systick_max {} calibration_2e6_insns {} stack_peak_init {} stack_peak_steps {} design_bytes {} controller_bytes {} actuator_bytes {}",
             n1 + n2,
             t1 + t2,
             w1.max(w2),
             cal,
+            init_stack,
             stack,
             netmpc_design_bytes(),
             netmpc_controller_bytes(),

@@ -70,7 +70,12 @@ pub unsafe extern "C" fn netmpc_init(design_hash: *const core::ffi::c_char) -> i
     if !hash_matches(design_hash) {
         return Status::DesignHash.code();
     }
-    code(DESIGN.init(|| design::design().map_err(|_| Status::Design)))
+    // SAFETY: `design_into` writes the slot before it returns `Ok`.
+    code(DESIGN.init_in_place(|slot| {
+        design::design_into(slot)
+            .map(|_| ())
+            .map_err(|_| Status::Design)
+    }))
 }
 
 /// `netmpc_controller_settings_default`.

@@ -77,6 +77,37 @@ impl<T> Slot<T> {
     }
 }
 
+impl<T> Slot<T> {
+    /// [`Slot::init`] building the value in place: `make` gets the (uninitialised)
+    /// storage (no value of `T` is moved).
+    ///
+    /// # Safety
+    /// `make` must have initialised the storage whenever it returns `Ok`.
+    pub unsafe fn init_in_place(
+        &self,
+        make: impl FnOnce(&mut MaybeUninit<T>) -> Result<(), Status>,
+    ) -> Result<(), Status> {
+        let prev = self.state.load(Ordering::Relaxed);
+        if prev == BUSY
+            || self
+                .state
+                .compare_exchange(prev, BUSY, Ordering::Acquire, Ordering::Relaxed)
+                .is_err()
+        {
+            return Err(Status::Busy);
+        }
+        let mut g = Guard {
+            slot: self,
+            release_to: EMPTY,
+        };
+        // SAFETY: the slot is held (BUSY) by `g`: this is the only reference. `make`
+        // initialised it if it returns `Ok` (the caller's contract).
+        make(unsafe { &mut *self.value.get() })?;
+        g.release_to = READY;
+        Ok(())
+    }
+}
+
 impl<T> core::ops::Deref for Guard<'_, T> {
     type Target = T;
     fn deref(&self) -> &T {

@@ -529,11 +529,28 @@ fn load_family(
 /// The core design of the exported constants (`P_i` are factored here, as at load).
 pub fn design() -> Result<Design, DesignError> {
     let mut d = Design::new(NX, NU, NV, INPUT)?;
+    fill(&mut d)?;
+    Ok(d)
+}
+
+/// [`design`] built into `slot` (static storage, say), so that the stack need not hold
+/// a copy of the design (release builds construct it in place; docs/deploy.md,
+/// "Firmware under qemu").
+pub fn design_into(
+    slot: &mut core::mem::MaybeUninit<Design>,
+) -> Result<&mut Design, DesignError> {
+    let d = slot.write(Design::new(NX, NU, NV, INPUT)?);
+    fill(d)?;
+    Ok(d)
+}
+
+/// Everything after `Design::new`, in the order of `load_core`.
+fn fill(d: &mut Design) -> Result<(), DesignError> {
     for j in 0..NV {
         d.set_vertex(j, &PHI[j], &G[j])?;
     }
     load_family(
-        &mut d,
+        d,
         Family::Dd,
         &DD_SETS,
         &DD_GAINS,
@@ -545,7 +562,7 @@ pub fn design() -> Result<Design, DesignError> {
         DD_CLAIMS_CERTIFIED,
     )?;
     load_family(
-        &mut d,
+        d,
         Family::Iod,
         &IOD_SETS,
         &IOD_GAINS,
@@ -560,5 +577,5 @@ pub fn design() -> Result<Design, DesignError> {
     d.mati = MATI;
     d.tau_c_max = TAU_C_MAX;
     d.t_sup = T_SUP;
-    Ok(d)
+    Ok(())
 }
