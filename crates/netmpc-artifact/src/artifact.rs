@@ -179,6 +179,10 @@ pub struct FamilyRecord {
     /// claim of `T_{a-1}`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub copies: Vec<[usize; 2]>,
+    /// The LK window sequence (`[design] sequence = "lk"`, DD family only); absent in
+    /// every other design (docs/design-format.md, "Window sequence").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window: Option<crate::window_record::WindowSequenceRecord>,
 }
 
 impl FamilyRecord {
@@ -543,6 +547,9 @@ impl DesignArtifact {
                 }
             }
             check_pred_radii(name, f, m.vertices.len())?;
+            if let Some(w) = &f.window {
+                w.check(name, n, mu, &f.gain)?;
+            }
         }
         if let Some(pr) = &self.prediction {
             check_mat(&pr.a_nom, n, n, "prediction.a_nom")?;
@@ -594,7 +601,7 @@ fn check_pred_radii(name: &str, f: &FamilyRecord, l: usize) -> Result<(), String
     Ok(())
 }
 
-fn check_mat(m: &Mat, r: usize, c: usize, what: &str) -> Result<(), String> {
+pub(crate) fn check_mat(m: &Mat, r: usize, c: usize, what: &str) -> Result<(), String> {
     if m.nrows() != r || m.ncols() != c {
         return Err(format!(
             "{what} is {}x{}, expected {r}x{c}",

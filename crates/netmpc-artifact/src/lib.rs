@@ -18,3 +18,4 @@ pub mod model_file;
 pub mod robot;
 pub mod signals;
 pub mod to_core;
+pub mod window_record;

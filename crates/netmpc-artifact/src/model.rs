@@ -126,7 +126,27 @@ pub struct DesignOptions {
     /// reports (docs/theory.md, "Coverage"). Default: none.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub cover: Vec<Vec<f64>>,
+    /// `[design] sequence = "lk"`: also build the LK window sequence of the DD family
+    /// (docs/theory.md, "LK window sequences"). `None` (default, `sequence = "delay-free"`):
+    /// only the one-step controllable sequences.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window: Option<WindowOptions>,
 }
+
+/// Options of the LK window sequence (`[design] sequence = "lk"`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WindowOptions {
+    /// `[design] lk_delay`: the window length / largest delay `h` (samples) certified by
+    /// the window sequence. `None`: the DD family's `tau_max`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay: Option<u32>,
+    /// `[design] lk_steps`: number `N` of LK steps after the window terminal (default
+    /// [`DEFAULT_LK_STEPS`]).
+    pub steps: usize,
+}
+
+/// Default number of LK window steps (`[design] lk_steps`).
+pub const DEFAULT_LK_STEPS: usize = 10;
 
 /// Smallest accepted sampling time `T_c` in seconds (1 ns). Below it no real loop runs, and
 /// a run's step count `duration / T_c` becomes absurd (or overflows).

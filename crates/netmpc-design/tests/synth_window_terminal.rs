@@ -177,6 +177,8 @@ fn lk_sequence_of(model_file: &str, steps: usize) -> (usize, usize, f64, f64) {
         iterations: 1,
         steps,
         tol: &tol,
+        nesting: Some(0.0),
+        accept_iterate: false,
     };
     eprintln!("{model_file}: window terminal {:?}", term.records);
     let (seq, fail) = run_lk_sequence(&spec, &term.m);

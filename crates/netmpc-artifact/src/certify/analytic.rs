@@ -74,6 +74,7 @@ fn family(
         pred_radii: Vec::new(),
         certified_predictive_margin: 0,
         copies: Vec::new(),
+        window: None,
     }
 }
 

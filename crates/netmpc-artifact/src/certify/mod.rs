@@ -15,6 +15,8 @@
 //!   compensation"): [`prediction`] (formulas), [`prediction_checks`];
 //! - the terminal window check (decrease and window input rows on `z = [x(t); ..; x(t-h)]`,
 //!   docs/theory.md, "The terminal window check"): [`window`];
+//! - the LK window sequence of a family (`sequence = "lk"`, docs/theory.md, "LK window
+//!   sequences"): [`window_sequence`];
 //! - sampled one-step feasibility and terminal simulations (empirical): [`sampling`].
 pub mod analytic;
 pub mod conditions;
@@ -30,6 +32,7 @@ pub mod sequence;
 pub mod structure;
 pub mod terminal;
 pub mod window;
+pub mod window_sequence;
 
 pub use report::{CertReport, CertifySettings, Check, ClaimMismatch};
 
@@ -67,6 +70,7 @@ pub fn certify(a: &DesignArtifact, s: &CertifySettings) -> CertReport {
         checks.extend(sequence::check_sequence(f, fs, &sc, s));
         checks.extend(radii::check_radii(f, fs, &sc, s));
         checks.extend(sampling::check_boundary(fs, &sc, s));
+        checks.extend(window_sequence::check_window_sequence(a, fs.id, &sc, s));
     }
     checks.extend(conditions::check_conditions(a, &dd, &iod, &sc, s));
     checks.extend(prediction_checks::check_prediction(a, [&dd, &iod], &sc, s));

@@ -6,6 +6,7 @@ use super::error::ModelError;
 use super::reader::TableReader;
 use crate::model::{
     CostWeights, DesignOptions, IncrementModel, Network, SequenceOptions, SolverTolerances,
+    WindowOptions, DEFAULT_LK_STEPS,
 };
 
 /// Default number `N` of one-step controllable sets per family (paper section 5).
@@ -21,6 +22,9 @@ const DESIGN_KEYS: &[&str] = &[
     "state_scaling",
     "solver",
     "cover",
+    "sequence",
+    "lk_delay",
+    "lk_steps",
 ];
 const SEQ_KEYS: &[&str] = &["increment_model", "delay_budget"];
 const COST_KEYS: &[&str] = &["qc", "rc"];
@@ -103,6 +107,7 @@ pub(crate) fn read_design(
     }
 
     let cover = read_cover(&d, n)?;
+    let window = read_window(&d, network, horizon)?;
 
     Ok(DesignOptions {
         horizon,
@@ -112,7 +117,69 @@ pub(crate) fn read_design(
         state_scaling,
         solver,
         cover,
+        window,
     })
+}
+
+/// `sequence = "delay-free" | "lk"`, `lk_delay`, `lk_steps` (docs/model-format.md).
+fn read_window(
+    d: &TableReader<'_>,
+    network: &Network,
+    horizon: usize,
+) -> Result<Option<WindowOptions>, ModelError> {
+    let at = d.at();
+    let lk = match d.opt_str("sequence")? {
+        None | Some("delay-free") => false,
+        Some("lk") => true,
+        Some(other) => {
+            return Err(at.invalid(
+                d.field("sequence"),
+                format!("unknown sequence {other:?}; use \"delay-free\" (default) or \"lk\" (also build the LK window sequence, docs/theory.md \"LK window sequences\")"),
+            ))
+        }
+    };
+    let delay = match d.opt_int("lk_delay")? {
+        None => None,
+        Some(h) => {
+            let f = d.field("lk_delay");
+            let h = to_u32(at, &f, h, 1)?;
+            if h >= network.mati {
+                return Err(at.invalid(
+                    f,
+                    format!(
+                        "{h} samples is not below network.mati = {}: a measurement of age mati counts as lost",
+                        network.mati
+                    ),
+                ));
+            }
+            Some(h)
+        }
+    };
+    let steps = match d.opt_int("lk_steps")? {
+        None => DEFAULT_LK_STEPS.min(horizon),
+        Some(k) => {
+            let f = d.field("lk_steps");
+            let k = to_u32(at, &f, k, 1)?;
+            if k > MAX_HORIZON {
+                return Err(
+                    at.invalid(f, format!("{k} steps is more than the limit {MAX_HORIZON}"))
+                );
+            }
+            k as usize
+        }
+    };
+    if !lk {
+        for key in ["lk_delay", "lk_steps"] {
+            if d.opt_int(key)?.is_some() {
+                return Err(at.invalid(
+                    d.field(key),
+                    "only meaningful with sequence = \"lk\" (the default sequence has no window sequence)",
+                ));
+            }
+        }
+        return Ok(None);
+    }
+    Ok(Some(WindowOptions { delay, steps }))
 }
 
 /// `cover = [[x1, ..., xn], ...]`: points whose coverage the design reports; each has `n`

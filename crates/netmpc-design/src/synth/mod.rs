@@ -11,7 +11,7 @@
 //! - [`tau_max`]: the `tau_max` search;
 //! - [`increment`], [`sequence`]: increment models and one-step controllable sequences
 //!   (docs/theory.md, "One-step controllable sequences");
-//! - [`sequence_lk`]: LK window sequences (docs/theory.md, "LK window sequences"; library only);
+//! - [`sequence_lk`], [`window_design`]: LK window sequences, `[design] sequence = "lk"` (docs/theory.md, "LK window sequences");
 //! - [`conditions`]: (21), (22) and `T_sup` (docs/theory.md, "Online phase");
 //! - [`coverage`]: the largest `t` with `t x` in `T_N` (docs/theory.md, "Coverage");
 //! - [`stabilisable`]: the PBH precondition of every design (docs/tuning.md, "Read the error first");
@@ -39,6 +39,7 @@ pub mod terminal;
 pub mod terminal_dd;
 pub mod terminal_iod;
 pub mod terminal_window;
+pub mod window_design;
 
 pub use pipeline::{design, fill_claims, DesignOutcome};
 pub use settings::{DesignError, DesignSettings, Progress};

@@ -320,8 +320,14 @@ fn design_inner(
             Err(why.to_string())
         }
     };
+    // 5b. `[design] sequence = "lk"`: the LK window sequence of the DD family.
+    let dd_window = window_sequence(&ctx, &dd_term, tau_max)?;
     // Artifact.
-    let dd_rec = family_record(&ctx, FamilyId::Dd, &dd_term, &dd_seq, tau_max, dd_h);
+    let mut dd_rec = family_record(&ctx, FamilyId::Dd, &dd_term, &dd_seq, tau_max, dd_h);
+    if let Some(mut w) = dd_window {
+        w.gains[0] = dd_rec.gain.clone();
+        dd_rec.window = Some(w);
+    }
     let iod_rec = family_record(&ctx, FamilyId::Iod, &iod_term, &iod_seq, tau_max, iod_h);
     let solves = ctx.solves.lock().unwrap().clone();
     let mut artifact = DesignArtifact {
@@ -413,6 +419,55 @@ fn design_inner(
         }
     }
     Ok(DesignOutcome { artifact, summary })
+}
+
+/// The LK window sequence (`[design] sequence = "lk"`, docs/theory.md "LK window
+/// sequences") of the DD family at `h = lk_delay` (default `tau_max`); `None` without the
+/// option. A failed window terminal is an error naming `design.lk_delay`; a failed step
+/// ends the sequence with the reason recorded ([`super::window_design`]).
+fn window_sequence(
+    ctx: &Ctx,
+    t: &Terminal,
+    tau_max: u32,
+) -> Result<Option<crate::window_record::WindowSequenceRecord>, DesignError> {
+    let Some(opt) = &ctx.model.options.window else {
+        return Ok(None);
+    };
+    let h = opt.delay.unwrap_or(tau_max);
+    ctx.stage(&format!(
+        "LK window sequence (h = {h}, {} steps)",
+        opt.steps
+    ));
+    let field = if opt.delay.is_some() {
+        "design.lk_delay"
+    } else {
+        "design.lk_delay (default: tau_max)"
+    };
+    let c_start = super::window_design::c_start_of(&t.w0).ok_or_else(|| DesignError::Step {
+        step: format!("{field} = {h}: LK window terminal"),
+        reason: "W_0 of the DD terminal is not positive definite".into(),
+        largest: None,
+    })?;
+    let note = |s: String| ctx.note(s);
+    match super::window_design::build(
+        ctx.model, &ctx.sc, &t.k0, &c_start, h as usize, opt.steps, &note,
+    ) {
+        Ok((w, recs)) => {
+            ctx.record(recs);
+            Ok(Some(w))
+        }
+        Err((why, recs)) => {
+            ctx.record(recs);
+            Err(DesignError::Step {
+                step: format!("{field} = {h}: LK window terminal"),
+                reason: format!(
+                    "{why}; the DD terminal gain K_0 does not keep a window level set at this delay: lower {}",
+                    "design.lk_delay"
+                ),
+                largest: None,
+            })
+        }
+    }
 }
 
 /// Attach a computed bound to the artifact and summarise it.
@@ -760,6 +815,7 @@ fn family_record(
         pred_radii: Vec::new(),
         certified_predictive_margin: 0,
         copies: Vec::new(),
+        window: None,
     };
     // A stalled sequence repeats its last set: record the copies (docs/design-format.md).
     rec.copies = rec.detect_copies();

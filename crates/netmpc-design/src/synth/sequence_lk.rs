@@ -38,6 +38,17 @@ pub struct LkSequenceSpec<'a> {
     pub iterations: usize,
     pub steps: usize,
     pub tol: &'a SolverTolerances,
+    /// Impose the nesting `M_i <= (1 + nesting) M_{i-1}` when `Some` (exact nesting is
+    /// `Some(0.0)`). The nesting is needed only by a smallest-index lookup, not by the
+    /// countdown; it keeps the linearised volume objective from trading volume for trace,
+    /// and a small relaxation keeps the problem away from the face where the solver ran
+    /// into numerical errors.
+    pub nesting: Option<f64>,
+    /// Return the last iterate of a solve that ended without a solved status (e.g.
+    /// `numerical_error`) instead of failing: it is a candidate only, which the caller
+    /// must re-check without a solver (what certifies a step is the re-check, never the
+    /// solver's status).
+    pub accept_iterate: bool,
 }
 
 /// One step: `M_i`, `K_i`, `C_i = 1'M_i 1` (scaled).
@@ -47,6 +58,9 @@ pub struct LkStep {
     pub k: Mat,
     pub c: Mat,
     pub records: Vec<SolveRecord>,
+    /// Status of the solve that produced `(m, k)` (not `solved` only with
+    /// `accept_iterate`).
+    pub status: SolveStatus,
 }
 
 /// Sum of the `n x n` blocks (constant-history shape) of an `n(h+1)` expression.
@@ -94,7 +108,7 @@ pub fn lk_step(spec: &LkSequenceSpec, m_prev: &Mat) -> Result<LkStep, (SolveStat
         c
     };
     let mut records = Vec::new();
-    let mut best: Option<(Mat, Mat, Mat)> = None;
+    let mut best: Option<(Mat, Mat, Mat, SolveStatus)> = None;
     for it in 0..spec.iterations.max(1) {
         let mut p = Problem::new();
         let m = p.sym_var(nn);
@@ -149,7 +163,12 @@ pub fn lk_step(spec: &LkSequenceSpec, m_prev: &Mat) -> Result<LkStep, (SolveStat
             }
         }
         // Nesting (non-strict; not needed by the countdown, only by the lookup).
-        p.psd(&MatExpr::constant(m_prev).sub(&m), "lk.nesting");
+        if let Some(r) = spec.nesting {
+            p.psd(
+                &MatExpr::constant(&(m_prev * (1.0 + r))).sub(&m),
+                "lk.nesting",
+            );
+        }
         let c = const_history_expr(&m, n, h);
         let Some(ci) = c_ref.clone().try_inverse() else {
             break;
@@ -158,7 +177,9 @@ pub fn lk_step(spec: &LkSequenceSpec, m_prev: &Mat) -> Result<LkStep, (SolveStat
         let s = p.solve(spec.tol);
         let rec = s.record(format!("lk step, h={h}, linearisation {it}"));
         records.push(rec.clone());
-        if !s.status.is_ok() {
+        let usable = spec.accept_iterate && s.x.iter().all(|v| v.is_finite());
+        let take_iterate = usable && best.is_none();
+        if !(s.status.is_ok() || take_iterate) {
             if best.is_none() {
                 return Err((s.status, rec));
             }
@@ -169,10 +190,19 @@ pub fn lk_step(spec: &LkSequenceSpec, m_prev: &Mat) -> Result<LkStep, (SolveStat
         let cv = s.mat(&c);
         let cv = (&cv + cv.transpose()) * 0.5;
         c_ref = cv.clone();
-        best = Some((mv, s.mat(&k), cv));
+        best = Some((mv, s.mat(&k), cv, s.status));
+        if !s.status.is_ok() {
+            break;
+        }
     }
-    let (m, k, c) = best.ok_or_else(|| fail(SolveStatus::NumericalError))?;
-    Ok(LkStep { m, k, c, records })
+    let (m, k, c, status) = best.ok_or_else(|| fail(SolveStatus::NumericalError))?;
+    Ok(LkStep {
+        m,
+        k,
+        c,
+        records,
+        status,
+    })
 }
 
 /// Run `spec.steps` steps from the terminal window matrix `m0` (scaled). Stops at the

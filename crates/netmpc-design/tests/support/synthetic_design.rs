@@ -116,6 +116,7 @@ pub fn synthetic_artifact(seed: u64, ball: bool) -> DesignArtifact {
         pred_radii: Vec::new(),
         certified_predictive_margin: 0,
         copies: Vec::new(),
+        window: None,
     };
     let mut iod = fam(19);
     // make the IOD family differ: a slightly rotated shape

@@ -1,0 +1,191 @@
+//! `[design] sequence = "lk"`: the LK window sequence of the DD family built by
+//! `netmpc design` (docs/theory.md, "LK window sequences").
+//!
+//! 1. the fixed-gain window terminal `M_0` at `h = lk_delay` with the family's `K_0`
+//!    ([`super::terminal_window`]); a failure is a design error naming `design.lk_delay`;
+//! 2. LK steps `M_1..M_N` with gains `K_i` ([`super::sequence_lk::lk_step`]), each
+//!    re-checked at once by the solver-free gauges
+//!    ([`crate::certify::window::lk_step_gauges`]). A step whose solve fails, or whose
+//!    gauges fail, ends the sequence there; the reason is stored in
+//!    `WindowSequenceRecord::stopped` (like `growth_end`), not raised as an error.
+//!
+//! What certifies the stored sequence is `verify`
+//! ([`crate::certify::window_sequence`]), not this module.
+use super::linalg::inv_spd;
+use super::scaling::Scaled;
+use super::sequence_lk::{lk_step, LkSequenceSpec};
+use super::terminal_window::{solve_window_terminal, WindowTerminalSpec};
+use crate::artifact::SolveRecord;
+use crate::matrix::Mat;
+use crate::model::Model;
+use crate::window_record::WindowSequenceRecord;
+
+/// Strictness of the window terminal (decrease `rho <= 1 - WT_SLACK`, input and X_op rows
+/// at `1 - WT_SLACK` of their bounds).
+pub const WT_SLACK: f64 = 2e-3;
+/// Decrease level `lambda = 1 - LK_SLACK` of every step, input and X_op rows at
+/// `1 - LK_SLACK` (the sound rounding, docs/theory.md "LK window sequences").
+pub const LK_SLACK: f64 = 1e-4;
+
+/// Relaxation of the nesting `M_i <= (1 + NESTING_RELAX) M_{i-1}`. Measured on the
+/// double integrator at `h = 4`: exact nesting stops with a numerical error at step 3,
+/// `1e-5` builds every requested step (the nesting is not needed by the countdown).
+pub const NESTING_RELAX: f64 = 1e-5;
+
+/// Outcome of [`build`]: the record (original coordinates) and the solves, or the reason
+/// the window terminal failed.
+pub type WindowBuild = Result<(WindowSequenceRecord, Vec<SolveRecord>), (String, Vec<SolveRecord>)>;
+
+/// `D^-1 M_hat D^-1` with `D = blockdiag(S)` (exactly symmetric for a symmetric input).
+fn window_to_orig(sc: &Scaled, m_hat: &Mat) -> Mat {
+    let n = sc.n();
+    Mat::from_fn(m_hat.nrows(), m_hat.ncols(), |r, c| {
+        m_hat[(r, c)] / (sc.s[r % n] * sc.s[c % n])
+    })
+}
+
+/// The certify-side scaled data matching `sc` (for the solver-free gauges).
+fn cert_scaled(model: &Model, sc: &Scaled) -> crate::certify::coords::Scaled {
+    crate::certify::coords::Scaled {
+        n: sc.n(),
+        m: sc.m(),
+        s: sc.s.clone(),
+        a: sc.a.clone(),
+        b: sc.b.clone(),
+        xbar: sc.xbar.clone(),
+        input: model.input.clone(),
+    }
+}
+
+/// Build the window sequence at delay `h` with `steps` LK steps from the DD terminal
+/// gain `k0_hat` and its constant-history shape `c_start` (both scaled). `note` gets
+/// one progress line per stage (time, gauges).
+pub fn build(
+    model: &Model,
+    sc: &Scaled,
+    k0_hat: &Mat,
+    c_start: &Mat,
+    h: usize,
+    steps: usize,
+    note: &dyn Fn(String),
+) -> WindowBuild {
+    let t0 = std::time::Instant::now();
+    let tol = &model.options.solver;
+    let term = solve_window_terminal(&WindowTerminalSpec {
+        sc,
+        input: &model.input,
+        k: k0_hat,
+        h,
+        delta: WT_SLACK,
+        shrink: 1.0 - WT_SLACK,
+        xop_fraction: 1.0 - WT_SLACK,
+        c_start,
+        iterations: 2,
+        tol,
+    });
+    let term = match term {
+        Ok(t) => t,
+        Err((st, rec)) => {
+            return Err((
+                format!("the fixed-gain window terminal SDP with the terminal gain K_0 ended with status {st}"),
+                vec![rec],
+            ))
+        }
+    };
+    let mut solves = term.records.clone();
+    let csc = cert_scaled(model, sc);
+    let wa = crate::certify::window::analyse(&term.m, &sc.a, &sc.b, k0_hat, &csc, h, 0.0);
+    match wa.as_ref().and_then(|w| w.delay_margin) {
+        Some(hw) if hw == h => {}
+        other => {
+            return Err((
+                format!("the fixed-gain window terminal fails the solver-free window check (window margin {other:?} of h = {h})"),
+                solves,
+            ))
+        }
+    }
+    let logvol = |c: &Mat| {
+        let n = sc.n();
+        let si = Mat::from_fn(n, n, |r, q| if r == q { 1.0 / sc.s[r] } else { 0.0 });
+        -0.5 * super::linalg::logdet_spd(&(&si * c * &si))
+    };
+    note(format!(
+        "lk window terminal h = {h}: {:.1} s, max decrease {:.6}, log-volume of E(1'M_0 1) {:.4}",
+        t0.elapsed().as_secs_f64(),
+        wa.map_or(f64::NAN, |w| w.decrease.iter().copied().fold(0.0, f64::max)),
+        logvol(&term.c)
+    ));
+    let spec = LkSequenceSpec {
+        sc,
+        input: &model.input,
+        h,
+        lambda: 1.0 - LK_SLACK,
+        delta: 1e-9,
+        shrink: 1.0 - LK_SLACK,
+        xop_fraction: 1.0 - LK_SLACK,
+        iterations: 1,
+        steps,
+        tol,
+        nesting: Some(NESTING_RELAX),
+        accept_iterate: true,
+    };
+    let mut sets = vec![term.m.clone()];
+    let mut gains = vec![k0_hat.clone()];
+    let mut stopped = None;
+    for i in 1..=steps {
+        let ts = std::time::Instant::now();
+        let prev = sets.last().unwrap().clone();
+        let st = match lk_step(&spec, &prev) {
+            Ok(s) => s,
+            Err((status, rec)) => {
+                solves.push(rec);
+                stopped = Some(format!("step {i}: the step SDP ended with status {status}"));
+                break;
+            }
+        };
+        solves.extend(st.records.clone());
+        let g = crate::certify::window::lk_step_gauges(&prev, &st.m, &st.k, &sc.a, &sc.b, &csc, h);
+        let Some((dec, inp, xop, _)) = g.filter(|g| g.0 < 1.0 && g.1 <= 1.0 && g.2 <= 1.0) else {
+            stopped = Some(format!(
+                "step {i}: the solver's step fails the solver-free gauges {g:?} (decrease < 1, input <= 1, X_op <= 1)"
+            ));
+            break;
+        };
+        let status = if st.status.is_ok() {
+            String::new()
+        } else {
+            format!(
+                " (solver status {}: its last iterate passed the gauges)",
+                st.status
+            )
+        };
+        note(format!(
+            "lk window step {i}/{steps}{status}: {:.1} s, decrease gauge {dec:.6}, input gauge^2 {inp:.6}, X_op gauge^2 {xop:.6}, log-volume of E(1'M_{i} 1) {:.4}",
+            ts.elapsed().as_secs_f64(),
+            logvol(&st.c)
+        ));
+        sets.push((&st.m + st.m.transpose()) * 0.5);
+        gains.push(st.k);
+    }
+    if let Some(s) = &stopped {
+        note(format!("lk window sequence stopped: {s}"));
+    }
+    // K_0 must equal the family gain bit for bit: the caller stores its own K_0.
+    let record = WindowSequenceRecord {
+        h: h as u32,
+        sets: sets.iter().map(|m| window_to_orig(sc, m)).collect(),
+        gains: gains.iter().map(|k| sc.k_to_orig(k)).collect(),
+        lambda: 1.0 - LK_SLACK,
+        shrink: 1.0 - LK_SLACK,
+        requested_steps: steps,
+        stopped,
+        seconds: t0.elapsed().as_secs_f64(),
+    };
+    Ok((record, solves))
+}
+
+/// `C_start = inv(W_0)` of a terminal (scaled): the starting point of the volume
+/// linearisation.
+pub fn c_start_of(w0: &Mat) -> Option<Mat> {
+    inv_spd(w0)
+}
