@@ -69,7 +69,11 @@ fn lk_design_is_certified_at_tau_max_and_tampering_is_caught() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let model =
         load_model(&root.join("../../examples/textbook/double_integrator_lk.toml")).unwrap();
-    let opt = model.options.window.clone().expect("sequence = \"lk\" is read");
+    let opt = model
+        .options
+        .window
+        .clone()
+        .expect("sequence = \"lk\" is read");
     assert_eq!((opt.delay, opt.steps), (None, 5));
     let out = design(&model, &DesignSettings::default(), &|_| {}).expect("design");
     let a = out.artifact;
@@ -100,7 +104,10 @@ fn lk_design_is_certified_at_tau_max_and_tampering_is_caught() {
     }
     let m = rep.get("dd.window.margin").unwrap();
     assert_eq!(m.margin, w.h as f64, "{}", m.detail);
-    assert!(a.dd.certified_delay_margin < w.h, "the delay-free DD margin");
+    assert!(
+        a.dd.certified_delay_margin < w.h,
+        "the delay-free DD margin"
+    );
     assert!(
         certify(&a, &netmpc_design::certify::CertifySettings::default())
             .compare_with_stored(&a.claims)
@@ -108,7 +115,9 @@ fn lk_design_is_certified_at_tau_max_and_tampering_is_caught() {
     );
     // Independent evidence: the sampled countdown.
     let (esc, viol, umax) = countdown_closed_loop(&a, 200);
-    eprintln!("countdown closed loop: {esc} escapes, {viol} input violations, max |u|/r = {umax:.3}");
+    eprintln!(
+        "countdown closed loop: {esc} escapes, {viol} input violations, max |u|/r = {umax:.3}"
+    );
     assert_eq!((esc, viol), (0, 0));
     // Save, load verified; a hand edit of M_1 is refused by the hash.
     let dir = std::env::temp_dir().join(format!("l16-lk-{}", std::process::id()));

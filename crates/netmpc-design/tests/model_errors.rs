@@ -366,6 +366,51 @@ fn invalid_values() {
     expect(&text, K::InvalidValue, "design.solver.tol_feas");
 }
 
+/// `[design] sequence = "lk"` and its keys (docs/model-format.md, `[design]`).
+#[test]
+fn lk_window_sequence_keys() {
+    let m = parse_model(BASE, FILE).unwrap();
+    assert_eq!(m.options.window, None, "default: no window sequence");
+    let m = parse_model(
+        &edit("horizon = 10", "horizon = 10\nsequence = \"lk\""),
+        FILE,
+    )
+    .unwrap();
+    let w = m.options.window.unwrap();
+    assert_eq!((w.delay, w.steps), (None, 10));
+    let m = parse_model(
+        &edit(
+            "horizon = 10",
+            "horizon = 4\nsequence = \"lk\"\nlk_delay = 2\nlk_steps = 3",
+        ),
+        FILE,
+    )
+    .unwrap();
+    let w = m.options.window.unwrap();
+    assert_eq!((w.delay, w.steps), (Some(2), 3));
+    let e = expect(
+        &edit("horizon = 10", "horizon = 10\nsequence = \"window\""),
+        K::InvalidValue,
+        "design.sequence",
+    );
+    assert!(e.to_string().contains("\"lk\""), "{e}");
+    // Ages of mati samples count as lost: lk_delay < mati.
+    expect(
+        &edit(
+            "horizon = 10",
+            "horizon = 10\nsequence = \"lk\"\nlk_delay = 10",
+        ),
+        K::InvalidValue,
+        "design.lk_delay",
+    );
+    // The window keys without the window sequence are a mistake, not silently ignored.
+    expect(
+        &edit("horizon = 10", "horizon = 10\nlk_steps = 3"),
+        K::InvalidValue,
+        "design.lk_steps",
+    );
+}
+
 #[test]
 fn dimension_errors() {
     // phi not square.

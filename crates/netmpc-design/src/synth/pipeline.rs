@@ -461,8 +461,12 @@ fn window_sequence(
             Err(DesignError::Step {
                 step: format!("{field} = {h}: LK window terminal"),
                 reason: format!(
-                    "{why}; the DD terminal gain K_0 does not keep a window level set at this delay: lower {}",
-                    "design.lk_delay"
+                    "{why}; the DD terminal gain K_0 keeps no window level set inside U and X_op at this delay{}",
+                    if h > 1 {
+                        ": lower design.lk_delay"
+                    } else {
+                        " (widen u_max or x_max, or change the cost weights of the terminal law)"
+                    }
                 ),
                 largest: None,
             })

@@ -20,9 +20,12 @@ use crate::matrix::Mat;
 use crate::model::Model;
 use crate::window_record::WindowSequenceRecord;
 
-/// Strictness of the window terminal (decrease `rho <= 1 - WT_SLACK`, input and X_op rows
-/// at `1 - WT_SLACK` of their bounds).
-pub const WT_SLACK: f64 = 2e-3;
+/// Strictness of the window terminal's decrease, `rho <= 1 - delta`, tried in this order
+/// until the solver-free window check passes: at fast sampling the best contraction of
+/// the terminal gain is about `4e-4` per step (a `2e-3` strictness made the robot's
+/// window terminal infeasible at `h = 1`), and a strictness below the solver's error
+/// (about `1e-6` there) returns a matrix that fails the check.
+pub const WT_DELTAS: [f64; 4] = [2e-3, 1e-4, 2e-5, 5e-6];
 /// Decrease level `lambda = 1 - LK_SLACK` of every step, input and X_op rows at
 /// `1 - LK_SLACK` (the sound rounding, docs/theory.md "LK window sequences").
 pub const LK_SLACK: f64 = 1e-4;
@@ -71,39 +74,49 @@ pub fn build(
 ) -> WindowBuild {
     let t0 = std::time::Instant::now();
     let tol = &model.options.solver;
-    let term = solve_window_terminal(&WindowTerminalSpec {
-        sc,
-        input: &model.input,
-        k: k0_hat,
-        h,
-        delta: WT_SLACK,
-        shrink: 1.0 - WT_SLACK,
-        xop_fraction: 1.0 - WT_SLACK,
-        c_start,
-        iterations: 2,
-        tol,
-    });
-    let term = match term {
-        Ok(t) => t,
-        Err((st, rec)) => {
-            return Err((
-                format!("the fixed-gain window terminal SDP with the terminal gain K_0 ended with status {st}"),
-                vec![rec],
-            ))
-        }
-    };
-    let mut solves = term.records.clone();
     let csc = cert_scaled(model, sc);
-    let wa = crate::certify::window::analyse(&term.m, &sc.a, &sc.b, k0_hat, &csc, h, 0.0);
-    match wa.as_ref().and_then(|w| w.delay_margin) {
-        Some(hw) if hw == h => {}
-        other => {
-            return Err((
-                format!("the fixed-gain window terminal fails the solver-free window check (window margin {other:?} of h = {h})"),
-                solves,
-            ))
+    let mut solves = Vec::new();
+    let mut last_why = String::new();
+    let mut found = None;
+    // The strictest decrease first: a larger slack absorbs more solver error, a smaller
+    // one is feasible for gains that barely contract (fast sampling).
+    for delta in WT_DELTAS {
+        let term = solve_window_terminal(&WindowTerminalSpec {
+            sc,
+            input: &model.input,
+            k: k0_hat,
+            h,
+            delta,
+            shrink: 1.0 - LK_SLACK,
+            xop_fraction: 1.0 - LK_SLACK,
+            c_start,
+            iterations: 2,
+            tol,
+        });
+        let term = match term {
+            Ok(t) => t,
+            Err((st, rec)) => {
+                solves.push(rec);
+                last_why = format!("the fixed-gain window terminal SDP with the terminal gain K_0 (decrease strictness {delta:e}) ended with status {st}");
+                continue;
+            }
+        };
+        solves.extend(term.records.clone());
+        let wa = crate::certify::window::analyse(&term.m, &sc.a, &sc.b, k0_hat, &csc, h, 0.0);
+        if wa.as_ref().and_then(|w| w.delay_margin) == Some(h) {
+            found = Some((term, wa.unwrap()));
+            break;
         }
+        last_why = format!(
+            "the fixed-gain window terminal (decrease strictness {delta:e}) fails the solver-free window check (window margin {:?} of h = {h}; max decrease per tau {:?}, input gauges {:?})",
+            wa.as_ref().and_then(|w| w.delay_margin),
+            wa.as_ref().map(|w| &w.decrease),
+            wa.as_ref().map(|w| &w.input_gauge)
+        );
     }
+    let Some((term, wa)) = found else {
+        return Err((last_why, solves));
+    };
     let logvol = |c: &Mat| {
         let n = sc.n();
         let si = Mat::from_fn(n, n, |r, q| if r == q { 1.0 / sc.s[r] } else { 0.0 });
@@ -112,7 +125,7 @@ pub fn build(
     note(format!(
         "lk window terminal h = {h}: {:.1} s, max decrease {:.6}, log-volume of E(1'M_0 1) {:.4}",
         t0.elapsed().as_secs_f64(),
-        wa.map_or(f64::NAN, |w| w.decrease.iter().copied().fold(0.0, f64::max)),
+        wa.decrease.iter().copied().fold(0.0, f64::max),
         logvol(&term.c)
     ));
     let spec = LkSequenceSpec {
