@@ -151,3 +151,36 @@ fn lk_design_is_certified_at_tau_max_and_tampering_is_caught() {
     t.dd.window.as_mut().unwrap().gains[0] *= 1.01;
     assert_fails(&a, &t, "K_0 differs from the family gain", &["structure"]);
 }
+
+/// The robot (16 vertices, `n = 5`) at `h = 1` with 3 LK steps: every window claim
+/// certified and the margin 1 (the delay-free DD sequence certifies 0). About two
+/// minutes (the whole robot design runs first): `#[ignore]`, run by `scripts/lk-margins`.
+#[test]
+#[ignore]
+fn robot_lk_design_certifies_margin_one() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut model = load_model(&root.join("../../examples/robot/robot.toml")).unwrap();
+    model.options.window = Some(netmpc_design::model::WindowOptions {
+        delay: Some(1),
+        steps: 3,
+    });
+    let out = design(&model, &DesignSettings::default(), &|_| {}).expect("design");
+    let a = out.artifact;
+    let w = a.dd.window.as_ref().expect("window sequence stored");
+    eprintln!(
+        "robot window: {} steps of 3 ({:?}), {:.1} s",
+        w.sets.len() - 1,
+        w.stopped,
+        w.seconds
+    );
+    let rep = certify(&a, &settings());
+    for c in rep
+        .checks
+        .iter()
+        .filter(|c| c.name.starts_with("dd.window."))
+    {
+        assert!(c.holds(), "{} fails: {}", c.name, c.detail);
+    }
+    assert_eq!(rep.get("dd.window.margin").unwrap().margin, 1.0);
+    assert_eq!(a.dd.certified_delay_margin, 0);
+}
