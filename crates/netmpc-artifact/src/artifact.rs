@@ -2,7 +2,7 @@
 //! `docs/design-format.md`. Field names here are fixed: other tools read them.
 //!
 //! Matrices are row-major nested arrays ([`crate::matrix`]). Ellipsoids are
-//! `E(P) = {x : x'Px <= 1}` with `P` the stored shape matrix (docs/theory.md, "Conventions").
+//! `E(P) = {x : x'Px <= 1}` with `P` the stored shape matrix (docs/theory.md §1, "Conventions").
 use crate::matrix::Mat;
 use crate::model::{IncrementModel, InputSet, Vertex};
 use crate::robot::RobotParams;
@@ -70,7 +70,7 @@ impl ModelRecord {
 /// How a family's terminal law and set were obtained.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TerminalRecord {
-    /// e.g. `"dd-descriptor-lk"` (docs/theory.md, "Terminal laws", DD synthesis at `h`),
+    /// e.g. `"dd-descriptor-lk"` (docs/theory.md §2, "Terminal laws", DD synthesis at `h`),
     /// `"iod-razumikhin"` (classical delay-independent), or
     /// `"dd-descriptor-lk@mati-1"` (the DD synthesis used as the IOD law).
     pub construction: String,
@@ -99,7 +99,7 @@ pub struct TerminalRecord {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum TerminalCertificate {
-    /// Discrete descriptor LK synthesis (docs/theory.md, "Terminal laws") at delay `h` with the
+    /// Discrete descriptor LK synthesis (docs/theory.md §2, "Terminal laws") at delay `h` with the
     /// restriction `P3 = eps P2`: variables `Q` (full), `Pb, Sb, Rb` (symmetric), `S12b`
     /// (full), `Y` (m-by-n), with `K = Y inv(Q)`.
     DescriptorLk {
@@ -163,7 +163,7 @@ pub struct FamilyRecord {
     pub terminal: TerminalRecord,
     /// `pred_radii[k][j] = rho_{k,j} = ||L_k' Phi_j D_p^(1/2)||_2 + ||L_k' D_p^(1/2)||_2`:
     /// the prediction-error tightening per unit of prediction age when `T_k` is the
-    /// target (`docs/theory.md`, "Delay compensation: the prediction-error bound"). One
+    /// target (`docs/theory.md` §7, "Delay compensation: the prediction-error bound"). One
     /// list per set, one entry per vertex; empty when the design has no prediction bound.
     #[serde(default)]
     pub pred_radii: Vec<Vec<f64>>,
@@ -236,7 +236,7 @@ pub struct TSup {
 #[serde(rename_all = "lowercase")]
 pub enum ClaimStatus {
     /// Re-checked without the solver and proved with a floating-point error bound
-    /// (docs/theory.md, "Rigorous certificates"), or an exact (integer, bit-identity)
+    /// (docs/theory.md §5, "Rigorous certificates"), or an exact (integer, bit-identity)
     /// statement.
     Certified,
     /// Holds only within the tolerance of the check: the margin does not exceed the
@@ -323,7 +323,7 @@ pub struct Claim {
     pub detail: String,
 }
 
-/// The prediction-error bound of the delay-compensated mode (`docs/theory.md`, "Delay
+/// The prediction-error bound of the delay-compensated mode (`docs/theory.md` §7, "Delay
 /// compensation: the prediction-error bound"). Matrices in original coordinates.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PredictionRecord {

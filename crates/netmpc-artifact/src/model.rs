@@ -1,7 +1,7 @@
 //! The validated plant model: the contract between the model-file parser and every other
 //! part of the toolkit (synthesis, simulation, nodes).
 //!
-//! Conventions (docs/theory.md, "Conventions"):
+//! Conventions (docs/theory.md §1, "Conventions"):
 //! - plant `x(t+1) = Phi(a) x(t) + G(a) u(t)`, `(Phi, G)` in the convex hull of the
 //!   vertices (paper (1)-(3));
 //! - time is integer samples; stamps are sample indices;
@@ -61,7 +61,7 @@ pub struct Network {
     pub tau_max: Option<u32>,
 }
 
-/// How the per-step increment set `D` of docs/theory.md, "One-step controllable sequences" is built.
+/// How the per-step increment set `D` of docs/theory.md §3, "One-step controllable sequences" is built.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum IncrementModel {
@@ -84,7 +84,7 @@ pub struct SequenceOptions {
 }
 
 /// Guaranteed-cost weights of the terminal syntheses, `dV <= -(x'Qc x + u'Rc u)`
-/// (docs/theory.md, "Terminal laws"). Diagonal entries.
+/// (docs/theory.md §2, "Terminal laws"). Diagonal entries.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CostWeights {
     pub qc: Vec<f64>,
@@ -123,11 +123,11 @@ pub struct DesignOptions {
     pub state_scaling: Vec<f64>,
     pub solver: SolverTolerances,
     /// Points whose coverage (the largest `t` with `t x` in `T_N`, per family) the design
-    /// reports (docs/theory.md, "Coverage"). Default: none.
+    /// reports (docs/theory.md §14, "Coverage"). Default: none.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub cover: Vec<Vec<f64>>,
     /// `[design] sequence = "lk"`: also build the LK window sequence of the DD family
-    /// (docs/theory.md, "LK window sequences"). `None` (default, `sequence = "delay-free"`):
+    /// (docs/theory.md §12, "LK window sequences"). `None` (default, `sequence = "delay-free"`):
     /// only the one-step controllable sequences.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub window: Option<WindowOptions>,
@@ -179,7 +179,7 @@ pub struct Model {
     pub sampling_time: f64,
     pub vertices: Vec<Vertex>,
     pub input: InputSet,
-    /// Operating region X_op: `|x_k| <= x_max[k]` (docs/theory.md, "Conventions").
+    /// Operating region X_op: `|x_k| <= x_max[k]` (docs/theory.md §1, "Conventions").
     pub x_max: Vec<f64>,
     pub network: Network,
     pub options: DesignOptions,

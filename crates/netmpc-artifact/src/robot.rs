@@ -1,4 +1,4 @@
-//! The mobile robot of paper section 5 (docs/theory.md, "The robot example"): a differential drive
+//! The mobile robot of paper section 5 (docs/theory.md §10, "The robot example"): a differential drive
 //! tracking a reference path, and the PLDI of its path-frame (Kanayama-type) tracking error.
 //!
 //! ## Truth model (continuous time)

@@ -170,7 +170,7 @@ fn load_family<T: Float, const NX: usize, const NU: usize, const NV: usize, cons
         })?;
         d.push_set(fam, &p, &k, &r).map_err(map_err)?;
     }
-    // The prediction bound (`docs/theory.md`, "Delay compensation"): absent in older
+    // The prediction bound (`docs/theory.md` §8, "Delay compensation"): absent in older
     // artifacts, then the core defaults (no bound, margin 0) stay.
     for (i, rho) in fr.pred_radii.iter().enumerate() {
         let r = cvec(rho.iter().copied(), &|| format!("{name}.pred_radii[{i}]"))?;

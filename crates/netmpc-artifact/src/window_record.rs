@@ -1,5 +1,5 @@
 //! The optional LK window sequence of a family (`families.dd.window` in `DESIGN.json`,
-//! docs/design-format.md, "Window sequence"; docs/theory.md, "LK window sequences").
+//! docs/design-format.md, "Window sequence"; docs/theory.md §12, "LK window sequences").
 //!
 //! Written only by a design with `[design] sequence = "lk"`; absent otherwise, so older
 //! designs and their content hashes are unchanged. Every matrix is in the **original**
@@ -14,7 +14,7 @@ pub struct WindowSequenceRecord {
     /// Window length / largest delay `h` (samples) the sequence is built for.
     pub h: u32,
     /// `M_0..M_N` (symmetric, `n(h+1)` square). `M_0` is the fixed-gain window terminal
-    /// (docs/theory.md, "Fixed-gain window terminal"), `M_i` the LK step `i`.
+    /// (docs/theory.md §11.1, "Fixed-gain window terminal"), `M_i` the LK step `i`.
     #[serde(with = "crate::matrix::rows_vec")]
     pub sets: Vec<Mat>,
     /// `K_0..K_N` (m by n); `K_0` is the family's terminal gain.

@@ -1,5 +1,5 @@
 //! The delay-compensation flags shared by `run`, `node plant` and `node controller`
-//! (`docs/theory.md`, "Delay compensation"). The plant's actuator and sensor and the
+//! (`docs/theory.md` §8, "Delay compensation"). The plant's actuator and sensor and the
 //! controller must agree on them: `netmpc run` passes the resolved values to both nodes.
 use netmpc_core::predict::Compensation;
 use netmpc_roles::ncs_roles::{DeliveryOption, NcsOptions};

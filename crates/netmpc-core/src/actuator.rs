@@ -39,7 +39,7 @@
 //! - **Stamps in the future** of the actuator's clock (a clock-synchronisation fault) and
 //!   wrong dimensions are rejected and counted.
 //!
-//! # Fixed playback (delay compensation, `docs/theory.md` "Delay compensation")
+//! # Fixed playback (delay compensation, `docs/theory.md` §8 "Delay compensation")
 //!
 //! With [`ActuatorSettings::playback`] `= Some(d)` the actuator applies the command
 //! issued at `s` (its header sequence) at exactly `t = s + d`, so that the controller

@@ -272,7 +272,7 @@ pub enum PacketError {
 
 /// A state measurement `(x_p, t_x)` (SENSOR SIDE 1.1), capacity `NX`, `n` values used.
 ///
-/// `applied` is the *applied-input report* of delay compensation (`docs/theory.md`,
+/// `applied` is the *applied-input report* of delay compensation (`docs/theory.md` §8,
 /// "Delay compensation"): the issue time (header sequence) of the command the actuator
 /// applied in the sample before `t_x`, i.e. the last input that acted on `x(t_x)`.
 /// On the wire it travels in the header's sequence field (32 bits, sensor to

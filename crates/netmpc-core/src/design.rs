@@ -67,7 +67,7 @@ pub struct SetRef {
     pub index: usize,
 }
 
-/// The input set U (paper (4), docs/theory.md, "Conventions").
+/// The input set U (paper (4), docs/theory.md §1, "Conventions").
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum InputBound<T, const NU: usize> {
     /// `|u_k| <= u_max[k]` (first `m` entries used).
@@ -190,10 +190,10 @@ pub struct FamilySets<T, const NX: usize, const NU: usize, const NV: usize, cons
     radii: [[T; NV]; NS],
     /// DD: `tau_max`; IOD: `mati - 1`.
     pub delay_bound: u32,
-    /// The delay `h_d` actually charged by the construction (docs/theory.md, "One-step controllable sequences").
+    /// The delay `h_d` actually charged by the construction (docs/theory.md §3, "One-step controllable sequences").
     pub certified_delay_margin: u32,
     /// `rho_{i,j}`: prediction-error tightening per unit of prediction age when `T_i` is
-    /// the target (`docs/theory.md`, "Delay compensation"): `||L_i' Phi_j D_p^{1/2}|| +
+    /// the target (`docs/theory.md` §8, "Delay compensation"): `||L_i' Phi_j D_p^{1/2}|| +
     /// ||L_i' D_p^{1/2}||`. All zero when the design carries no prediction bound.
     pred_radii: [[T; NV]; NS],
     /// Whether [`FamilySets::pred_radii`] holds a prediction bound of the design.
@@ -424,7 +424,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usiz
 
     /// Store the prediction-error radii `rho_{i,j}` (`l` finite entries, `>= 0`) of the
     /// already pushed set `T_i` of `family`, and mark the family as carrying a prediction
-    /// bound (`docs/theory.md`, "Delay compensation").
+    /// bound (`docs/theory.md` §8, "Delay compensation").
     pub fn set_pred_radii(
         &mut self,
         family: Family,

@@ -1,4 +1,4 @@
-//! Ellipsoids `E(P) = {x : x'Px <= 1}` (docs/theory.md, "Conventions") as borrowed views into a
+//! Ellipsoids `E(P) = {x : x'Px <= 1}` (docs/theory.md §1, "Conventions") as borrowed views into a
 //! [`crate::design::CoreDesign`].
 // Dense kernels index several arrays over runtime dimensions, and `!(a <= b)` is used on
 // purpose so that NaN counts as a failure.

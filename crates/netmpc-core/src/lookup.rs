@@ -1,7 +1,7 @@
 //! Set lookup (paper step 1.1.3): the smallest `i` with `x'P_i x <= 1`.
 //!
 //! **Bisection relies on nesting** `T_0 ⊂ T_1 ⊂ ... ⊂ T_N`, which is imposed by the offline
-//! synthesis (`W_i >= W_{i-1}`, docs/theory.md, "One-step controllable sequences") and certified by `netmpc verify`;
+//! synthesis (`W_i >= W_{i-1}`, docs/theory.md §3, "One-step controllable sequences") and certified by `netmpc verify`;
 //! on nested sets membership is monotone in `i`, so `O(log N)` quadratic forms suffice.
 //! [`find_set_linear`] is the nesting-free scan, used by tests as the reference.
 // Dense kernels index several arrays over runtime dimensions, and `!(a <= b)` is used on

@@ -28,14 +28,14 @@ pub enum Branch {
     /// nearest (smallest `x'P_N x`). Always feasible, never certified.
     S1_1_3_Outside,
     /// 1.2.1.1: data loss, `x_{-1} in T_0^DD or T_0^IOD`: SOCP with `x_{-1}`, target
-    /// `T_sup`, age-aware tightening (docs/theory.md, "Online phase").
+    /// `T_sup`, age-aware tightening (docs/theory.md §6, "Online phase").
     S1_2_1_1,
     /// 1.2.2: data loss, resend `u_{-1}^C`.
     S1_2_2,
     /// 1.2 before any measurement was ever used: nothing to send (the paper is silent;
     /// the actuator applies zero until its first command).
     S1_2_Idle,
-    /// Predictive mode (`docs/theory.md`, "Delay compensation"), a newer measurement
+    /// Predictive mode (`docs/theory.md` §8, "Delay compensation"), a newer measurement
     /// arrived: `x_hat` predicted from it with the applied inputs, then the set lookup
     /// and the SOCP (26)-(27) on `x_hat`.
     P_Fresh,
@@ -118,7 +118,7 @@ pub enum Reason {
     /// The information age exceeds the certified delay margin of the family used
     /// (`h_d` of the sequence for `i > 0`, the terminal law's delay bound for `i = 0`).
     AgeBeyondMargin = 0,
-    /// A DD command with age `tau > tau_max` (docs/theory.md, "Online phase" selection rule).
+    /// A DD command with age `tau > tau_max` (docs/theory.md §6, "Online phase" selection rule).
     DdAgeBeyondTauMax = 1,
     /// An IOD command with age `tau >= mati`.
     IodAgeAtMati = 2,

@@ -1,4 +1,4 @@
-//! Delay compensation (`docs/theory.md`, "Delay compensation"): the controller's record of
+//! Delay compensation (`docs/theory.md` §8, "Delay compensation"): the controller's record of
 //! the commands it issued, the reconstruction of the inputs the plant applied, and the
 //! nominal-model prediction of the state at the instant a new command takes effect.
 //!

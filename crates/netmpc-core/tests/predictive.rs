@@ -1,4 +1,4 @@
-//! Delay compensation (`docs/theory.md`, "Delay compensation"): the predictive controller
+//! Delay compensation (`docs/theory.md` §8, "Delay compensation"): the predictive controller
 //! and the fixed-playback actuator, in closed loop on a plant with one vertex, where the
 //! prediction must be exact: every predictive command equals the command the paper's
 //! step computes on the true state at the instant the command acts.

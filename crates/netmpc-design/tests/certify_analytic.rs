@@ -162,7 +162,7 @@ fn ball_input_uses_the_sound_bound_or_falls_back_to_sampling() {
     assert!((c.margin - (1.0 - 129.61 / 131.0)).abs() < 1e-12);
 }
 
-/// `certified` needs a proof with a rounding-error bound (issue 17, docs/theory.md
+/// `certified` needs a proof with a rounding-error bound (issue 17, docs/theory.md §5
 /// "Rigorous certificates"): a terminal set equal to its level set to the last bit, or
 /// exceeding it by one rounding (the old `verify` certified margins down to -1e-9), is
 /// only `marginal`; nesting of two identical sets likewise. With a clear margin the same

@@ -1,4 +1,4 @@
-//! The terminal window check (docs/theory.md, "The terminal window check") on the double
+//! The terminal window check (docs/theory.md §11, "The terminal window check") on the double
 //! integrator fixture (`tests/fixtures/designs/textbook.json`, written by `netmpc design
 //! examples/textbook/double_integrator.toml`):
 //!

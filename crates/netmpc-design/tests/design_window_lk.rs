@@ -1,4 +1,4 @@
-//! `[design] sequence = "lk"` end to end (docs/theory.md, "LK window sequences") on
+//! `[design] sequence = "lk"` end to end (docs/theory.md §12, "LK window sequences") on
 //! `examples/textbook/double_integrator_lk.toml`: `design` stores the window sequence,
 //! the solver-free certificate proves every step and the certified window delay margin
 //! `h = tau_max = 4` (the delay-free sequences certify 0), a sampled closed loop of the

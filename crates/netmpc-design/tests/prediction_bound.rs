@@ -1,4 +1,4 @@
-//! The prediction-error bound (`docs/theory.md`, "Delay compensation: the
+//! The prediction-error bound (`docs/theory.md` §7, "Delay compensation: the
 //! prediction-error bound"): closed-form cases, old artifacts without the bound, and a
 //! textbook design that produces and verifies it.
 #[path = "support/prediction.rs"]

@@ -1,4 +1,4 @@
-//! Sequences keep growing when a coordinate saturates X_op (docs/theory.md, "Growth and
+//! Sequences keep growing when a coordinate saturates X_op (docs/theory.md §13, "Growth and
 //! saturated directions"): a double integrator whose velocity bound is reached after a few
 //! steps, while the position extent can still grow by about `T_c v_max` per step.
 use netmpc_design::artifact::ClaimStatus;

@@ -1,4 +1,4 @@
-//! The fixed-gain window terminal (docs/theory.md, "Fixed-gain window terminal") on the
+//! The fixed-gain window terminal (docs/theory.md §11.1, "Fixed-gain window terminal") on the
 //! double integrator: with the project's `K_0` fixed (from the fixture
 //! `tests/fixtures/designs/textbook.json`) and `M_0` re-solved with the window input
 //! rows, the solver-free window check certifies the full `h = 4` (the current terminal

@@ -42,7 +42,7 @@ pub enum Precision {
 const MAX_DATAGRAM: usize = 160;
 
 /// How the delay-compensated controller learns when its commands act
-/// (`docs/theory.md`, "Delay compensation").
+/// (`docs/theory.md` §8, "Delay compensation").
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DeliveryOption {
     /// Fixed playback at the actuator with delay `d` (`None`: 0).

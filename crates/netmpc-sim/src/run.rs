@@ -450,7 +450,7 @@ pub fn run_scheme_with(
 }
 
 /// `min_F x0' P_N^F x0` over the families `F` (DD, IOD) with a largest set `T_N^F`: the
-/// initial state lies in the region the sequences cover (docs/theory.md, "Coverage") iff
+/// initial state lies in the region the sequences cover (docs/theory.md §14, "Coverage") iff
 /// this is `<= 1`. `None` when `x0` has the wrong length or no family has a set.
 pub fn start_level(a: &DesignArtifact, x0: &[f64]) -> Option<f64> {
     let x = nalgebra::DVector::from_column_slice(x0);

@@ -1,4 +1,4 @@
-//! Conditions (21)-(24) and `T_sup` (paper section 4; docs/theory.md, "Conventions", §4).
+//! Conditions (21)-(24) and `T_sup` (paper section 4; docs/theory.md §1, "Conventions", and §4, "Conditions (21)-(24) and T_sup").
 use super::coords::Scaled;
 use super::eig::image_gauge_sq;
 use super::report::{CertifySettings, Check};

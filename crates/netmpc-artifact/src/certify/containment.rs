@@ -1,4 +1,4 @@
-//! Rigorous containment of zonotopes in an ellipsoid (docs/theory.md, "Rigorous
+//! Rigorous containment of zonotopes in an ellipsoid (docs/theory.md §5, "Rigorous
 //! certificates"), for `F.increment.contains` and `prediction.contains`.
 //!
 //! `E(D) = {v : v'D^-1 v <= 1}` contains the zonotope `M X_box + N U_box` iff it contains

@@ -2,7 +2,7 @@
 //! empty), in which the SDPs were solved and in which every margin is evaluated.
 //! Congruence does not change the sign of an LMI, so a margin evaluated here proves the
 //! same property in the original coordinates; the scaled matrices are better
-//! conditioned (docs/theory.md, "One-step controllable sequences", "Scaling").
+//! conditioned (docs/theory.md §3, "One-step controllable sequences", "Scaling").
 use crate::artifact::DesignArtifact;
 use crate::matrix::Mat;
 use crate::model::InputSet;

@@ -7,15 +7,15 @@
 //! comparable. Claim names and statuses are documented in `docs/design-format.md`.
 //!
 //! What is checked:
-//! - terminal laws (docs/theory.md, "Terminal laws"): [`terminal`];
-//! - one-step controllable sequences (paper 3.2, docs/theory.md, "One-step controllable sequences"): [`sequence`];
+//! - terminal laws (docs/theory.md §2, "Terminal laws"): [`terminal`];
+//! - one-step controllable sequences (paper 3.2, docs/theory.md §3, "One-step controllable sequences"): [`sequence`];
 //! - delay tightening, Proposition 1: [`radii`];
-//! - conditions (21)-(24) and `T_sup` (docs/theory.md, "Online phase"): [`conditions`];
-//! - the prediction-error bound and the predictive margins (`docs/theory.md`, "Delay
+//! - conditions (21)-(24) and `T_sup` (docs/theory.md §6, "Online phase"): [`conditions`];
+//! - the prediction-error bound and the predictive margins (`docs/theory.md` §8, "Delay
 //!   compensation"): [`prediction`] (formulas), [`prediction_checks`];
 //! - the terminal window check (decrease and window input rows on `z = [x(t); ..; x(t-h)]`,
-//!   docs/theory.md, "The terminal window check"): [`window`];
-//! - the LK window sequence of a family (`sequence = "lk"`, docs/theory.md, "LK window
+//!   docs/theory.md §11, "The terminal window check"): [`window`];
+//! - the LK window sequence of a family (`sequence = "lk"`, docs/theory.md §12, "LK window
 //!   sequences"): [`window_sequence`];
 //! - sampled one-step feasibility and terminal simulations (empirical): [`sampling`].
 pub mod analytic;

@@ -1,4 +1,4 @@
-//! The prediction-error bound of the delay-compensated mode (`docs/theory.md`, "Delay
+//! The prediction-error bound of the delay-compensated mode (`docs/theory.md` §7, "Delay
 //! compensation: the prediction-error bound"): the solver-free formulas, shared by the
 //! design (which stores their values) and by `netmpc verify` (which recomputes them from
 //! the stored matrices and compares, [`super::prediction_checks`]).

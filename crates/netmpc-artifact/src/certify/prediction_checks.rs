@@ -1,4 +1,4 @@
-//! Re-checks of the prediction-error bound (`docs/theory.md`, "Delay compensation: the
+//! Re-checks of the prediction-error bound (`docs/theory.md` §7, "Delay compensation: the
 //! prediction-error bound"; formulas in [`super::prediction`]): the nominal model, the
 //! containment `S_j ⊆ E(D)`, `gamma`, `D_p = gamma^2 D`, every stored `rho_{k,j}` and the
 //! certified predictive margin of each family. Every stored number is recomputed from

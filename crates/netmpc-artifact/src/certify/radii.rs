@@ -1,4 +1,4 @@
-//! Delay tightening of the sequences (Proposition 1; docs/theory.md, "One-step controllable sequences"): the stored radii
+//! Delay tightening of the sequences (Proposition 1; docs/theory.md §3, "One-step controllable sequences"): the stored radii
 //! must be at least `r_{k,j} = h_d ||P_k^(1/2) A_j D^(1/2)||_2`, and for the `global`
 //! increment model `E(D)` must contain every increment `(A_j - I) X_op + B_j U`.
 use super::containment::prove_zonotopes_in_ellipsoid;

@@ -1,4 +1,4 @@
-//! Rigorous positive-definiteness proofs in floating point (docs/theory.md, "Rigorous
+//! Rigorous positive-definiteness proofs in floating point (docs/theory.md §5, "Rigorous
 //! certificates").
 //!
 //! A certified claim must hold for the *exact* numbers stored in the artifact, not only

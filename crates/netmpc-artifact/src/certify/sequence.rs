@@ -1,4 +1,4 @@
-//! One-step controllable sequences (paper 3.2, Proposition 1; docs/theory.md, "One-step controllable sequences"): every
+//! One-step controllable sequences (paper 3.2, Proposition 1; docs/theory.md §3, "One-step controllable sequences"): every
 //! set positive definite, `K_i E_i ⊆ U`, `E_i ⊆ X_op`, nesting, and the step condition
 //! `(A_j + B_j K_i) E(P_i) ⊆ (1 - r_{i-1,j}) E(P_{i-1})` for every vertex.
 use super::coords::Scaled;

@@ -1,4 +1,4 @@
-//! Terminal laws and sets (paper 3.1, (10)-(11) and (14)-(15); docs/theory.md, "Terminal laws"), re-built
+//! Terminal laws and sets (paper 3.1, (10)-(11) and (14)-(15); docs/theory.md §2, "Terminal laws"), re-built
 //! from the raw SDP variables stored in `terminal.certificate`, in scaled coordinates.
 //!
 //! The guaranteed-cost rows `[M, C'; C, -I] < 0` are **not** re-checked: the artifact does
@@ -34,7 +34,7 @@ fn shape_ok(m: &Mat, r: usize, c: usize) -> bool {
     m.nrows() == r && m.ncols() == c && m.iter().all(|v| v.is_finite())
 }
 
-/// Discrete descriptor LK LMI (docs/theory.md, "Terminal laws") of one vertex, `4n x 4n`, scaled
+/// Discrete descriptor LK LMI (docs/theory.md §2, "Terminal laws") of one vertex, `4n x 4n`, scaled
 /// coordinates. `aj = A_hat_j - I`.
 #[allow(clippy::too_many_arguments)]
 pub fn descriptor_lmi(
@@ -146,7 +146,7 @@ fn invariance_check(
     )
 }
 
-/// Razumikhin/Halanay LMI of one vertex (docs/theory.md, "Terminal laws", IOD (14)-(15) made
+/// Razumikhin/Halanay LMI of one vertex (docs/theory.md §2, "Terminal laws", IOD (14)-(15) made
 /// well-posed): `[lam(1-al) Q, 0, Q A'; 0, lam al Q, Y'B'; A Q, B Y, Q]`, `3n x 3n`.
 pub fn razumikhin_lmi(a: &Mat, b: &Mat, lambda: f64, alpha: f64, q: &Mat, y: &Mat) -> Mat {
     let n = q.nrows();
@@ -526,7 +526,7 @@ pub fn check_terminal(
 }
 
 /// Delay the terminal law of a family must cover: its `delay_bound`, and for IOD at
-/// least `mati - 1` (every age of the normal phase, docs/theory.md, "Terminal laws").
+/// least `mati - 1` (every age of the normal phase, docs/theory.md §2, "Terminal laws").
 fn required_delay(art: &DesignArtifact, id: FamilyId, f: &FamilyRecord) -> u32 {
     match id {
         FamilyId::Dd => f.delay_bound.max(art.tau_max),

@@ -1,4 +1,4 @@
-//! The terminal window check (docs/theory.md, "The terminal window check"): the
+//! The terminal window check (docs/theory.md §11, "The terminal window check"): the
 //! descriptor LK functional of a DD terminal written as one quadratic form `V = z'Mz` on
 //! the window `z(t) = [x(t); x(t-1); ...; x(t-h)]`, and re-checked exactly on the window
 //! closed loop, without a solver.
@@ -210,7 +210,7 @@ pub fn analyse_artifact(
 }
 
 /// Solver-free check of one step `{V_i <= 1} -> {V_{i-1} <= 1}` of an LK window
-/// sequence (docs/theory.md, "LK window sequences"): returns
+/// sequence (docs/theory.md §12, "LK window sequences"): returns
 /// `(max gauge^2 of A_{j,tau}(K_i) {V_i <= 1} in {V_{i-1} <= 1}, max input gauge^2 over
 /// tau, max X_op gauge^2 of every window sample, nesting margin psd_margin(M_{i-1} - M_i))`.
 /// The step `{V_i <= 1} -> {V_{i-1} <= 1}` is certified when the first three are `<= 1`;

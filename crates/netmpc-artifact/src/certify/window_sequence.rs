@@ -1,5 +1,5 @@
 //! Solver-free certificate of a stored LK window sequence (`families.dd.window`,
-//! docs/theory.md, "LK window sequences"). Every property is *proved* for the stored
+//! docs/theory.md §12, "LK window sequences"). Every property is *proved* for the stored
 //! numbers with the rigorous machinery of [`super::rigorous`] (no eigenvalue at a
 //! tolerance decides a claim); the floating-point gauges of
 //! [`super::window::lk_step_gauges`] are only reported as margins.
@@ -11,7 +11,7 @@
 //! - **decrease** (step `i >= 1`): `M_i - A'M_{i-1}A > 0`, so `z'M_i z <= 1` implies
 //!   `V_{i-1}(A z) < 1`; step `0` (the terminal): `M_0 - A(K_0)'M_0 A(K_0) > 0`, so
 //!   `{V_0 <= 1}` is invariant. Vertex mixes are covered by matrix convexity
-//!   (docs/theory.md, "The terminal window check", "Decrease");
+//!   (docs/theory.md §11, "The terminal window check", "Decrease");
 //! - **input**: `M_i - (K_i E_tau)'(K_i E_tau) / ubar_l^2 > 0` per row (box) or with
 //!   `r^2` (ball): `K_i x(t - tau) in U` on `{V_i <= 1}`;
 //! - **X_op**: `M_i - E_b'e_k e_k'E_b / xbar_k^2 > 0` for every sample `b` and state `k`.

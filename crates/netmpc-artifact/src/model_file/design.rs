@@ -1,5 +1,5 @@
 //! The `[design]` section: horizon, per-sequence increment model and delay budget
-//! (docs/theory.md, "One-step controllable sequences"), guaranteed-cost weights (section 2), state scaling and
+//! (docs/theory.md §3, "One-step controllable sequences"), guaranteed-cost weights (section 2), state scaling and
 //! solver tolerances. Every field is optional; defaults are in `docs/model-format.md`.
 use super::checks::{length, nonnegative_entries, positive, positive_entries, to_u32};
 use super::error::ModelError;

@@ -7,7 +7,7 @@
 //!
 //! Per-vertex ZOH is exact at each vertex, but the convex hull of the ZOH images is only an
 //! `O(T_c^2)` approximation of the ZOH of the continuous polytope (the matrix exponential
-//! is not affine); see `docs/model-format.md` and docs/theory.md, "The robot example".
+//! is not affine); see `docs/model-format.md` and docs/theory.md §10, "The robot example".
 use crate::matrix::Mat;
 use serde::{Deserialize, Serialize};
 

@@ -1,6 +1,6 @@
 //! The plant section of a model file: `[[vertex]]` entries (discrete `phi`, `g` or
 //! continuous `a`, `b` with `discretization`) or the `[robot]` generator (paper (1)-(3),
-//! section 5; docs/theory.md sections 1 and 6).
+//! section 5; docs/theory.md §1, "Conventions", and §10, "The robot example").
 use super::discretize::Discretization;
 use super::error::{At, ModelError};
 use super::reader::TableReader;

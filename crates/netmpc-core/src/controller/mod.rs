@@ -1,5 +1,5 @@
 //! CONTROLLER SIDE of the NCS-MPC-Algorithm (paper Section 4, steps 1.1-1.3), with the
-//! explicit age checks of docs/theory.md, "Online phase".
+//! explicit age checks of docs/theory.md §6, "Online phase".
 //!
 //! # Use
 //!
@@ -564,7 +564,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
     ) -> Computed<T, NU> {
         let fam = d.family(family);
         let (u, socp, mut reasons) = self.solve_in(d, family, i, x);
-        // Age checks (docs/theory.md, "Online phase").
+        // Age checks (docs/theory.md §6, "Online phase").
         let margin = if i == 0 {
             fam.delay_bound
         } else {
@@ -684,7 +684,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
         if let Some(f0) = in0 {
             // Step 1.2.1: x_{-1} in T_0^DD or T_0^IOD.
             // Step 1.2.1.1: solve (26)-(27) with x_{-1} and target T_sup, age-aware
-            // tightening c_j = 1 - r_{sup,j} a / h_d (docs/theory.md, "Online phase").
+            // tightening c_j = 1 - r_{sup,j} a / h_d (docs/theory.md §6, "Online phase").
             o.branch = Branch::S1_2_1_1;
             o.selection = Selection::In(SetRef {
                 family: f0,
@@ -766,7 +766,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
     }
 }
 
-/// Largest age a command of `family` may have (docs/theory.md, "Online phase"): DD `tau_max`,
+/// Largest age a command of `family` may have (docs/theory.md §6, "Online phase"): DD `tau_max`,
 /// IOD `mati - 1`.
 fn family_age_limit<T, const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
     d: &CoreDesign<T, NX, NU, NV, NS>,

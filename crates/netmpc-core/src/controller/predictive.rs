@@ -1,5 +1,5 @@
 //! The predictive (delay-compensated) controller step, [`Compensation::Predict`]
-//! (`docs/theory.md`, "Delay compensation").
+//! (`docs/theory.md` §8, "Delay compensation").
 //!
 //! Every sample `t`:
 //! 1. a measurement newer than `x_{-1}` replaces it (with its applied-input report); an

@@ -1,4 +1,4 @@
-//! The online problem, paper (25)-(27) in the well-posed form of docs/theory.md, "Online phase".
+//! The online problem, paper (25)-(27) in the well-posed form of docs/theory.md §6, "Online phase".
 //!
 //! For a target set `T_k` (`k = i(t) - 1`, or `T_sup` in step 1.2.1.1):
 //!
@@ -149,13 +149,13 @@ impl<T: Float> SocpSettings<T> {
 /// Which target radii `c_j` to impose.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Tightening<T> {
-    /// `c_j = 1 - r_{k,j}` (paper (27), docs/theory.md, "One-step controllable sequences" and "Online phase").
+    /// `c_j = 1 - r_{k,j}` (paper (27), docs/theory.md §3, "One-step controllable sequences" and "Online phase").
     Design,
     /// Age-aware, step 1.2.1.1: `c_j = 1 - r_{k,j} * scale` with `scale = a / h_d`.
     AgeScaled(T),
     /// No `c_j` rows (state outside every set): always feasible, uncertified.
     Unconstrained,
-    /// Delay compensation (`docs/theory.md`, "Delay compensation"): the state is a
+    /// Delay compensation (`docs/theory.md` §8, "Delay compensation"): the state is a
     /// prediction of age `a`, `c_j = 1 - a rho_{k,j}` with the design's prediction-error
     /// radii ([`crate::design::FamilySets::pred_radii`]).
     Predicted(T),

@@ -1,4 +1,4 @@
-//! Conditions (21)-(24) and `T_sup` (docs/theory.md, "Online phase"), evaluated on the scaled sets.
+//! Conditions (21)-(24) and `T_sup` (docs/theory.md §6, "Online phase"), evaluated on the scaled sets.
 use super::linalg::{inv_spd, logdet_spd, min_eig};
 use super::scaling::Scaled;
 use crate::artifact::FamilyId;

@@ -1,4 +1,4 @@
-//! Coverage of given points by the certified region (docs/theory.md, "Coverage").
+//! Coverage of given points by the certified region (docs/theory.md §14, "Coverage").
 //!
 //! For an ellipsoid `E(P) = {x : x'Px <= 1}` and a point `x != 0`, the largest `t` with
 //! `t x` in `E(P)` is `1 / sqrt(x'Px)` (closed form). A family's certified region is its

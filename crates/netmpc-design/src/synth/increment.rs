@@ -1,4 +1,4 @@
-//! Per-step increment models `D` (docs/theory.md, "One-step controllable sequences", Proposition 1 made well posed).
+//! Per-step increment models `D` (docs/theory.md §3, "One-step controllable sequences", Proposition 1 made well posed).
 //!
 //! The delay is charged as a displacement `d = x(t) - x(t - a)`, `a <= h_d`. One sample
 //! moves the state by `(A_j - I) x + B_j u`; the **global** model bounds this by the
@@ -227,7 +227,7 @@ pub fn covering_ellipsoid(
 }
 
 /// Radii `r_j = h_d * || P^(1/2) A_j D_j^(1/2) ||_2` for one target `P` (scaled), with
-/// `D_j` the increment shape for vertex `j` (docs/theory.md, "One-step controllable sequences"). Computed as
+/// `D_j` the increment shape for vertex `j` (docs/theory.md §3, "One-step controllable sequences"). Computed as
 /// `h_d * sqrt(lambda_max(L' A_j D_j A_j' L))` with `P = L L'`.
 pub fn radii(sc: &Scaled, p_hat: &Mat, d_j: &[Mat], h_d: u32) -> Vec<f64> {
     let s = (p_hat + p_hat.transpose()) * 0.5;
@@ -245,7 +245,7 @@ pub fn radii(sc: &Scaled, p_hat: &Mat, d_j: &[Mat], h_d: u32) -> Vec<f64> {
 }
 
 /// Relative slack added to every delay radius, so that `verify` can prove
-/// `r >= h_d ||P^(1/2) A_j D^(1/2)||` with a rounding-error bound (docs/theory.md,
+/// `r >= h_d ||P^(1/2) A_j D^(1/2)||` with a rounding-error bound (docs/theory.md §5,
 /// "Rigorous certificates") instead of finding it tight to the last bit.
 pub const RADIUS_SLACK: f64 = 1e-9;
 

@@ -3,7 +3,7 @@ use super::sdp::{Affine, MatExpr, Problem};
 use crate::model::InputSet;
 
 /// Input rows that put `K E(W)` inside U, with `Y = K W` and the matrix `W_expr` standing
-/// for `W` (docs/theory.md, "Terminal laws" and "One-step controllable sequences"): box `[ubar_k^2, y_k; y_k', W] >= 0` per input, ball
+/// for `W` (docs/theory.md §2, "Terminal laws" and "One-step controllable sequences"): box `[ubar_k^2, y_k; y_k', W] >= 0` per input, ball
 /// `[r^2 I, Y; Y', W] >= 0`.
 ///
 /// `shrink < 1` tightens the bound (`ubar^2 shrink`) so that the re-checked certificate
@@ -39,7 +39,7 @@ pub fn input_rows(
     }
 }
 
-/// X_op containment of `E(W)`: `e_k' W e_k <= xbar_k^2` (docs/theory.md, "Conventions").
+/// X_op containment of `E(W)`: `e_k' W e_k <= xbar_k^2` (docs/theory.md §1, "Conventions").
 pub fn xop_rows(p: &mut Problem, w: &MatExpr, xbar: &[f64], label: &str) {
     let sq: Vec<f64> = xbar.iter().map(|x| x * x).collect();
     xop_rows_sq(p, w, &sq, label);

@@ -1,7 +1,7 @@
 //! `log det` through exponential cones (the standard lower-triangular construction):
 //! `[W, Z; Z', diag(Z)] >= 0` with `Z` lower-triangular implies
 //! `log det W >= sum_i log Z_ii`, and `t_i <= log Z_ii` is `(t_i, 1, Z_ii)` in `K_exp`.
-//! Maximising `sum t_i` therefore maximises `log det W` (docs/theory.md, "One-step controllable sequences"; the objective
+//! Maximising `sum t_i` therefore maximises `log det W` (docs/theory.md §3, "One-step controllable sequences"; the objective
 //! needs `W` bounded, e.g. by the X_op containment `e_k' W e_k <= xbar_k^2`).
 use super::sdp::{Affine, MatExpr, Problem};
 

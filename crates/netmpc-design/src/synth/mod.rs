@@ -5,18 +5,18 @@
 //! - [`sdp`]: the modelling layer over Clarabel (variables, affine matrix expressions,
 //!   PSD / linear / exponential cones, status enum);
 //! - [`logdet`]: `max log det` via exponential cones;
-//! - [`scaling`]: the state scaling every SDP is solved in (docs/theory.md, "One-step controllable sequences");
-//! - [`terminal_dd`], [`terminal_iod`], [`terminal`]: the terminal laws (docs/theory.md, "Terminal laws");
-//! - [`terminal_window`]: the fixed-gain window terminal (docs/theory.md, "The terminal window check");
+//! - [`scaling`]: the state scaling every SDP is solved in (docs/theory.md §3, "One-step controllable sequences");
+//! - [`terminal_dd`], [`terminal_iod`], [`terminal`]: the terminal laws (docs/theory.md §2, "Terminal laws");
+//! - [`terminal_window`]: the fixed-gain window terminal (docs/theory.md §11, "The terminal window check");
 //! - [`tau_max`]: the `tau_max` search;
 //! - [`increment`], [`sequence`]: increment models and one-step controllable sequences
-//!   (docs/theory.md, "One-step controllable sequences");
-//! - [`sequence_lk`], [`window_design`]: LK window sequences, `[design] sequence = "lk"` (docs/theory.md, "LK window sequences");
-//! - [`conditions`]: (21), (22) and `T_sup` (docs/theory.md, "Online phase");
-//! - [`coverage`]: the largest `t` with `t x` in `T_N` (docs/theory.md, "Coverage");
+//!   (docs/theory.md §3, "One-step controllable sequences");
+//! - [`sequence_lk`], [`window_design`]: LK window sequences, `[design] sequence = "lk"` (docs/theory.md §12, "LK window sequences");
+//! - [`conditions`]: (21), (22) and `T_sup` (docs/theory.md §6, "Online phase");
+//! - [`coverage`]: the largest `t` with `t x` in `T_N` (docs/theory.md §14, "Coverage");
 //! - [`stabilisable`]: the PBH precondition of every design (docs/tuning.md, "Read the error first");
 //! - [`prediction`]: the prediction-error bound of the delay-compensated mode and the
-//!   certified predictive margins (`docs/theory.md`, "Delay compensation");
+//!   certified predictive margins (`docs/theory.md` §8, "Delay compensation");
 //! - [`pipeline`], [`settings`], [`summary`]: `design(model, settings, progress)`.
 pub mod conditions;
 pub mod coverage;

@@ -1,7 +1,7 @@
-//! The design pipeline (paper Section 3; docs/theory.md §§2-4): from a validated [`Model`]
+//! The design pipeline (paper Section 3; docs/theory.md §2-§4, "Terminal laws" to "Conditions (21)-(24) and T_sup"): from a validated [`Model`]
 //! to a [`DesignArtifact`].
 //!
-//! 1. scaling and the global increment ellipsoid (docs/theory.md, "One-step controllable sequences");
+//! 1. scaling and the global increment ellipsoid (docs/theory.md §3, "One-step controllable sequences");
 //! 2. in parallel: the `tau_max` search with the DD synthesis, and the IOD terminal law
 //!    (Razumikhin where feasible, else the DD synthesis at `h = mati - 1`);
 //! 3. in parallel: both sequences, each with its delay budget (see [`budget_of`]);
@@ -421,7 +421,7 @@ fn design_inner(
     Ok(DesignOutcome { artifact, summary })
 }
 
-/// The LK window sequence (`[design] sequence = "lk"`, docs/theory.md "LK window
+/// The LK window sequence (`[design] sequence = "lk"`, docs/theory.md §12 "LK window
 /// sequences") of the DD family at `h = lk_delay` (default `tau_max`); `None` without the
 /// option. A failed window terminal is an error naming `design.lk_delay`; a failed step
 /// ends the sequence with the reason recorded ([`super::window_design`]).

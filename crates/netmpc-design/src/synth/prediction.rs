@@ -1,4 +1,4 @@
-//! The prediction-error bound of the delay-compensated mode (`docs/theory.md`, "Delay
+//! The prediction-error bound of the delay-compensated mode (`docs/theory.md` §7, "Delay
 //! compensation: the prediction-error bound").
 //!
 //! The controller predicts `x_hat` from a measurement of age `a` with the nominal model

@@ -1,4 +1,4 @@
-//! Diagonal state scaling (docs/theory.md, "One-step controllable sequences" "Scaling"): every SDP is solved in the
+//! Diagonal state scaling (docs/theory.md §3, "One-step controllable sequences" "Scaling"): every SDP is solved in the
 //! coordinates `x = S x_hat`, `S = diag(options.state_scaling)` (default `x_max`), where
 //! `A_hat = S^-1 A S`, `B_hat = S^-1 B`. Back-conversion: `W = S W_hat S`,
 //! `K = K_hat S^-1`, `P = S^-1 P_hat S^-1`.

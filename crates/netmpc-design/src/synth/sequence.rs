@@ -1,5 +1,5 @@
 //! One-step controllable sequences (paper 3.2, Proposition 1; Angeli, Casavola, Franzè,
-//! Mosca 2008; docs/theory.md, "One-step controllable sequences"), in scaled coordinates.
+//! Mosca 2008; docs/theory.md §3, "One-step controllable sequences"), in scaled coordinates.
 //!
 //! Step `k -> k+1`: given `W_k` (target `T_k`) and the radii `r_{k,j}`, `c_j = 1 - r_{k,j}`,
 //! maximise `log det W` over `W, Y` subject to
@@ -9,7 +9,7 @@
 //!
 //! Then `K_{k+1} = Y W^-1`, `P_{k+1} = W^-1`.
 //!
-//! **Saturated directions and strict feasibility** (docs/theory.md, "Growth and saturated
+//! **Saturated directions and strict feasibility** (docs/theory.md §13, "Growth and saturated
 //! directions"). When `E(W_k)` touches the face `x_i = xbar_i` of X_op, every nested
 //! `E(W) ⊆ X_op` touches it at the same point, so row and column `i` of `W` equal those of
 //! `W_k`; directions in which the last step hardly grew likewise leave the vertex LMIs with
@@ -297,7 +297,7 @@ pub fn one_step_with(
     }
     // Strict nesting: `(1 + mu) (W, Y)` keeps the gain and makes `W >= (1 + mu) W_k`, so
     // the nesting claim has a margin the rigorous check can prove (the frozen rows of
-    // `W - W_k` are otherwise exactly zero, docs/theory.md "Rigorous certificates"). The
+    // `W - W_k` are otherwise exactly zero, docs/theory.md §5 "Rigorous certificates"). The
     // room comes from the X_op tightening: `(1 + mu)^steps - 1 <= XOP_SHRINK / 4`.
     wv *= 1.0 + nest_strict(spec.steps);
     // Certify, don't trust: re-check the step with the nominal radii; a step whose
@@ -517,7 +517,7 @@ pub fn run_sequence(
     })
 }
 
-/// Why a sequence stopped growing (docs/theory.md, "Growth and saturated directions").
+/// Why a sequence stopped growing (docs/theory.md §13, "Growth and saturated directions").
 #[derive(Clone, Debug, PartialEq)]
 pub enum GrowthEnd {
     /// Every coordinate touches X_op from step `step` on: `T_{step-1}` is the only

@@ -1,4 +1,4 @@
-//! LK window sequences (docs/theory.md, "LK window sequences"): one-step controllable
+//! LK window sequences (docs/theory.md §12, "LK window sequences"): one-step controllable
 //! sequences of window level sets `{z : z'M_i z <= 1}`, `z = [x(t); ...; x(t-h)]`, with
 //! gains `K_i` acting on a sample `x(t - tau)`, `tau <= h`. Step `i` is linear in
 //! `(M_i, K_i)` once `M_{i-1} = L L'` is fixed:
@@ -8,7 +8,7 @@
 //! - X_op rows on every window sample; nesting `M_i <= M_{i-1}`;
 //! - objective: the volume of the constant-history set `E(1'M_i 1)`, by linearisation.
 //!
-//! Soundness comes from `lambda < 1` (docs/theory.md, "LK window sequences", "Sound
+//! Soundness comes from `lambda < 1` (docs/theory.md §12, "LK window sequences", "Sound
 //! rounding"); what certifies a step is [`crate::certify::window::lk_step_gauges`].
 //! Library only: not yet reachable from `netmpc design`.
 use super::lmi::input_rows;

@@ -42,7 +42,7 @@ pub struct FamilySummary {
     #[serde(default)]
     pub growing_steps: usize,
     /// Why growth ended before `T_N` (the box, the invariance limit or numerics), if it did
-    /// (docs/theory.md, "Growth and saturated directions").
+    /// (docs/theory.md §13, "Growth and saturated directions").
     #[serde(default)]
     pub growth_end: Option<String>,
     /// Coordinates of `T_N` that touch X_op (frozen directions).
@@ -60,7 +60,7 @@ pub struct FamilySummary {
     /// margins) when the design was not certified.
     #[serde(default)]
     pub margin_source: String,
-    /// Window delay margin `h_w` of the terminal law and its `h` (docs/theory.md, "The
+    /// Window delay margin `h_w` of the terminal law and its `h` (docs/theory.md §11, "The
     /// terminal window check"): from any window with `V <= 1`, delays in `[0, h_w]` keep
     /// the window in `{V <= 1}` and `u` in U. `None` for a Razumikhin terminal or an
     /// uncertified design.
@@ -69,7 +69,7 @@ pub struct FamilySummary {
 }
 
 /// The prediction-error bound and the certified predictive margins
-/// (`docs/theory.md`, "Delay compensation: the prediction-error bound").
+/// (`docs/theory.md` §7, "Delay compensation: the prediction-error bound").
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PredictionSummary {
     pub gamma: f64,
@@ -115,7 +115,7 @@ pub struct DesignSummary {
     /// Why the bound is absent, when its computation failed.
     #[serde(default)]
     pub prediction_failure: Option<String>,
-    /// Coverage of the points of `[design] cover` and `--cover` (docs/theory.md,
+    /// Coverage of the points of `[design] cover` and `--cover` (docs/theory.md §14,
     /// "Coverage").
     #[serde(default)]
     pub coverage: Vec<super::coverage::PointCoverage>,

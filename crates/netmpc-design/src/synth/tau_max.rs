@@ -1,4 +1,4 @@
-//! `tau_max` search (paper "iteratively solving (10)-(11)"; docs/theory.md, "Terminal laws"): the largest
+//! `tau_max` search (paper "iteratively solving (10)-(11)"; docs/theory.md §2, "Terminal laws"): the largest
 //! integer `h` for which the DD synthesis is feasible for some `eps` of a small grid,
 //! capped by (23) `tau_c_max <= h` and (24) `2 h <= mati`. Feasibility is searched from
 //! the cap downwards by bisection; the `eps` grid of each `h` is

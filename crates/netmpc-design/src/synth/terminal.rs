@@ -1,5 +1,5 @@
 //! Turning a terminal synthesis into the family's terminal record and `T_0` (scaled
-//! `W_0`, gain `K_0`), docs/theory.md, "Terminal laws" "What is invariant".
+//! `W_0`, gain `K_0`), docs/theory.md §2, "Terminal laws" "What is invariant".
 use super::linalg::inv_spd;
 use super::scaling::Scaled;
 use super::terminal_dd::DdSolution;
@@ -26,7 +26,7 @@ pub struct Terminal {
 
 /// Relative shrink of `T_0` inside the certified level set (`W_0` times `1 - T0_SHRINK`),
 /// so that `verify` proves `T_0 ⊆ {V <= 1}` with a rounding-error bound instead of
-/// finding the two equal to the last bit (docs/theory.md, "Rigorous certificates").
+/// finding the two equal to the last bit (docs/theory.md §5, "Rigorous certificates").
 pub const T0_SHRINK: f64 = 1e-9;
 
 /// DD construction: `T_0 = E(P + h S)`, the LK level set `{V <= 1}` of a constant history

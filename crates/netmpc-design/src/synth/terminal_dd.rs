@@ -1,9 +1,9 @@
 //! DD terminal law: the discrete descriptor Lyapunov–Krasovskii synthesis of paper
-//! (10)-(11) made solvable (docs/theory.md, "Terminal laws"; Fridman 2014), in scaled coordinates.
+//! (10)-(11) made solvable (docs/theory.md §2, "Terminal laws"; Fridman 2014), in scaled coordinates.
 //!
 //! Variables `Q` (full), `Pb, Sb, Rb` (symmetric), `S12b` (full), `Y` (m x n), `sigma`,
 //! with `P3 = eps P2`, `Q = P2^-1`, `Y = K Q`. Per vertex `j`, with `Aj = A_j - I`, the
-//! 4n x 4n matrix `M_j` of docs/theory.md, "Terminal laws" plus the guaranteed-cost rows
+//! 4n x 4n matrix `M_j` of docs/theory.md §2, "Terminal laws" plus the guaranteed-cost rows
 //! `[M_j, C'; C, -I] <= -delta I`, `C = [Qc^(1/2) Q, 0, 0, 0; 0, 0, 0, Rc^(1/2) Y]`
 //! (one LMI of size `4n + n + m`); `[Rb S12b; S12b' Rb] >= 0`; `Pb, Sb, Rb >= delta I`;
 //! input rows `[ubar_k^2, y_k; y_k', Pb] >= 0`; the volume proxy

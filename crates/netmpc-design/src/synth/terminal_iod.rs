@@ -1,4 +1,4 @@
-//! IOD terminal law (paper (14)-(15); docs/theory.md, "Terminal laws"). As printed, (14) forces a
+//! IOD terminal law (paper (14)-(15); docs/theory.md §2, "Terminal laws"). As printed, (14) forces a
 //! singular `P`; the classical delay-independent Razumikhin/Halanay condition
 //! `[lam(1-al) Q, 0, Q A_j'; 0, lam al Q, Y'B_j'; A_j Q, B_j Y, Q] >= 0` is used where it
 //! is feasible. It implies that every `A_j` is Schur, so it is skipped (with the reason

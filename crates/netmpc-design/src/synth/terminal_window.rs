@@ -1,4 +1,4 @@
-//! The fixed-gain window terminal (docs/theory.md, "The terminal window check",
+//! The fixed-gain window terminal (docs/theory.md §11, "The terminal window check",
 //! "Fixed-gain window terminal"): the terminal gain `K_0` is kept and a general
 //! symmetric window matrix `M_0` (size `n(h+1)`) is re-solved so that the level set
 //! `{z : z'M_0 z <= 1}` of the window `z = [x(t); ...; x(t-h)]` is invariant under every

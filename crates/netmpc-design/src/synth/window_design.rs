@@ -1,5 +1,5 @@
 //! `[design] sequence = "lk"`: the LK window sequence of the DD family built by
-//! `netmpc design` (docs/theory.md, "LK window sequences").
+//! `netmpc design` (docs/theory.md §12, "LK window sequences").
 //!
 //! 1. the fixed-gain window terminal `M_0` at `h = lk_delay` with the family's `K_0`
 //!    ([`super::terminal_window`]); a failure is a design error naming `design.lk_delay`;
@@ -27,7 +27,7 @@ use crate::window_record::WindowSequenceRecord;
 /// (about `1e-6` there) returns a matrix that fails the check.
 pub const WT_DELTAS: [f64; 4] = [2e-3, 1e-4, 2e-5, 5e-6];
 /// Decrease level `lambda = 1 - LK_SLACK` of every step, input and X_op rows at
-/// `1 - LK_SLACK` (the sound rounding, docs/theory.md "LK window sequences").
+/// `1 - LK_SLACK` (the sound rounding, docs/theory.md §12 "LK window sequences").
 pub const LK_SLACK: f64 = 1e-4;
 
 /// Relaxation of the nesting `M_i <= (1 + NESTING_RELAX) M_{i-1}`. Measured on the

@@ -1,4 +1,4 @@
-//! Reference formulation of the online SOCP (paper (25)-(27), docs/theory.md, "Online phase")
+//! Reference formulation of the online SOCP (paper (25)-(27), docs/theory.md §6, "Online phase")
 //! for Clarabel, built directly from the artifact (nalgebra Cholesky of `P_k`, not the
 //! core's), used by the tests and by `netmpc bench-online`.
 //!

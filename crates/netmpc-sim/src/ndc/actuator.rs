@@ -1,4 +1,4 @@
-//! The buffering actuator of MPC-NDC (docs/theory.md, "MPC-NDC baseline"; choices in [`crate::ndc`]).
+//! The buffering actuator of MPC-NDC (docs/theory.md §9, "MPC-NDC baseline"; choices in [`crate::ndc`]).
 use crate::roles::Tick;
 
 /// Which rule produced the applied input.

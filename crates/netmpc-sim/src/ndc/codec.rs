@@ -1,4 +1,4 @@
-//! Packets of the MPC-NDC scheme (docs/theory.md, "MPC-NDC baseline"): the sensor's measurement and the
+//! Packets of the MPC-NDC scheme (docs/theory.md §9, "MPC-NDC baseline"): the sensor's measurement and the
 //! controller's whole input sequence, one datagram each.
 //!
 //! Layout (little endian), version 1:

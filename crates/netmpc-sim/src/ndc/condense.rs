@@ -1,4 +1,4 @@
-//! Prediction matrices and the condensed QP of MPC-NDC (docs/theory.md, "MPC-NDC baseline").
+//! Prediction matrices and the condensed QP of MPC-NDC (docs/theory.md §9, "MPC-NDC baseline").
 //!
 //! With the nominal model `x_{k+1} = A x_k + B u_k` and the stacked inputs
 //! `U = [u_0; ...; u_{Nc-1}]`, the predicted states are `X = [x_1; ...; x_Nc] = Sx x_0 + Su U`
@@ -41,7 +41,7 @@ impl NominalModel {
     }
 
     /// The vertex mean `(1/l) sum_j (Phi_j, G_j)`: the polytope's barycentre. For the robot
-    /// PLDI this is the linearisation at the centre of the parameter box (docs/theory.md, "The robot example").
+    /// PLDI this is the linearisation at the centre of the parameter box (docs/theory.md §10, "The robot example").
     pub fn vertex_mean(vertices: &[Vertex]) -> Result<Self, NdcError> {
         let first = vertices
             .first()

@@ -1,4 +1,4 @@
-//! The MPC-NDC controller logic, transport-free (docs/theory.md, "MPC-NDC baseline"; module docs of
+//! The MPC-NDC controller logic, transport-free (docs/theory.md §9, "MPC-NDC baseline"; module docs of
 //! [`crate::ndc`] for every choice).
 use crate::ndc::qp::{BoxQp, QpStatus};
 use crate::ndc::{NdcDesign, NdcError};
@@ -180,7 +180,7 @@ impl NdcController {
             self.stats.idle += 1;
             return None;
         }
-        // Forward prediction with the nominal model and the record (docs/theory.md, "MPC-NDC baseline").
+        // Forward prediction with the nominal model and the record (docs/theory.md §9, "MPC-NDC baseline").
         self.xp.copy_from_slice(&self.newest_x);
         for r in ts..t_start {
             Self::applied(&self.hist_t, &self.hist_u, r, &mut self.ubuf);

@@ -1,6 +1,6 @@
 //! # MPC-NDC: the network-delay-compensation baseline (Pin & Parisini 2011)
 //!
-//! The practical linear version of docs/theory.md, "MPC-NDC baseline", in the same role framework as
+//! The practical linear version of docs/theory.md §9, "MPC-NDC baseline", in the same role framework as
 //! NCS-MPC ([`crate::roles`]), so that `netmpc compare` can run both schemes on identical
 //! channels, plant and seeds.
 //!

@@ -1,5 +1,5 @@
 //! The box-constrained QP `min 1/2 U'HU + g'U  s.t. -ubar <= U <= ubar` of MPC-NDC
-//! (docs/theory.md, "MPC-NDC baseline"), solved by one of two real solvers behind one interface:
+//! (docs/theory.md §9, "MPC-NDC baseline"), solved by one of two real solvers behind one interface:
 //!
 //! - [`QpMethod::Clarabel`]: Clarabel's interior-point QP, `P = H` (upper triangle, CSC),
 //!   the box as `[I; -I] U + s = [ubar; ubar]`, `s in NonnegativeConeT(2 Nc m)`. The solver

@@ -1,4 +1,4 @@
-//! Terminal cost `Pf` of the NDC condensed QP (docs/theory.md, "MPC-NDC baseline"): the stabilising solution
+//! Terminal cost `Pf` of the NDC condensed QP (docs/theory.md §9, "MPC-NDC baseline"): the stabilising solution
 //! of the discrete algebraic Riccati equation (DARE) of the nominal model,
 //!
 //! `P = Q + A'PA - A'PB (R + B'PB)^{-1} B'PA`,

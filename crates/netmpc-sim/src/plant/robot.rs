@@ -1,4 +1,4 @@
-//! The nonlinear robot of paper section 5 (docs/theory.md, "The robot example") as a simulated plant.
+//! The nonlinear robot of paper section 5 (docs/theory.md §10, "The robot example") as a simulated plant.
 //!
 //! - The **reference** is generated with the same truth model
 //!   ([`netmpc_artifact::robot::dynamics`]): it starts at `(0, 0, v_ref, 0, omega_r(0))` and is

@@ -1,5 +1,5 @@
 //! `netmpc compare DESIGN.json --scenario S.toml --out DIR [--runs K] [--seed S]`:
-//! NCS-MPC against the MPC-NDC baseline (Pin & Parisini 2011, docs/theory.md, "MPC-NDC baseline") on
+//! NCS-MPC against the MPC-NDC baseline (Pin & Parisini 2011, docs/theory.md §9, "MPC-NDC baseline") on
 //! identical seeds: same initial state, same `alpha(t)` draws, and the same delay, loss
 //! and duplicate of every packet sent at a given tick ([`netmpc_sim::ndc::compare`]).
 //!

@@ -1,5 +1,5 @@
 //! The delay-compensation options shared by `run`, `node plant` and `node controller`
-//! (`docs/theory.md`, "Delay compensation"): the flags are
+//! (`docs/theory.md` §8, "Delay compensation"): the flags are
 //! [`netmpc_controller::compensation::CompensationArgs`] (the controller node's own binary
 //! parses the same ones); a scenario's `[scheme]` is the base they override.
 pub use netmpc_controller::compensation::CompensationArgs;
