@@ -101,8 +101,9 @@ pub struct ControllerArgs {
     #[arg(long, default_value_t = 8)]
     pub sync_rounds: u32,
     /// Rehearse each step on a copy of the state this many microseconds before its
-    /// deadline, so that the real step runs with warm caches (0: never).
-    #[arg(long, default_value_t = 300)]
+    /// deadline, to warm the caches for the real step (0: never, the default;
+    /// BENCHMARKS.md, "Controller step over UDP").
+    #[arg(long, default_value_t = 0)]
     pub rehearse_us: u32,
     /// Output directory: controller.jsonl (appended), counters-controller.json.
     #[arg(long, default_value = ".")]

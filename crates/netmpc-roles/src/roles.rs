@@ -71,7 +71,7 @@ pub trait ControllerRole: Send {
     /// result. Changes nothing: the next [`ControllerRole::step`] returns what it would
     /// have returned without it. The real-time controller node calls it shortly before
     /// each deadline so that the real step finds its code and data in cache (a step
-    /// after a sleep is about 2.5x slower than a step in a hot loop, BENCHMARKS.md,
+    /// after a 10 ms wait is many times slower than one in a hot loop, BENCHMARKS.md,
     /// "Controller step over UDP"). Default: nothing.
     fn rehearse(&self, _t: Tick) {}
 }

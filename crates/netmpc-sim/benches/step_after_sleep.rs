@@ -2,14 +2,15 @@
 //! and what the controller node's rehearsal recovers. The NCS-MPC controller role is
 //! stepped on sensor datagrams of states drawn from the design's sets, and the step
 //! (`ControllerRole::step`, timed around the call as the UDP node times it) is measured
-//! in four schedules:
+//! in five schedules:
 //!
 //! - `hot`: back to back, as in the simulator;
 //! - `sleep`: after a 10 ms sleep, as the real-time node waits for each deadline;
-//! - `spin`: after a 10 ms busy wait (the core never idles: rules out idle states and
-//!   clock ramp-up as the cause);
-//! - `rehearse`: after a 9.7 ms sleep and `ControllerRole::rehearse` 300 us before the
-//!   step, as the UDP controller node does by default (`--rehearse-us 300`).
+//! - `spin-100us`, `spin`: after a 100 us or 10 ms busy wait (the core never idles: this
+//!   rules out idle states and clock ramp-up as the cause; the cost grows with the length
+//!   of the wait even so, i.e. the caches are evicted from outside the process);
+//! - `rehearse`: after a sleep and `ControllerRole::rehearse` `REHEARSE_US` (default
+//!   100) before the step, as the UDP controller node does with `--rehearse-us 100`.
 //!
 //! ```text
 //! OPENBLAS_NUM_THREADS=1 cargo bench -p netmpc-sim --bench step_after_sleep
@@ -25,6 +26,14 @@ use rand::{Rng, SeedableRng};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+/// The rehearsal lead: `REHEARSE_US` (default 100, the node's default).
+fn lead_us() -> u64 {
+    std::env::var("REHEARSE_US")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(100)
+}
+
 fn wait(schedule: &str, rehearse: &mut dyn FnMut()) {
     match schedule {
         "sleep" => std::thread::sleep(Duration::from_millis(10)),
@@ -35,9 +44,15 @@ fn wait(schedule: &str, rehearse: &mut dyn FnMut()) {
             }
         }
         "rehearse" => {
-            std::thread::sleep(Duration::from_micros(9_700));
+            std::thread::sleep(Duration::from_micros(10_000 - lead_us()));
             rehearse();
-            std::thread::sleep(Duration::from_micros(300));
+            std::thread::sleep(Duration::from_micros(lead_us()));
+        }
+        "spin-100us" => {
+            let t0 = Instant::now();
+            while t0.elapsed() < Duration::from_micros(100) {
+                std::hint::spin_loop();
+            }
         }
         _ => {}
     }
@@ -55,10 +70,11 @@ fn main() {
             return;
         }
     };
-    for schedule in ["hot", "sleep", "spin", "rehearse"] {
+    for schedule in ["hot", "spin-100us", "sleep", "spin", "rehearse"] {
         let mut s = ncs_scheme(&a, NcsOptions::default()).expect("scheme");
         let mut rng = StdRng::seed_from_u64(1);
         let (mut meas, mut out, mut ns) = (Vec::new(), Vec::new(), Vec::new());
+        let mut socp = 0;
         for t in 0..1_100u64 {
             let fam = if rng.random::<bool>() { &a.dd } else { &a.iod };
             let p = &fam.sets[rng.random_range(0..fam.sets.len())];
@@ -68,19 +84,21 @@ fn main() {
             let ctl = &mut s.controller;
             wait(schedule, &mut || ctl.rehearse(t));
             let t0 = Instant::now();
-            std::hint::black_box(ctl.step(t, &arrived, &mut out));
+            let rep = std::hint::black_box(ctl.step(t, &arrived, &mut out));
             let dt = t0.elapsed().as_nanos() as u64;
             if t >= 100 {
                 ns.push(dt);
+                socp += rep.index.is_some_and(|i| i > 0) as u32;
             }
         }
         ns.sort_unstable();
         let at = |q: f64| ns[((ns.len() - 1) as f64 * q).round() as usize];
         println!(
-            "step_after_sleep {schedule:>8}: p50 {:>6} ns  p99 {:>6} ns  max {:>8} ns",
+            "step_after_sleep {schedule:>8}: p50 {:>6} ns  p99 {:>6} ns  max {:>8} ns  ({socp} of {} steps from a set T_i, i > 0)",
             at(0.5),
             at(0.99),
-            ns[ns.len() - 1]
+            ns[ns.len() - 1],
+            ns.len()
         );
     }
 }

@@ -26,10 +26,12 @@ pub struct ControllerNodeConfig {
     /// 100 samples and at exit, so a killed controller leaves recent counters behind.
     pub counters: Option<PathBuf>,
     /// Wall ns before each deadline at which the node rehearses the coming step on a
-    /// copy of its state ([`ControllerRole::rehearse`]), so that the real step runs with
-    /// warm caches (default 300 us; 0: never). Measured on the robot: a step after a
-    /// sleep takes about 2.5x a hot-loop step, and the rehearsal brings it back to
-    /// within 20 % (BENCHMARKS.md, "Controller step over UDP").
+    /// copy of its state ([`ControllerRole::rehearse`]), to warm the caches for the real
+    /// step (default 0: never). Measured on the robot design: in isolation a step after
+    /// a 10 ms sleep takes p50 14 us against 0.5 us back to back, and 3-4.5 us after a
+    /// rehearsal 100 us before it; over UDP the loop's other processes (plant, relays)
+    /// run in between and the rehearsal gains nothing measurable (BENCHMARKS.md,
+    /// "Controller step over UDP").
     pub rehearse_lead_ns: i64,
 }
 
@@ -42,7 +44,7 @@ impl Default for ControllerNodeConfig {
             last_tick: None,
             log: None,
             counters: None,
-            rehearse_lead_ns: 300_000,
+            rehearse_lead_ns: 0,
         }
     }
 }

@@ -70,8 +70,8 @@ pub struct Args {
     #[arg(long)]
     pub unverified: bool,
     /// Passed on to the controller node: rehearse each step this many microseconds
-    /// before its deadline (warm caches; 0: never).
-    #[arg(long, default_value_t = 300)]
+    /// before its deadline (warm caches; 0: never, the default).
+    #[arg(long, default_value_t = 0)]
     pub rehearse_us: u32,
 }
 
