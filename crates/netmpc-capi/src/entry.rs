@@ -13,7 +13,6 @@ use netmpc_core::codec::{EncodeOptions, PacketError, ScalarWidth, MAX_HEADER_LEN
 use netmpc_core::controller::Controller;
 use netmpc_core::outcome::ActuatorBranch;
 use netmpc_core::sensor::{Sensor, SensorError};
-use netmpc_core::socp::SocpStatus;
 
 type Ctl = Controller<Scalar, NX, NU, NV>;
 type Act = Actuator<Scalar, NU, PLAYBACK_SLOTS>;
@@ -139,7 +138,7 @@ unsafe fn controller_step(
         age: o.age.unwrap_or(u32::MAX),
         issued_at: o.issued_at,
         socp_ran: u32::from(o.socp.is_some()),
-        socp_solved: u32::from(o.socp.is_some_and(|s| s.status == SocpStatus::Solved)),
+        socp_solved: u32::from(o.socp.is_some_and(|s| s.status.is_accepted())),
         socp_iterations: o.socp.map_or(0, |s| s.iterations),
         reserved: 0,
         out_len: len,

@@ -62,7 +62,7 @@ typedef struct netmpc_controller_result {
     uint32_t age;             /* information age of the command; UINT32_MAX: none */
     uint32_t issued_at;       /* t (the header sequence when send_seq) */
     uint32_t socp_ran;        /* 1: the SOCP (26)-(27) ran in this sample */
-    uint32_t socp_solved;     /* 1: it returned its optimum (else its fallback was used) */
+    uint32_t socp_solved;     /* 1: its result was accepted (Solved or AlmostSolved, re-checked against (27)); 0: its fallback was used */
     uint32_t socp_iterations;
     uint32_t reserved;
     size_t out_len;           /* bytes of the command datagram written to out (0: none) */
