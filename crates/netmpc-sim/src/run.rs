@@ -453,12 +453,11 @@ pub fn run_scheme_with(
 /// initial state lies in the region the sequences cover (docs/theory.md §14, "Coverage") iff
 /// this is `<= 1`. `None` when `x0` has the wrong length or no family has a set.
 pub fn start_level(a: &DesignArtifact, x0: &[f64]) -> Option<f64> {
-    let x = nalgebra::DVector::from_column_slice(x0);
     [&a.dd, &a.iod]
         .into_iter()
         .filter_map(|f| f.sets.last())
-        .filter(|p| p.nrows() == x.len())
-        .map(|p| x.dot(&(p * &x)))
+        .filter(|p| p.nrows() == x0.len())
+        .map(|p| crate::engine::quad_form(p, x0))
         .reduce(f64::min)
 }
 
