@@ -19,4 +19,5 @@ pub mod model_file;
 pub mod robot;
 pub mod signals;
 pub mod to_core;
+pub mod window_core;
 pub mod window_record;

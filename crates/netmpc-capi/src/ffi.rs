@@ -70,6 +70,8 @@ impl ControllerSettingsC {
             compensation: match d.compensation {
                 Compensation::None => 0,
                 Compensation::Predict => 1,
+                // The countdown controller is not part of the C API.
+                Compensation::Window => 2,
             },
             wire: match d.wire {
                 ScalarWidth::F32 => 0,

@@ -6,9 +6,10 @@ use netmpc_roles::ncs_roles::{DeliveryOption, NcsOptions};
 
 #[derive(clap::Args, Clone, Debug, Default)]
 pub struct CompensationArgs {
-    /// `predict` (default: predict the state at the instant the command acts) or `none`
-    /// (the paper's NCS-MPC-Algorithm as printed). Default: the scenario's.
-    #[arg(long, value_parser = ["none", "predict"])]
+    /// `predict` (default: predict the state at the instant the command acts), `window`
+    /// (the certified countdown on the design's LK window sequence, docs/online.md) or
+    /// `none` (the paper's NCS-MPC-Algorithm as printed). Default: the scenario's.
+    #[arg(long, value_parser = ["none", "predict", "window"])]
     pub compensation: Option<String>,
     /// How the controller learns when its commands act: `playback` (the actuator applies
     /// the command issued at `s` at `s + d`) or `last_seen` (the paper's actuator; the
@@ -27,6 +28,7 @@ impl CompensationArgs {
         match self.compensation.as_deref() {
             Some("none") => o.compensation = Compensation::None,
             Some("predict") => o.compensation = Compensation::Predict,
+            Some("window") => o.compensation = Compensation::Window,
             _ => {}
         }
         match self.delivery.as_deref() {

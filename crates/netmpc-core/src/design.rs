@@ -532,35 +532,45 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usiz
     /// Project `u` into U (clip for a box, radial scaling for a ball). Non-finite entries
     /// become 0, so the result is always admissible.
     pub fn project_input(&self, u: &mut [T; NU]) {
-        for v in u.iter_mut() {
-            if !v.is_finite() {
-                *v = T::zero();
-            }
-        }
-        for v in u[self.m..].iter_mut() {
-            *v = T::zero();
-        }
-        match &self.input {
-            InputBound::Box { u_max } => {
-                for k in 0..self.m {
-                    u[k] = u[k].max(-u_max[k]).min(u_max[k]);
-                }
-            }
-            InputBound::Ball { radius } => {
-                let nu = linalg::dot(u, u, self.m).sqrt();
-                if nu > *radius {
-                    let s = *radius / nu;
-                    for v in u[..self.m].iter_mut() {
-                        *v = *v * s;
-                    }
-                }
-            }
-        }
+        project_into(&self.input, self.m, u);
     }
 
     /// Bytes of this storage type (`core::mem::size_of::<Self>()`).
     pub const fn storage_bytes() -> usize {
         core::mem::size_of::<Self>()
+    }
+}
+
+/// Project `u` into U (`m` inputs used, the rest zeroed; non-finite entries become 0):
+/// clamp per entry for a box, radial scaling for a ball.
+pub fn project_into<T: Float, const NU: usize>(
+    input: &InputBound<T, NU>,
+    m: usize,
+    u: &mut [T; NU],
+) {
+    for v in u.iter_mut() {
+        if !v.is_finite() {
+            *v = T::zero();
+        }
+    }
+    for v in u[m..].iter_mut() {
+        *v = T::zero();
+    }
+    match input {
+        InputBound::Box { u_max } => {
+            for k in 0..m {
+                u[k] = u[k].max(-u_max[k]).min(u_max[k]);
+            }
+        }
+        InputBound::Ball { radius } => {
+            let nu = linalg::dot(u, u, m).sqrt();
+            if nu > *radius {
+                let s = *radius / nu;
+                for v in u[..m].iter_mut() {
+                    *v = *v * s;
+                }
+            }
+        }
     }
 }
 

@@ -12,6 +12,7 @@ pub mod ellipsoid;
 pub mod linalg;
 pub mod lookup;
 pub mod socp;
+pub mod window;
 
 // The three state machines of the NCS-MPC-Algorithm and their packets.
 pub mod actuator;

@@ -38,14 +38,19 @@ pub enum Compensation {
     None,
     /// Predict the state at the instant the command takes effect (this module).
     Predict,
+    /// The countdown controller on the design's LK window sequence
+    /// ([`crate::controller::window::WindowController`], its own state machine:
+    /// [`crate::controller::Controller::new`] refuses this mode).
+    Window,
 }
 
 impl Compensation {
-    /// `"none"` / `"predict"`.
+    /// `"none"` / `"predict"` / `"window"`.
     pub const fn as_str(self) -> &'static str {
         match self {
             Compensation::None => "none",
             Compensation::Predict => "predict",
+            Compensation::Window => "window",
         }
     }
 }

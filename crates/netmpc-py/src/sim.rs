@@ -72,9 +72,10 @@ pub fn ncs_options(
         None => {}
         Some("none") => o.compensation = Compensation::None,
         Some("predict") => o.compensation = Compensation::Predict,
+        Some("window") => o.compensation = Compensation::Window,
         Some(c) => {
             return Err(PyValueError::new_err(format!(
-                "compensation {c:?}: use \"none\" or \"predict\""
+                "compensation {c:?}: use \"none\", \"predict\" or \"window\""
             )))
         }
     }

@@ -8,3 +8,4 @@
 pub mod ncs_roles;
 pub mod roles;
 pub mod stop;
+pub mod window_roles;

@@ -39,7 +39,10 @@ pub enum Precision {
 }
 
 /// Largest datagram any role writes (header + stamp + 8 f64 + max tag).
-const MAX_DATAGRAM: usize = 160;
+pub(crate) const MAX_DATAGRAM: usize = 160;
+
+/// Scheme name of the countdown controller on the LK window sequence.
+pub const WINDOW_SCHEME: &str = "ncs-mpc-window";
 
 /// How the delay-compensated controller learns when its commands act
 /// (`docs/theory.md` §8, "Delay compensation").
@@ -94,11 +97,13 @@ impl NcsOptions {
     /// the controller tracks the reported lag.
     pub fn playback_delay(&self) -> Option<u32> {
         match (self.compensation, self.delivery) {
-            (Compensation::Predict, DeliveryOption::Playback(d)) => Some(d.unwrap_or(0)),
+            (Compensation::Predict | Compensation::Window, DeliveryOption::Playback(d)) => {
+                Some(d.unwrap_or(0))
+            }
             _ => None,
         }
     }
-    /// Label for summaries: `"none"` or `"predict"`.
+    /// Label for summaries: `"none"`, `"predict"` or `"window"`.
     pub fn compensation_label(&self) -> &'static str {
         self.compensation.as_str()
     }
@@ -117,12 +122,12 @@ pub enum NcsError {
 
 /// NCS-MPC sensor role (SENSOR SIDE 1.1).
 pub struct NcsSensor<T: Float, const NX: usize> {
-    sensor: Sensor<T, NX>,
-    x: [T; NX],
-    buf: [u8; MAX_DATAGRAM],
+    pub(crate) sensor: Sensor<T, NX>,
+    pub(crate) x: [T; NX],
+    pub(crate) buf: [u8; MAX_DATAGRAM],
     /// Send the applied-input report (delay compensation).
-    report_applied: bool,
-    applied: Option<u32>,
+    pub(crate) report_applied: bool,
+    pub(crate) applied: Option<u32>,
     /// Samples whose state could not be encoded (non-finite, beyond the wire width).
     pub encode_failures: u64,
 }
@@ -210,6 +215,7 @@ impl<
             solve_ns,
             infeasible: o.socp.is_some_and(|s| s.status.used_fallback()),
             rejected,
+            window: None,
         }
     }
     fn state_bytes(&self) -> usize {
@@ -227,7 +233,7 @@ impl<
 }
 
 /// `uncertified:<reason>` as a static string.
-fn uncertified_key(r: &str) -> &'static str {
+pub(crate) fn uncertified_key(r: &str) -> &'static str {
     match r {
         "age_beyond_margin" => "uncertified:age_beyond_margin",
         "dd_age_beyond_tau_max" => "uncertified:dd_age_beyond_tau_max",
@@ -243,6 +249,9 @@ fn uncertified_key(r: &str) -> &'static str {
         "prediction_tightening" => "uncertified:prediction_tightening",
         "prediction_beyond_horizon" => "uncertified:prediction_beyond_horizon",
         "claim_not_certified" => "uncertified:claim_not_certified",
+        "window_unconfirmed" => "uncertified:window_unconfirmed",
+        "window_age_beyond_margin" => "uncertified:window_age_beyond_margin",
+        "design_mismatch" => "uncertified:design_mismatch",
         _ => "uncertified:other",
     }
 }
@@ -317,6 +326,7 @@ where
     let name = match opts.compensation {
         Compensation::None => "ncs-mpc",
         Compensation::Predict => "ncs-mpc-predictive",
+        Compensation::Window => WINDOW_SCHEME,
     };
     Ok(Scheme {
         name: name.into(),
@@ -324,7 +334,7 @@ where
             sensor,
             x: [T::zero(); NX],
             buf: [0; MAX_DATAGRAM],
-            report_applied: opts.compensation == Compensation::Predict,
+            report_applied: opts.compensation != Compensation::None,
             applied: None,
             encode_failures: 0,
         }),
@@ -339,7 +349,7 @@ where
 
 /// The actuator role with the smallest pending capacity `NB >= d + 1` for playback
 /// delay `d` (1 without playback), so that its reported memory is what it needs.
-fn actuator_role<T: Float + Send + 'static, const NU: usize>(
+pub(crate) fn actuator_role<T: Float + Send + 'static, const NU: usize>(
     m: usize,
     playback: Option<u32>,
 ) -> Result<Box<dyn ActuatorRole>, NcsError> {
@@ -377,6 +387,9 @@ fn fits_robot(a: &DesignArtifact) -> bool {
 
 /// Build the NCS-MPC scheme (sensor, controller, actuator) for a design.
 pub fn ncs_scheme(a: &DesignArtifact, opts: NcsOptions) -> Result<Scheme, NcsError> {
+    if opts.compensation == Compensation::Window {
+        return crate::window_roles::window_scheme(a, opts);
+    }
     match (opts.precision, fits_robot(a)) {
         (Precision::F64, true) => build::<f64, 5, 2, 16, 51>(a, opts),
         (Precision::F32, true) => build::<f32, 5, 2, 16, 51>(a, opts),

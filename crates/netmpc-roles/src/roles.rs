@@ -32,6 +32,24 @@ pub struct ControllerReport {
     pub infeasible: bool,
     /// Packets that were rejected (malformed, bad tag, stale...), by reason.
     pub rejected: Vec<(&'static str, u32)>,
+    /// The countdown controller's claim for a certified command (`None` otherwise).
+    pub window: Option<WindowClaim>,
+}
+
+/// What a certified countdown command claims (docs/online.md, "Window countdown
+/// controller"): if every slot from `anchor` to `slot` applies the command issued
+/// `slot - issued` samples before it, the true window at `slot` satisfies
+/// `V_index(z(slot)) <= 1`. The simulator checks it on the true states.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct WindowClaim {
+    /// Application slot of the command.
+    pub slot: Tick,
+    /// Issue time of the command (`slot - issued` is the playback delay).
+    pub issued: Tick,
+    /// Gain index `iota(slot)`.
+    pub index: usize,
+    /// Anchor `t_a` of the confirmed schedule.
+    pub anchor: Tick,
 }
 
 /// What the actuator role did in one sample.

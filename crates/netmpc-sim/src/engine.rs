@@ -131,6 +131,9 @@ pub struct Engine {
     sc: Box<dyn SimTransport>,
     ca: Box<dyn SimTransport>,
     disturbance: Option<Disturbance>,
+    /// Window mode: `(h, [M_i])`; escapes are then tested on the window (see
+    /// [`Engine::with_window_escape`]).
+    window_escape: Option<(usize, Vec<Mat>)>,
 }
 
 /// `x'Px` for a dense `P`.
@@ -181,6 +184,7 @@ impl Engine {
             sc,
             ca,
             disturbance: None,
+            window_escape: None,
         })
     }
 
@@ -202,6 +206,19 @@ impl Engine {
         self
     }
 
+    /// The countdown controller on an LK window sequence (docs/online.md, "Window
+    /// countdown controller"): an escape is then a certified command's claim
+    /// ([`netmpc_roles::roles::WindowClaim`]) failing on the true window
+    /// `z(t) = [x(t); ...; x(t-h)]` at its application slot: `z'M_index z > 1 + 1e-9`,
+    /// checked when every slot from the claim's anchor to `t` applied the command issued
+    /// `slot - issued` samples earlier (the claim's condition; otherwise it is void and
+    /// not checked). [`Summary::window_claim_checks`] counts the claims checked. The
+    /// outer sets are not used.
+    pub fn with_window_escape(mut self, h: usize, sets: Vec<Mat>) -> Self {
+        self.window_escape = Some((h, sets));
+        self
+    }
+
     pub fn run(&mut self, observer: &mut dyn FnMut(&StepRecord)) -> Summary {
         let n = self.plant.n();
         let m = self.plant.m();
@@ -217,6 +234,13 @@ impl Engine {
         let mut newest_cmd: Option<Tick> = None;
         let mut y = vec![0.0; n];
         let mut w = vec![0.0; n];
+        // Window mode: the last h + 1 true states (newest first), the issue time of the
+        // command applied at every sample, the pending claims by slot.
+        let mut z: Vec<f64> = Vec::new();
+        let mut applied: Vec<Option<Tick>> = Vec::new();
+        let mut claims = std::collections::BTreeMap::new();
+        let mut window_checks = 0u64;
+        let mut chain = ChainCache::default();
         for t in 0..self.cfg.steps {
             if crate::stop::requested() {
                 break; // SIGINT/SIGTERM: run_scheme reports RunError::Interrupted
@@ -258,12 +282,32 @@ impl Engine {
             let tau_sc = newest_meas.map_or(-1, |s| (t - s) as i64);
             let tau_ca = newest_cmd.map_or(-1, |s| (t - s) as i64);
             let data_loss = tau_sc < 0 || tau_sc >= self.cfg.data_loss_age as i64;
-            let escaped = !self.cfg.escape_sets.is_empty()
-                && self
-                    .cfg
-                    .escape_sets
-                    .iter()
-                    .all(|p| quad_form(p, &x) > 1.0 + 1e-9);
+            let escaped = match &self.window_escape {
+                Some((h, sets)) => {
+                    z.splice(0..0, x.iter().copied());
+                    z.truncate(n * (h + 1));
+                    applied.push(a_report.seq);
+                    if let Some(c) = c_report.window {
+                        claims.insert(c.slot, c);
+                    }
+                    match claims.remove(&t) {
+                        Some(c) if window_claim_applies(&c, &applied, &mut chain) => {
+                            window_checks += 1;
+                            sets.get(c.index)
+                                .is_none_or(|p| quad_form(p, &z) > 1.0 + 1e-9)
+                        }
+                        _ => false,
+                    }
+                }
+                None => {
+                    !self.cfg.escape_sets.is_empty()
+                        && self
+                            .cfg
+                            .escape_sets
+                            .iter()
+                            .all(|p| quad_form(p, &x) > 1.0 + 1e-9)
+                }
+            };
             let input_ratio = self.cfg.input_set.ratio(&u);
             let pldi_valid = self.plant.pldi_valid();
             let rec = StepRecord {
@@ -295,8 +339,39 @@ impl Engine {
             }
         }
         let mut s = builder.finish();
+        if self.window_escape.is_some() {
+            s.window_claim_checks = Some(window_checks);
+        }
         s.controller_state_bytes = self.scheme.controller.state_bytes() as u64;
         s.actuator_state_bytes = self.scheme.actuator.state_bytes() as u64;
         s
     }
+}
+
+/// `(anchor, playback delay, last slot verified on schedule)` of the last claim checked.
+type ChainCache = Option<(Tick, Tick, Tick)>;
+
+/// Whether a countdown claim's condition held: every slot from its anchor to its slot
+/// applied the command issued `slot - issued` samples before (`applied[t]` is the issue
+/// time of the command applied at `t`). `cache` skips the slots a previous claim of the
+/// same anchor already verified.
+fn window_claim_applies(
+    c: &netmpc_roles::roles::WindowClaim,
+    applied: &[Option<Tick>],
+    cache: &mut ChainCache,
+) -> bool {
+    let d = c.slot.saturating_sub(c.issued);
+    let from = match *cache {
+        Some((a, dd, upto)) if a == c.anchor && dd == d && upto < c.slot => upto + 1,
+        _ => c.anchor,
+    };
+    let ok = (from..=c.slot).all(|s| {
+        applied
+            .get(s as usize)
+            .copied()
+            .flatten()
+            .is_some_and(|q| q + d == s)
+    });
+    *cache = ok.then_some((c.anchor, d, c.slot));
+    ok
 }

@@ -313,8 +313,13 @@ pub struct Summary {
     pub input_violations: u64,
     /// Max over samples of `max_k |u_k|/ubar_k` (box) or `||u||/r` (ball).
     pub max_input_ratio: f64,
-    /// Samples whose **true** state lies outside `T_N^DD ∪ T_N^IOD`.
+    /// Samples whose **true** state lies outside `T_N^DD ∪ T_N^IOD`; with the countdown
+    /// controller (`compensation = "window"`), certified claims that fail on the true
+    /// window (`netmpc_sim::engine::Engine::with_window_escape`).
     pub escapes: u64,
+    /// Countdown controller: certified claims checked on the true window.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub window_claim_checks: Option<u64>,
     /// Samples whose command the controller reported as not certified.
     pub uncertified_steps: u64,
     pub data_loss_steps: u64,

@@ -33,6 +33,8 @@ pub enum RunError {
     },
     #[error("scenario {file}: plant.kind = \"robot\" but the design has no robot parameters (model.robot)")]
     NotARobot { file: String },
+    #[error("scenario {file}: plant.initial_state.boundary = \"window\" but the design has no LK window sequence (dd.window; design with [design] sequence = \"lk\")")]
+    NoWindow { file: String },
     #[error("scenario {file}: field `plant.initial_state` has {got} entries but the design has n = {n} states")]
     InitialDim { file: String, got: usize, n: usize },
     #[error("scenario {file}: plant: {source}")]
@@ -166,16 +168,18 @@ pub fn build_plant(
                 InitialState::Boundary { family, scale } => {
                     let mut rng = StdRng::seed_from_u64(sub_seed(seed, 3));
                     let use_iod = match family {
-                        BoundaryFamily::Dd => false,
+                        BoundaryFamily::Dd | BoundaryFamily::Window => false,
                         BoundaryFamily::Iod => true,
                         BoundaryFamily::Either => rng.random::<bool>(),
                     };
                     let fam = if use_iod { &a.iod } else { &a.dd };
-                    boundary_point(
-                        fam.sets.last().expect("checked structure"),
-                        *scale,
-                        &mut rng,
-                    )
+                    let shape = if *family == BoundaryFamily::Window {
+                        window_history_shape(a)
+                            .ok_or_else(|| RunError::NoWindow { file: file.clone() })?
+                    } else {
+                        fam.sets.last().expect("checked structure").clone()
+                    };
+                    boundary_point(&shape, *scale, &mut rng)
                 }
             };
             if x0.len() != n {
@@ -188,6 +192,7 @@ pub fn build_plant(
             let sets = AdversarySets {
                 dd: a.dd.sets.clone(),
                 iod: a.iod.sets.clone(),
+                window: a.dd.window.as_ref().map(|w| (w.h as usize, w.sets.clone())),
             };
             let p = PolytopicPlant::new(
                 a.model.vertices.clone(),
@@ -295,8 +300,17 @@ pub fn build_engine(
         data_loss_age: net.mati.saturating_sub(net.tau_c_max),
         seed,
     };
-    let e = Engine::new(cfg, scheme, plant, Box::new(sc_ch), Box::new(ca_ch))?
+    // The countdown controller is certified on the window level sets: escapes are
+    // tested on the window (Engine::with_window_escape).
+    let window = (scheme.name == netmpc_roles::ncs_roles::WINDOW_SCHEME)
+        .then_some(a.dd.window.as_ref())
+        .flatten()
+        .map(|w| (w.h as usize, w.sets.clone()));
+    let mut e = Engine::new(cfg, scheme, plant, Box::new(sc_ch), Box::new(ca_ch))?
         .with_disturbance(disturbance_for(sc, seed));
+    if let Some((h, sets)) = window {
+        e = e.with_window_escape(h, sets);
+    }
     Ok((e, x0))
 }
 
@@ -480,4 +494,24 @@ pub fn write_path(path: &Path, p: &[PathPoint]) -> std::io::Result<()> {
         )?;
     }
     w.commit()
+}
+
+/// `C_N = 1'M_N 1` (the sum of the blocks of the last window set): the constant-history
+/// level set `{x : [x; ...; x]'M_N [x; ...; x] <= 1}` of the LK window sequence, `None`
+/// without one.
+fn window_history_shape(a: &DesignArtifact) -> Option<Mat> {
+    let w = a.dd.window.as_ref()?;
+    let m = w.sets.last()?;
+    let n = a.model.vertices.first()?.phi.nrows();
+    let mut c = Mat::zeros(n, n);
+    for bi in 0..=w.h as usize {
+        for bj in 0..=w.h as usize {
+            for i in 0..n {
+                for j in 0..n {
+                    c[(i, j)] += m[(bi * n + i, bj * n + j)];
+                }
+            }
+        }
+    }
+    Some(c)
 }

@@ -87,6 +87,9 @@ pub enum BoundaryFamily {
     Iod,
     /// DD or IOD with probability 1/2 each.
     Either,
+    /// The constant-history level set `E(1'M_N 1)` of the design's LK window sequence
+    /// (docs/theory.md §12, "LK window sequences"): `x0` held since `-infinity`.
+    Window,
 }
 
 /// Initial state of a polytopic plant.
@@ -397,10 +400,11 @@ impl Cx<'_> {
             c.mode = Some(match self.string(v, "scheme.compensation")? {
                 "none" => Compensation::None,
                 "predict" => Compensation::Predict,
+                "window" => Compensation::Window,
                 o => {
                     return Err(self.invalid(
                         "scheme.compensation",
-                        format!("`{o}`: expected \"none\" (the paper) or \"predict\""),
+                        format!("`{o}`: expected \"none\" (the paper), \"predict\" or \"window\""),
                     ))
                 }
             });
@@ -657,7 +661,7 @@ impl Cx<'_> {
                     t,
                     "plant",
                     "initial_state",
-                    "an array, or a table { boundary = \"dd\"|\"iod\"|\"either\", scale = s }",
+                    "an array, or a table { boundary = \"dd\"|\"iod\"|\"either\"|\"window\", scale = s }",
                 )?;
                 let initial = match v {
                     Value::Array(_) => InitialState::Fixed(self.vec_f64(v, "plant.initial_state")?),
@@ -669,17 +673,20 @@ impl Cx<'_> {
                                 b,
                                 "plant.initial_state",
                                 "boundary",
-                                "\"dd\", \"iod\" or \"either\"",
+                                "\"dd\", \"iod\", \"either\" or \"window\"",
                             )?,
                             f,
                         )? {
                             "dd" => BoundaryFamily::Dd,
                             "iod" => BoundaryFamily::Iod,
                             "either" => BoundaryFamily::Either,
+                            "window" => BoundaryFamily::Window,
                             o => {
                                 return Err(self.invalid(
                                     f,
-                                    format!("`{o}`: expected \"dd\", \"iod\" or \"either\""),
+                                    format!(
+                                        "`{o}`: expected \"dd\", \"iod\", \"either\" or \"window\""
+                                    ),
                                 ))
                             }
                         };

@@ -94,6 +94,7 @@ use crate::socp::{FallbackLaw, OnlineProblem, OnlineSolver, SocpSettings, Tighte
 use num_traits::Float;
 
 mod predictive;
+pub mod window;
 
 /// What to do with a measurement that is not newer than `x_{-1}` (a reordered or
 /// duplicated packet).
@@ -177,6 +178,8 @@ pub enum ControllerError {
     BadNominalModel,
     /// A solver setting is out of range.
     SocpSettings(crate::socp::SocpSettingsError),
+    /// [`Compensation::Window`] is the countdown controller ([`window::WindowController`]).
+    WindowMode,
 }
 
 impl core::fmt::Display for ControllerError {
@@ -189,6 +192,9 @@ impl core::fmt::Display for ControllerError {
                 f.write_str("the prediction model names a vertex the design does not have")
             }
             ControllerError::SocpSettings(e) => write!(f, "{e}"),
+            ControllerError::WindowMode => f.write_str(
+                "compensation \"window\" runs the countdown controller (controller::window), not this one",
+            ),
         }
     }
 }
@@ -254,6 +260,9 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
         }
         if design.mati == 0 {
             return Err(ControllerError::ZeroMati);
+        }
+        if settings.compensation == Compensation::Window {
+            return Err(ControllerError::WindowMode);
         }
         let nominal = Nominal::from_design(design, settings.prediction.model)
             .ok_or(ControllerError::BadNominalModel)?;

@@ -73,6 +73,7 @@ pub fn merge(
                     solve_ns: c.solve_ns,
                     infeasible: c.infeasible,
                     rejected: c.rejected.iter().map(|(r, k)| (names.get(r), *k)).collect(),
+                    window: None,
                 };
                 (rep, c.tau_sc, c.step_ns, c.tx_bits)
             }

@@ -30,6 +30,10 @@ pub enum AlphaPolicy {
 pub struct AdversarySets {
     pub dd: Vec<Mat>,
     pub iod: Vec<Mat>,
+    /// The LK window sequence `(h, [M_i])`, aimed at when the controller reports the
+    /// family `"dd.window"` (the countdown controller): the adversary then maximises the
+    /// next window level `z(t+1)'M_{i-1} z(t+1)`, `z(t+1) = [x(t+1); x(t); ...; x(t+1-h)]`.
+    pub window: Option<(usize, Vec<Mat>)>,
 }
 
 /// A polytopic plant.
@@ -37,8 +41,11 @@ pub struct PolytopicPlant {
     vertices: Vec<Vertex>,
     policy: AlphaPolicy,
     sets: AdversarySets,
-    /// Shape used by the adversary in the next step.
-    target: Option<(bool, usize)>,
+    /// Shape used by the adversary in the next step: family (0 DD, 1 IOD, 2 window) and
+    /// the selected index.
+    target: Option<(u8, usize)>,
+    /// Window adversary: the last `h` states before `x`, newest first.
+    past: Vec<f64>,
     rng: StdRng,
     x: Vec<f64>,
     next: Vec<f64>,
@@ -89,6 +96,7 @@ impl PolytopicPlant {
             policy,
             sets,
             target: None,
+            past: Vec::new(),
             rng: StdRng::seed_from_u64(seed),
             x: x0.to_vec(),
             next: vec![0.0; n],
@@ -102,11 +110,15 @@ impl PolytopicPlant {
         &self.alpha
     }
 
-    fn adversary_shape(sets: &AdversarySets, target: Option<(bool, usize)>) -> &Mat {
+    fn adversary_shape(sets: &AdversarySets, target: Option<(u8, usize)>) -> &Mat {
         let outer = sets.dd.last().expect("checked in new");
         match target {
-            Some((iod, i)) => {
-                let fam = if iod { &sets.iod } else { &sets.dd };
+            Some((f, i)) => {
+                let fam = match (f, &sets.window) {
+                    (1, _) => &sets.iod,
+                    (2, Some((_, w))) => w,
+                    _ => &sets.dd,
+                };
                 fam.get(i.saturating_sub(1)).unwrap_or(outer)
             }
             None => outer,
@@ -141,7 +153,9 @@ impl Plant for PolytopicPlant {
     }
     fn observe_controller(&mut self, report: &ControllerReport) {
         self.target = match (report.family, report.index) {
-            (Some(f), Some(i)) => Some((f == "iod", i)),
+            (Some("iod"), Some(i)) => Some((1, i)),
+            (Some("dd.window"), Some(i)) => Some((2, i)),
+            (Some(_), Some(i)) => Some((0, i)),
             _ => None,
         };
     }
@@ -150,6 +164,7 @@ impl Plant for PolytopicPlant {
     }
     fn step(&mut self, _t: Tick, u: &[f64]) {
         let l = self.vertices.len();
+        let n = self.x.len();
         self.alpha.iter_mut().for_each(|a| *a = 0.0);
         match self.policy {
             AlphaPolicy::Fixed(j) => self.alpha[j] = 1.0,
@@ -169,10 +184,22 @@ impl Plant for PolytopicPlant {
             }
             AlphaPolicy::Adversarial => {
                 let p = Self::adversary_shape(&self.sets, self.target);
+                let window = match (&self.sets.window, self.target) {
+                    (Some((h, _)), Some((2, _))) => Some(*h),
+                    _ => None,
+                };
                 let mut best = (0usize, f64::NEG_INFINITY);
                 for j in 0..l {
                     vertex_image(&self.vertices[j], &self.x, u, &mut self.cand);
-                    let v = crate::engine::quad_form(p, &self.cand);
+                    let v = match window {
+                        Some(h) if self.past.len() >= n * (h - 1) => {
+                            let mut z = self.cand.clone();
+                            z.extend_from_slice(&self.x);
+                            z.extend_from_slice(&self.past[..n * (h - 1)]);
+                            crate::engine::quad_form(p, &z)
+                        }
+                        _ => crate::engine::quad_form(p, &self.cand),
+                    };
                     if v > best.1 {
                         best = (j, v);
                     }
@@ -189,6 +216,10 @@ impl Plant for PolytopicPlant {
             for (o, c) in self.next.iter_mut().zip(&self.cand) {
                 *o += self.alpha[j] * c;
             }
+        }
+        if let Some((h, _)) = &self.sets.window {
+            self.past.splice(0..0, self.x.iter().copied());
+            self.past.truncate(n * h);
         }
         std::mem::swap(&mut self.x, &mut self.next);
     }
@@ -255,6 +286,7 @@ mod tests {
         let sets = AdversarySets {
             dd: vec![Mat::identity(2, 2)],
             iod: vec![],
+            window: None,
         };
         let mut p =
             PolytopicPlant::new(verts(), &[0.0, 1.0], AlphaPolicy::Adversarial, sets, 0).unwrap();
@@ -283,6 +315,7 @@ mod tests {
         let sets = AdversarySets {
             dd: vec![weigh_x0.clone(), weigh_x1.clone(), weigh_x0.clone()],
             iod: vec![weigh_x1.clone(), weigh_x0.clone()],
+            window: None,
         };
         let mut p = PolytopicPlant::new(v, &[0.0, 1.0], AlphaPolicy::Adversarial, sets, 0).unwrap();
         let mut step = |family: Option<&'static str>, index: Option<usize>| {

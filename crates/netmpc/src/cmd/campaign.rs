@@ -49,9 +49,9 @@ pub struct Args {
     /// Wire width f32 (default) or f64.
     #[arg(long, value_parser = ["f32", "f64"], default_value = "f32")]
     pub wire: String,
-    /// Delay compensation `predict` or `none` (the paper); default: the scenario's, else
-    /// `predict`.
-    #[arg(long, value_parser = ["none", "predict"])]
+    /// Delay compensation `predict`, `window` (the certified countdown on the design's LK
+    /// window sequence) or `none` (the paper); default: the scenario's, else `predict`.
+    #[arg(long, value_parser = ["none", "predict", "window"])]
     pub compensation: Option<String>,
     /// Worker threads (default: rayon's, one per core).
     #[arg(long)]

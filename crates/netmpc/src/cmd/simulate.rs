@@ -29,10 +29,11 @@ pub struct Args {
     /// Wire width of the packets: f32 (default, the paper's 32 bit per scalar) or f64.
     #[arg(long, value_parser = ["f32", "f64"], default_value = "f32")]
     pub wire: String,
-    /// Delay compensation: `predict` (predict the state at the instant the command acts)
+    /// Delay compensation: `predict` (predict the state at the instant the command acts),
+    /// `window` (the certified countdown on the design's LK window sequence, docs/online.md)
     /// or `none` (the paper's NCS-MPC-Algorithm as printed). Default: the scenario's
     /// `scheme.compensation`, else `predict`.
-    #[arg(long, value_parser = ["none", "predict"])]
+    #[arg(long, value_parser = ["none", "predict", "window"])]
     pub compensation: Option<String>,
     /// Skip the figures.
     #[arg(long)]
@@ -127,6 +128,7 @@ pub fn ncs_options(
     match compensation {
         Some("none") => o.compensation = Compensation::None,
         Some("predict") => o.compensation = Compensation::Predict,
+        Some("window") => o.compensation = Compensation::Window,
         _ => {}
     }
     o
