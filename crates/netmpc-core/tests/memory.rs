@@ -71,3 +71,36 @@ fn memory_table_of_benchmarks_holds() {
         );
     }
 }
+
+/// docs/online.md, "Memory": the countdown controller and the robot window sequence at
+/// the capacities the roles use (`n <= 5`, `m <= 2`, `n (h + 1) <= 20`, `N + 1 <= 33`).
+#[test]
+fn window_memory_holds() {
+    use netmpc_core::controller::window::WindowController;
+    use netmpc_core::window::WindowDesign;
+    let got = [
+        (
+            "window controller f64",
+            WindowController::<f64, 5, 2>::state_bytes(),
+            1_248,
+        ),
+        (
+            "window controller f32",
+            WindowController::<f32, 5, 2>::state_bytes(),
+            864,
+        ),
+        (
+            "window design f64",
+            WindowDesign::<f64, 5, 2, 20, 33>::storage_bytes(),
+            108_304,
+        ),
+        (
+            "window design f32",
+            WindowDesign::<f32, 5, 2, 20, 33>::storage_bytes(),
+            54_176,
+        ),
+    ];
+    for (what, value, want) in got {
+        assert_eq!(value, want, "{what}: {value} bytes (docs/online.md, Memory)");
+    }
+}
