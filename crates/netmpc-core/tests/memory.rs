@@ -101,6 +101,9 @@ fn window_memory_holds() {
         ),
     ];
     for (what, value, want) in got {
-        assert_eq!(value, want, "{what}: {value} bytes (docs/online.md, Memory)");
+        assert_eq!(
+            value, want,
+            "{what}: {value} bytes (docs/online.md, Memory)"
+        );
     }
 }

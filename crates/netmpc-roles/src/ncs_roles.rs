@@ -118,6 +118,9 @@ pub enum NcsError {
     Controller(String),
     #[error("the core rejects the dimensions: {0}")]
     Dimension(String),
+    /// The countdown controller cannot run on this design or with these options.
+    #[error("compensation \"window\": {0}")]
+    Window(String),
 }
 
 /// NCS-MPC sensor role (SENSOR SIDE 1.1).

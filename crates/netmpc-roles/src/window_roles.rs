@@ -114,17 +114,16 @@ where
     let design: Arc<WindowDesign<T, NX, NU, NZ, NW>> =
         Arc::from(load_window::<T, NX, NU, NZ, NW>(a).map_err(|e| match e {
             WindowLoadError::Core(c) => NcsError::Load(c),
-            other => NcsError::Controller(other.to_string()),
+            other => NcsError::Window(other.to_string()),
         })?);
     let Some(d) = opts.playback_delay() else {
-        return Err(NcsError::Controller(
-            "compensation \"window\" needs fixed playback at the actuator (delivery = playback)"
-                .into(),
+        return Err(NcsError::Window(
+            "needs fixed playback at the actuator (delivery = \"playback\"), not last_seen".into(),
         ));
     };
     let settings = WindowSettings::default().playback(d).wire(opts.wire);
-    let ctl = WindowController::new(&*design, settings)
-        .map_err(|e| NcsError::Controller(e.to_string()))?;
+    let ctl =
+        WindowController::new(&*design, settings).map_err(|e| NcsError::Window(e.to_string()))?;
     let (n, m) = (design.n(), design.m());
     let sensor = Sensor::<T, NX>::new(n, EncodeOptions::default().width(opts.wire))
         .map_err(|e| NcsError::Dimension(format!("sensor: {e:?}")))?;
