@@ -90,3 +90,17 @@ def test_compare_matches_the_cli(fixture_design, cli, tmp_path):
     assert sorted(cr["seed"].unique()) == sorted(r.runs["seed"].unique())
     assert set(r.traces) == {"ncs_mpc", "ncs_mpc_predictive", "mpc_ndc"}
     assert {"t", "x0", "x1", "u0"} <= set(r.traces["mpc_ndc"].columns)
+
+
+def test_window_countdown_on_the_robot_fixture():
+    """compensation="window": the certified countdown on the robot's LK window sequence,
+    every certified claim checked on the true window (docs/online.md)."""
+    from conftest import ROOT as REPO
+    d = netmpc.load_design(REPO / "crates/netmpc-sim/tests/fixtures/robot_lk.json")
+    r = netmpc.simulate(d, REPO / "examples/robot/window.toml", compensation="window")
+    s = r.summary
+    assert s["scheme"] == "ncs-mpc-window" and s["compensation"] == "window"
+    assert s["escapes"] == 0 and s["input_violations"] == 0
+    assert s["window_claim_checks"] >= s["steps"] - 10
+    with pytest.raises(ValueError, match="window"):
+        netmpc.simulate(d, REPO / "examples/robot/window.toml", compensation="sideways")
