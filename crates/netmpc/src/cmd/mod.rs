@@ -28,6 +28,11 @@ pub fn record_udp_run(
 ) -> anyhow::Result<()> {
     summary.schema = Some(netmpc_sim::provenance::SUMMARY_SCHEMA.into());
     summary.schema_version = Some(netmpc_sim::provenance::SCHEMA_VERSION);
+    if ncs.compensation == netmpc_core::predict::Compensation::Window {
+        // The countdown controller (the plant node counts escapes on the outer sets: the
+        // claim check on the true window is the simulator's).
+        summary.scheme = netmpc_sim::ncs_roles::WINDOW_SCHEME.into();
+    }
     summary.provenance = Some(crate::provenance::provenance(
         &crate::provenance::Inputs {
             command: "run",
