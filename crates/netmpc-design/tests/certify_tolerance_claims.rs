@@ -1,12 +1,20 @@
-//! The three checks that used to certify within a tolerance (issue 17): `F.increment.contains`
-//! and `prediction.contains` are now proved with a rounding-error bound
-//! (`certify/containment.rs`), and `F.predictive_margin` is certified only when its slack
-//! exceeds the tolerance. A claim that holds only within the tolerance is `marginal`, never
-//! `certified`. On the shipped robot fixture the proofs succeed (certified, margins
+//! The checks that used to certify within a tolerance (issue 17): `F.increment.contains`
+//! and `prediction.contains` are proved with a rounding-error bound
+//! (`certify/containment.rs`), and so is `F.predictive_margin`
+//! (`certify/prediction_proof.rs`). A claim that holds only within the tolerance or the
+//! rounding error is `marginal`, never `certified`. On the shipped robot fixture the proofs succeed (certified, margins
 //! unchanged); the same fixture with the shapes shrunk until the containment fails by
 //! 5e-10 (inside the 1e-9 tolerance) gives `marginal`.
-use netmpc_design::artifact::{ClaimStatus, DesignArtifact};
+#[path = "support/prediction.rs"]
+mod prediction_support;
+
+use netmpc_design::artifact::{ClaimStatus, DesignArtifact, FamilyId};
+use netmpc_design::certify::coords::Scaled;
+use netmpc_design::certify::eig::sym;
+use netmpc_design::certify::prediction::{family_pred_radii, predictive_margin, step_gauges};
+use netmpc_design::certify::sequence::FamilyScaled;
 use netmpc_design::certify::{certify, CertifySettings};
+use prediction_support::analytic_with_bound;
 use std::path::PathBuf;
 
 fn robot() -> DesignArtifact {
@@ -65,15 +73,79 @@ fn containment_failing_within_the_tolerance_is_marginal() {
     assert_eq!(s, ClaimStatus::Marginal, "{detail}");
 }
 
-/// The predictive margin's slack (about 1e-5 on the robot) is evaluated without a
-/// rounding-error bound: certified only above the tolerance. With the tolerance raised
-/// above the slack, the same claim is marginal.
+/// The predictive margin is proved with rounding-error bounds
+/// (`certify/prediction_proof.rs`), not decided at the tolerance: on the robot (margin 0,
+/// slack about 1e-5) it is certified whatever the tolerance, also with the tolerance
+/// raised above the slack (which used to make it marginal).
 #[test]
-fn predictive_margin_within_the_tolerance_is_marginal() {
+fn predictive_margin_is_proved_not_decided_at_the_tolerance() {
     let a = robot();
-    let (s, m, d) = claim(&a, &settings(), "dd.predictive_margin");
+    for fam in ["dd", "iod"] {
+        let name = format!("{fam}.predictive_margin");
+        let (s, m, d) = claim(&a, &settings(), &name);
+        assert_eq!(s, ClaimStatus::Certified, "{d}");
+        assert!(
+            m > 0.0 && d.contains("proved for a = 0 with rounding-error bounds"),
+            "{d}"
+        );
+        let (s2, m2, d2) = claim(&a, &settings().with_tol(2.0 * m), &name);
+        assert_eq!((s2, m2), (s, m), "{d2}");
+    }
+}
+
+/// The analytic design with its bound has DD margin `a >= 1`, proved. Scaling `d_p` until
+/// the binding step holds with a slack below the rounding error (`g + a rho = 1` to the
+/// last bits, the float margin still `a`) leaves a margin that floating point accepts but
+/// no rounding-error bound proves: `marginal`, with the smaller proved age in the detail.
+#[test]
+fn predictive_margin_within_rounding_is_marginal() {
+    let base = analytic_with_bound();
+    let st = settings();
+    let (s, slack, d) = claim(&base, &st, "dd.predictive_margin");
+    let m = base.dd.certified_predictive_margin;
+    assert!(m >= 1, "{d}");
     assert_eq!(s, ClaimStatus::Certified, "{d}");
-    assert!(m > 1e-9, "{m:e}");
-    let (s, _, d) = claim(&a, &settings().with_tol(2.0 * m), "dd.predictive_margin");
+    assert!(
+        d.contains(&format!("proved for a = {m} with rounding-error bounds")),
+        "{d}"
+    );
+    // rho scales with sqrt(d_p); the binding slack s = 1 - g - m rho -> 0 at
+    // rho' = rho + s / m, i.e. d_p scaled by (1 + s / (m rho))^2. Search the last scaling
+    // whose float margin is still m.
+    let sc = Scaled::new(&base).0;
+    let fs = FamilyScaled::new(FamilyId::Dd, &base.dd, &sc);
+    let (g, _) = step_gauges(&fs, &sc, st.tol);
+    let float = |lambda: f64| {
+        let d_p = base.prediction.as_ref().unwrap().d_p.clone() * lambda;
+        let rho = family_pred_radii(&fs, &sc, &sym(&sc.cov(&d_p)));
+        predictive_margin(&g, &rho, base.prediction.as_ref().unwrap().a_max, true)
+    };
+    let (lo, hi) = (1.0f64, 4.0f64);
+    assert_eq!(float(lo).margin, m);
+    assert!(float(hi).margin < m, "scaling by 4 doubles rho");
+    let (mut lo, mut hi) = (lo, hi);
+    while hi.to_bits() - lo.to_bits() > 1 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if float(mid).margin == m {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let pm = float(lo);
+    assert_eq!(pm.margin, m);
+    assert!((0.0..1e-14).contains(&pm.slack), "slack {:e}", pm.slack);
+    let mut a = base.clone();
+    a.prediction.as_mut().unwrap().d_p *= lo;
+    let (s, slack2, d) = claim(&a, &st, "dd.predictive_margin");
     assert_eq!(s, ClaimStatus::Marginal, "{d}");
+    assert!(slack2 < slack && slack2 >= 0.0, "{slack2:e}");
+    assert!(
+        d.contains(&format!("NOT proved with rounding-error bounds at a = {m}"))
+            && d.contains(&format!("proved only for a <= {}", m - 1)),
+        "{d}"
+    );
 }

@@ -12,7 +12,8 @@
 //! - delay tightening, Proposition 1: [`radii`];
 //! - conditions (21)-(24) and `T_sup` (docs/theory.md §6, "Online phase"): [`conditions`];
 //! - the prediction-error bound and the predictive margins (`docs/theory.md` §8, "Delay
-//!   compensation"): [`prediction`] (formulas), [`prediction_checks`];
+//!   compensation"): [`prediction`] (formulas), [`prediction_checks`], [`prediction_proof`]
+//!   (the rigorous proof of the margin);
 //! - the terminal window check (decrease and window input rows on `z = [x(t); ..; x(t-h)]`,
 //!   docs/theory.md §11, "The terminal window check"): [`window`];
 //! - the LK window sequence of a family (`sequence = "lk"`, docs/theory.md §12, "LK window
@@ -25,6 +26,7 @@ pub mod coords;
 pub mod eig;
 pub mod prediction;
 pub mod prediction_checks;
+pub mod prediction_proof;
 pub mod radii;
 pub mod report;
 pub mod rigorous;

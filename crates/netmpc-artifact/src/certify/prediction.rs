@@ -66,13 +66,22 @@ pub fn gamma(a: &Mat, d: &Mat, a_max: u32) -> Option<f64> {
 /// `rho_j = ||L' A_j D_p^(1/2)||_2 + ||L' D_p^(1/2)||_2` for every vertex map `A_j`, with
 /// `L` the lower Cholesky factor of the target `P = L L'`.
 pub fn pred_radii(l: &Mat, a: &[Mat], d_p: &Mat) -> Vec<f64> {
+    let (images, own) = pred_radius_terms(l, a, d_p);
+    images.into_iter().map(|v| v + own).collect()
+}
+
+/// The two terms of [`pred_radii`]: `(||L' A_j D_p^(1/2)||_2 for every j, ||L' D_p^(1/2)||_2)`
+/// (floating point, eigenvalues; the rigorous bounds are in [`super::prediction_proof`]).
+pub fn pred_radius_terms(l: &Mat, a: &[Mat], d_p: &Mat) -> (Vec<f64>, f64) {
     let own = lambda_max(&(l.transpose() * d_p * l)).max(0.0).sqrt();
-    a.iter()
+    let images = a
+        .iter()
         .map(|aj| {
             let g = l.transpose() * aj;
-            lambda_max(&(&g * d_p * g.transpose())).max(0.0).sqrt() + own
+            lambda_max(&(&g * d_p * g.transpose())).max(0.0).sqrt()
         })
-        .collect()
+        .collect();
+    (images, own)
 }
 
 /// The certified predictive margin of a family and where it binds.
@@ -120,6 +129,9 @@ pub fn step_gauges(fs: &FamilyScaled, sc: &Scaled, tol: f64) -> (Vec<Vec<f64>>, 
 /// The largest integer `a <= a_max` with `g_{k,j} + a rho_{k-1,j} <= 1` for all `k, j`
 /// (`gauges[k-1][j] = g_{k,j}`, `rho[k][j] = rho_{k,j}`), evaluated exactly as written in
 /// floating point. Requires `input_ok` (every `K_k E(P_k) ⊆ U`); otherwise the margin is 0.
+/// This is the stored margin; `verify` certifies it only when
+/// [`super::prediction_proof::prove_predictive_margin`] proves it with rounding-error
+/// bounds (docs/theory.md §7, "Certified predictive margin").
 pub fn predictive_margin(
     gauges: &[Vec<f64>],
     rho: &[Vec<f64>],

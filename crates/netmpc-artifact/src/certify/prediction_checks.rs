@@ -3,16 +3,18 @@
 //! containment `S_j ⊆ E(D)`, `gamma`, `D_p = gamma^2 D`, every stored `rho_{k,j}` and the
 //! certified predictive margin of each family. Every stored number is recomputed from
 //! the stored matrices and must agree (relative tolerance `consistency_rtol`), so an edit
-//! of any of them is a violation.
+//! of any of them is a violation; the margin is certified only when
+//! [`super::prediction_proof`] proves it with rounding-error bounds.
 use super::containment::prove_zonotopes_in_ellipsoid;
 use super::coords::Scaled;
 use super::eig::{chol, psd_margin, rel_diff, sym};
 use super::prediction::{family_pred_radii, gamma, predictive_margin, step_gauges, vertex_mean};
+use super::prediction_proof::{prove_predictive_margin, step_terms, MarginData, MarginProof};
 use super::radii::max_zonotope_gauge_sq;
 use super::report::{CertifySettings, Check};
 use super::rigorous::Bounded;
-use super::sequence::FamilyScaled;
-use crate::artifact::{DesignArtifact, PredictionRecord};
+use super::sequence::{prove_input, BoundedScaled, FamilyScaled};
+use crate::artifact::{DesignArtifact, FamilyRecord, PredictionRecord};
 use crate::matrix::Mat;
 use crate::model::InputSet;
 
@@ -223,26 +225,41 @@ fn check_family(
     )];
     let (g, input_ok) = step_gauges(fs, sc, st.tol);
     let pm = predictive_margin(&g, &rho, a_max, input_ok);
+    let proof = prove_family_margin(f, fs, sc, d_p_hat, &g, pm.margin);
     let stored = f.certified_predictive_margin;
     let maximal = if pm.margin == a_max {
         format!("a = a_max = {a_max}")
     } else {
         format!("a + 1 = {} fails", pm.margin + 1)
     };
+    let proved = proof.proved == Some(pm.margin);
+    let rigour = match (proof.proved, proof.limiting) {
+        _ if proved => format!(
+            "proved for a = {} with rounding-error bounds (every g, rho term bounded by a positive definite matrix, the sum by gamma_k)",
+            pm.margin
+        ),
+        (Some(p), l) => format!(
+            "NOT proved with rounding-error bounds at a = {} (proved only for a <= {p}; limiting step/vertex {l:?}): holds within rounding at most",
+            pm.margin
+        ),
+        (None, l) => format!(
+            "NOT proved with rounding-error bounds for any age (limiting step/vertex {l:?}, or K_k E(P_k) inside U unproved)"
+        ),
+    };
     let detail = format!(
-            "stored certified_predictive_margin = {stored}, recomputed {}: largest a <= a_max = {} with ||L_{{k-1}}'(Phi_j + G_j K_k) W_k^(1/2)|| + a rho_{{k-1,j}} <= 1 for every step k and vertex j, and K_k E(P_k) inside U ({}); {maximal}; binding step/vertex {:?}; margin = slack at a",
+            "stored certified_predictive_margin = {stored}, recomputed {}: largest a <= a_max = {} with ||L_{{k-1}}'(Phi_j + G_j K_k) W_k^(1/2)|| + a rho_{{k-1,j}} <= 1 for every step k and vertex j, and K_k E(P_k) inside U ({}); {maximal}; binding step/vertex {:?}; {rigour}; margin = slack at a",
             pm.margin,
             a_max,
             if input_ok { "holds" } else { "FAILS" },
             pm.binding
         );
     let name = format!("{fam}.predictive_margin");
-    // The slack is evaluated from spectral norms without a rounding-error bound (not yet
-    // covered by `rigorous.rs`): certified only when it exceeds the tolerance, marginal
-    // within it (`Check::tolerance`). Margin 0 with a step failing at a = 0 claims nothing.
+    // Certified only when proved with rounding-error bounds (`prediction_proof`), marginal
+    // when it holds in floating point only. Margin 0 with a step failing at a = 0 claims
+    // nothing.
     out.push(match (stored == pm.margin, pm.holds_at_zero) {
         (false, _) => Check::certified(name, false, -1.0, detail),
-        (true, true) => Check::tolerance(name, pm.slack, st.tol, detail),
+        (true, true) => Check::proved(name, proved, pm.slack, st.tol, detail),
         (true, false) => Check::vacuous(
             name,
             pm.margin == 0,
@@ -251,4 +268,29 @@ fn check_family(
         ),
     });
     out
+}
+
+/// The rigorous proof of the float margin `target` ([`prove_predictive_margin`]) from
+/// the stored sets, gains, vertices and `d_p` (formation errors as in
+/// `prediction.contains`: `D_p_hat` three roundings, the rest [`BoundedScaled`]).
+fn prove_family_margin(
+    f: &FamilyRecord,
+    fs: &FamilyScaled,
+    sc: &Scaled,
+    d_p_hat: &Mat,
+    gauges: &[Vec<f64>],
+    target: u32,
+) -> MarginProof {
+    let bs = BoundedScaled::new(f, sc);
+    let inputs = (1..fs.p.len()).all(|k| fs.copy[k] || prove_input(&bs.p[k], &bs.k[k], sc));
+    let d_p = Bounded::rounded(d_p_hat.clone(), 3);
+    let data = MarginData {
+        p: &bs.p,
+        k: &bs.k,
+        a: &bs.a,
+        b: &bs.b,
+        d_p: &d_p,
+    };
+    let terms = step_terms(&fs.l, &sc.a, d_p_hat, gauges);
+    prove_predictive_margin(&data, &terms, target, &|k| fs.repeated_step(k), inputs)
 }

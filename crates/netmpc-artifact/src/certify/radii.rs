@@ -1,7 +1,7 @@
 //! Delay tightening of the sequences (Proposition 1; docs/theory.md §3, "One-step controllable sequences"): the stored radii
 //! must be at least `r_{k,j} = h_d ||P_k^(1/2) A_j D^(1/2)||_2`, and for the `global`
 //! increment model `E(D)` must contain every increment `(A_j - I) X_op + B_j U`.
-use super::containment::prove_zonotopes_in_ellipsoid;
+use super::containment::{prove_ball_triangle, prove_zonotopes_in_ellipsoid};
 use super::coords::Scaled;
 use super::eig::{chol, lambda_max, psd_margin, solve_lower, spec_norm_sq, sym};
 use super::report::{CertifySettings, Check};
@@ -157,7 +157,7 @@ pub fn check_radii(
 /// `r >= h ||L_k' A D^(1/2)||_2` proved as `[[c P_k, P_k A D]; [D A' P_k, D]] > 0` with
 /// `c = (r / h)^2` (global `D`, Schur complement and the congruence by `P_k`), or, for the
 /// free model `D = Z W_k Z'` (`Z = A - I`), as `[[c P_k, P_k A Z]; [Z'A' P_k, P_k]] > 0`.
-fn prove_radius(p: &Bounded, a: &Bounded, d: Option<&Bounded>, r: f64, h: f64) -> bool {
+pub(super) fn prove_radius(p: &Bounded, a: &Bounded, d: Option<&Bounded>, r: f64, h: f64) -> bool {
     let c = (r / h) * (r / h);
     let ec = c.abs() * 4.0 * f64::EPSILON;
     let cp = p.scale_bounded(c, ec);
@@ -184,7 +184,8 @@ enum Containment {
 /// an increment `v` is `||L_D^-1 v||^2`; the maximum of this convex function over the
 /// box (times the box or ball U) is attained at extreme points, so the box vertices are
 /// enumerated. For a ball U the triangle bound `(||L_D^-1 c|| + r ||L_D^-1 B||_2)^2`
-/// is used (sound); if it fails, the sphere is sampled and the result is only empirical.
+/// is used (sound, proved with rounding-error bounds by [`prove_ball_triangle`]); if it
+/// fails, the sphere is sampled and the result is only empirical.
 fn increment_containment(
     fam: &str,
     d: &Mat,
@@ -264,11 +265,30 @@ fn increment_containment(
                     bound = bound.max((c + bn).powi(2));
                 }
             }
-            if 1.0 - bound >= -st.tol {
-                // the triangle bound is evaluated without a rounding-error bound: certified
-                // only above the tolerance, marginal within it
-                let c = Check::tolerance(name, 1.0 - bound, st.tol, "E(D) contains (A_j - I) X_op + B_j U for all j (ball U: sound triangle bound (||L_D^-1 c|| + r ||L_D^-1 B||_2)^2, evaluated without a rounding-error bound: certified only when its margin exceeds the tolerance)".into());
-                let status = if c.status == ClaimStatus::Certified {
+            // rigorous: each norm of the triangle bound proved as a positive definite matrix
+            // and the sum bounded (`prove_ball_triangle`); marginal when only the float bound
+            // holds within the tolerance
+            let proved = 1.0 - bound > 0.0 && {
+                let id = Bounded::identity(n);
+                let bmaps: Vec<(Bounded, Bounded)> = (0..sc.a.len())
+                    .map(|j| {
+                        (
+                            Bounded::rounded(sc.a[j].clone(), 2).sub(&id),
+                            Bounded::rounded(sc.b[j].clone(), 1),
+                        )
+                    })
+                    .collect();
+                prove_ball_triangle(
+                    &Bounded::rounded(d.clone(), 3),
+                    &ld,
+                    &bmaps,
+                    &sc.xbar,
+                    *u_radius,
+                )
+            };
+            if proved || 1.0 - bound >= -st.tol {
+                let c = Check::proved(name, proved, 1.0 - bound, st.tol, format!("E(D) contains (A_j - I) X_op + B_j U for all j (ball U: sound triangle bound (||L_D^-1 c|| + r ||L_D^-1 B||_2)^2 over every vertex c of (A_j - I) X_op); {}", if proved { "proved with a rounding-error bound (each norm as a positive definite matrix, the sum by gamma_k)" } else { "NOT proved with a rounding-error bound (holds within the tolerance at most)" }));
+                let status = if proved {
                     Containment::Proved
                 } else {
                     Containment::Unproved

@@ -111,15 +111,6 @@ impl Check {
         }
     }
 
-    /// An inequality decided by an eigenvalue or gauge test without a rounding-error
-    /// bound (not yet covered by [`super::rigorous`]): `Certified` only when the margin
-    /// exceeds `tol` (far above the rounding of the test on the well-scaled matrices of
-    /// a design), `Marginal` when `margin >= -tol`, else `Violated`.
-    pub fn tolerance(name: impl Into<String>, margin: f64, tol: f64, detail: String) -> Self {
-        let (_, m) = sanitize(true, margin);
-        Self::proved(name, m > tol, margin, tol, detail)
-    }
-
     /// A condition that holds trivially because nothing is claimed (margin exactly 0,
     /// e.g. radii `>= 0` with `h_d = 0`): `Vacuous` when it holds, else `Violated`.
     pub fn vacuous(name: impl Into<String>, holds: bool, margin: f64, detail: String) -> Self {
