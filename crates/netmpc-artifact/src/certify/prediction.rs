@@ -131,7 +131,7 @@ pub fn step_gauges(fs: &FamilyScaled, sc: &Scaled, tol: f64) -> (Vec<Vec<f64>>, 
 /// floating point. Requires `input_ok` (every `K_k E(P_k) ⊆ U`); otherwise the margin is 0.
 /// This is the stored margin; `verify` certifies it only when
 /// [`super::prediction_proof::prove_predictive_margin`] proves it with rounding-error
-/// bounds (docs/theory.md §7, "Certified predictive margin").
+/// bounds (docs/theory.md §7, "Delay compensation: the prediction-error bound").
 pub fn predictive_margin(
     gauges: &[Vec<f64>],
     rho: &[Vec<f64>],

@@ -1,5 +1,6 @@
-//! Rigorous proof of the certified predictive margin (`docs/theory.md` §7, "Certified
-//! predictive margin", with the machinery of §5, "Rigorous certificates").
+//! Rigorous proof of the certified predictive margin of
+//! `docs/theory.md` §7, "Delay compensation: the prediction-error bound" (its paragraph
+//! on the certified predictive margin), with the machinery of §5, "Rigorous certificates".
 //!
 //! The margin `a` of a family needs, for every stored step `k >= 1` and vertex `j`,
 //! `g_{k,j} + a rho_{k-1,j} <= 1` for the **exact** stored numbers, with
