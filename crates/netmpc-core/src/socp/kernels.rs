@@ -16,13 +16,13 @@ pub(super) fn qval<T: Float, const NX: usize, const NU: usize, const NV: usize>(
     u: &[T; NU],
 ) -> T {
     let two = T::one() + T::one();
-    let mut s = ws.alpha[j];
+    let mut s = ws.r[j].alpha;
     for c in 0..m {
         let mut qu = T::zero();
         for c2 in 0..m {
-            qu = qu + ws.q[j][c][c2] * u[c2];
+            qu = qu + ws.r[j].q[c][c2] * u[c2];
         }
-        s = s + u[c] * (two * ws.beta[j][c] + qu);
+        s = s + u[c] * (two * ws.r[j].beta[c] + qu);
     }
     s
 }
@@ -38,45 +38,70 @@ pub(super) fn strictly_in_u<T: Float, const NU: usize>(
     }
 }
 
-pub(super) fn strictly_capped<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn strictly_capped<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &SocpWorkspace<T, NX, NU, NV>,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     u: &[T; NU],
 ) -> bool {
-    !dims.capped || (0..dims.l).all(|j| qval(ws, j, dims.m, u) < ws.c2[j])
+    !dims.capped || (0..dims.l::<NV>()).all(|j| qval(ws, j, dims.m(), u) < ws.r[j].c2)
 }
 
 /// `f_soc,j = q_j(u) - sigma`, `f_cap,j = q_j(u) - c_j^2` and `w_j = grad q_j(u)`.
-pub(super) fn eval_f<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn eval_f<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &mut SocpWorkspace<T, NX, NU, NV>,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     u: &[T; NU],
     sigma: T,
 ) {
     let two = T::one() + T::one();
-    for j in 0..dims.l {
-        let mut q = ws.alpha[j];
-        for c in 0..dims.m {
+    for j in 0..dims.l::<NV>() {
+        let mut q = ws.r[j].alpha;
+        for c in 0..dims.m() {
             let mut qu = T::zero();
-            for c2 in 0..dims.m {
-                qu = qu + ws.q[j][c][c2] * u[c2];
+            for c2 in 0..dims.m() {
+                qu = qu + ws.r[j].q[c][c2] * u[c2];
             }
-            ws.w[j][c] = two * (ws.beta[j][c] + qu);
-            q = q + u[c] * (two * ws.beta[j][c] + qu);
+            ws.r[j].w[c] = two * (ws.r[j].beta[c] + qu);
+            q = q + u[c] * (two * ws.r[j].beta[c] + qu);
         }
-        ws.fs[j] = q - sigma;
-        ws.fc[j] = if dims.capped { q - ws.c2[j] } else { -T::one() };
-        ws.ifs[j] = T::one() / -ws.fs[j];
-        ws.ifc[j] = T::one() / -ws.fc[j];
+        ws.r[j].fs = q - sigma;
+        ws.r[j].fc = if dims.capped {
+            q - ws.r[j].c2
+        } else {
+            -T::one()
+        };
+        ws.r[j].ifs = T::one() / -ws.r[j].fs;
+        ws.r[j].ifc = T::one() / -ws.r[j].fc;
     }
 }
 
 /// Strict feasibility of `(u + s du, sigma + s dsigma)`, with `q_j` along the line as the
 /// quadratic `q_j + s lin_j + s^2 quad_j` (current `f` in the workspace).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn trial_ok<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn trial_ok<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &SocpWorkspace<T, NX, NU, NV>,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     ub: &[T; NU],
     r2: T,
     is_box: bool,
@@ -86,7 +111,7 @@ pub(super) fn trial_ok<T: Float, const NX: usize, const NU: usize, const NV: usi
     s: T,
     check_soc: bool,
 ) -> bool {
-    let m = dims.m;
+    let m = dims.m();
     if is_box {
         for c in 0..m {
             let v = u[c] + s * du[c];
@@ -104,12 +129,12 @@ pub(super) fn trial_ok<T: Float, const NX: usize, const NU: usize, const NV: usi
             return false;
         }
     }
-    for j in 0..dims.l {
-        let dq = s * ws.lin[j] + s * s * ws.quad[j];
-        if check_soc && !(ws.fs[j] + dq - s * dsigma < T::zero()) {
+    for j in 0..dims.l::<NV>() {
+        let dq = s * ws.r[j].lin + s * s * ws.r[j].quad;
+        if check_soc && !(ws.r[j].fs + dq - s * dsigma < T::zero()) {
             return false;
         }
-        if dims.capped && !(ws.fc[j] + dq < T::zero()) {
+        if dims.capped && !(ws.r[j].fc + dq < T::zero()) {
             return false;
         }
     }
@@ -118,9 +143,16 @@ pub(super) fn trial_ok<T: Float, const NX: usize, const NU: usize, const NV: usi
 
 /// `||r_t||` (dual and centrality residuals) at step `s` along the primal-dual direction.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn trial_residual<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn trial_residual<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &SocpWorkspace<T, NX, NU, NV>,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     ub: &[T; NU],
     r2: T,
     is_box: bool,
@@ -135,30 +167,30 @@ pub(super) fn trial_residual<T: Float, const NX: usize, const NU: usize, const N
     dlo: &[T; NU],
     dlb: T,
 ) -> T {
-    let m = dims.m;
+    let m = dims.m();
     let two = T::one() + T::one();
     let mut rd = [T::zero(); NU];
     let mut rds = T::one();
     let mut rc2 = T::zero();
     // sigma moves by s * dsigma; recover it from f_s along the line
-    for j in 0..dims.l {
-        let dq = s * ws.lin[j] + s * s * ws.quad[j];
-        let ls = ws.lam_s[j] + s * ws.dlam_s[j];
+    for j in 0..dims.l::<NV>() {
+        let dq = s * ws.r[j].lin + s * s * ws.r[j].quad;
+        let ls = ws.r[j].lam_s + s * ws.r[j].dlam_s;
         rds = rds - ls;
         let mut lsum = ls;
         // f_s(s) = f_s + dq - s dsigma: dsigma enters via lin/f bookkeeping in trial_ok;
         // here the centrality uses the same expression
-        let fs = ws.fs[j] + dq - s * ws.dsig;
+        let fs = ws.r[j].fs + dq - s * ws.dsig;
         let rc = -ls * fs - it;
         rc2 = rc2 + rc * rc;
         if dims.capped {
-            let lc = ws.lam_c[j] + s * ws.dlam_c[j];
+            let lc = ws.r[j].lam_c + s * ws.r[j].dlam_c;
             lsum = lsum + lc;
-            let rc = -lc * (ws.fc[j] + dq) - it;
+            let rc = -lc * (ws.r[j].fc + dq) - it;
             rc2 = rc2 + rc * rc;
         }
         for c in 0..m {
-            rd[c] = rd[c] + lsum * (ws.w[j][c] + two * s * ws.v[j][c]);
+            rd[c] = rd[c] + lsum * (ws.r[j].w[c] + two * s * ws.r[j].v[c]);
         }
     }
     if is_box {
@@ -184,19 +216,26 @@ pub(super) fn trial_residual<T: Float, const NX: usize, const NU: usize, const N
 }
 
 /// `(max_j ||a_j + M_j u||, min_j (c_j - ||a_j + M_j u||))` in the original form.
-pub(super) fn evaluate_ws<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn evaluate_ws<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &SocpWorkspace<T, NX, NU, NV>,
-    n: usize,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     u: &[T; NU],
 ) -> (T, T) {
+    let n = dims.n();
     let mut smax = T::zero();
     let mut slack = T::infinity();
-    for j in 0..dims.l {
+    for j in 0..dims.l::<NV>() {
         let mut nrm2 = T::zero();
         for r in 0..n {
             let mut y = ws.a[j][r];
-            for c in 0..dims.m {
+            for c in 0..dims.m() {
                 y = y + ws.mm[j][r][c] * u[c];
             }
             nrm2 = nrm2 + y * y;
@@ -206,7 +245,7 @@ pub(super) fn evaluate_ws<T: Float, const NX: usize, const NU: usize, const NV: 
             smax = nrm;
         }
         if dims.capped {
-            let sl = ws.c2[j].sqrt() - nrm;
+            let sl = ws.r[j].c2.sqrt() - nrm;
             if !(sl >= slack) {
                 slack = sl;
             }
@@ -227,14 +266,21 @@ pub(super) struct InputRows<T, const NU: usize> {
 /// `t0 = sum_j 1/(-f_soc,j)`, so that `sum_j lambda_soc,j = 1` (the sigma row of the dual
 /// residual vanishes). Fills `ws.lam_s`, `ws.lam_c` and the constraint values `ws.f*`;
 /// returns `(sigma, lambda_hi, lambda_lo, lambda_ball)` of the input rows.
-pub(super) fn central_start<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn central_start<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &mut SocpWorkspace<T, NX, NU, NV>,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     st: &SocpSettings<T>,
     rows: &InputRows<T, NU>,
     u: &[T; NU],
 ) -> (T, [T; NU], [T; NU], T) {
-    let (m, l) = (dims.m, dims.l);
+    let (m, l) = (dims.m(), dims.l::<NV>());
     let (zero, one) = (T::zero(), T::one());
     let (is_box, ub, r2) = (rows.is_box, rows.ub, rows.r2);
     let mut qmax = zero;
@@ -248,12 +294,12 @@ pub(super) fn central_start<T: Float, const NX: usize, const NU: usize, const NV
     eval_f(ws, dims, u, sigma);
     let mut t0 = zero;
     for j in 0..l {
-        t0 = t0 + one / -ws.fs[j];
+        t0 = t0 + one / -ws.r[j].fs;
     }
     for j in 0..l {
-        ws.lam_s[j] = one / (t0 * -ws.fs[j]);
-        ws.lam_c[j] = if dims.capped {
-            one / (t0 * -ws.fc[j])
+        ws.r[j].lam_s = one / (t0 * -ws.r[j].fs);
+        ws.r[j].lam_c = if dims.capped {
+            one / (t0 * -ws.r[j].fc)
         } else {
             zero
         };
@@ -280,16 +326,23 @@ pub(super) struct Residuals<T> {
 }
 
 /// Surrogate gap and dual residual at `(u, lambda)` (current `f` and `w` in the workspace).
-pub(super) fn residuals<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn residuals<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &SocpWorkspace<T, NX, NU, NV>,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     rows: &InputRows<T, NU>,
     u: &[T; NU],
     lhi: &[T; NU],
     llo: &[T; NU],
     lb: T,
 ) -> Residuals<T> {
-    let (m, l) = (dims.m, dims.l);
+    let (m, l) = (dims.m(), dims.l::<NV>());
     let (zero, one) = (T::zero(), T::one());
     let two = one + one;
     let (ub, r2) = (rows.ub, rows.r2);
@@ -297,14 +350,14 @@ pub(super) fn residuals<T: Float, const NX: usize, const NU: usize, const NV: us
     let mut rd = [zero; NU];
     let mut rds = one;
     for j in 0..l {
-        eta = eta - ws.lam_s[j] * ws.fs[j];
-        rds = rds - ws.lam_s[j];
-        let lsum = ws.lam_s[j] + ws.lam_c[j];
+        eta = eta - ws.r[j].lam_s * ws.r[j].fs;
+        rds = rds - ws.r[j].lam_s;
+        let lsum = ws.r[j].lam_s + ws.r[j].lam_c;
         if dims.capped {
-            eta = eta - ws.lam_c[j] * ws.fc[j];
+            eta = eta - ws.r[j].lam_c * ws.r[j].fc;
         }
         for c in 0..m {
-            rd[c] = rd[c] + lsum * ws.w[j][c];
+            rd[c] = rd[c] + lsum * ws.r[j].w[c];
         }
     }
     let uu = linalg::dot(u, u, m);

@@ -13,14 +13,21 @@ use super::newton::{centring_rhs, Affine, NewtonSystem, Rhs};
 /// Primal-dual interior-point iteration (Boyd & Vandenberghe, Algorithm 11.2) on the QCQP
 /// `min sigma` s.t. `f_i(z) <= 0`, `z = (u, sigma)`, from the strictly feasible `u`.
 /// Returns the last iterate with its status, iteration count and residuals.
-pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn pd_solve<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &mut SocpWorkspace<T, NX, NU, NV>,
     input: &InputBound<T, NU>,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     st: &SocpSettings<T>,
     u0: [T; NU],
 ) -> IpmExit<T, NU> {
-    let (m, l) = (dims.m, dims.l);
+    let (m, l) = (dims.m(), dims.l::<NV>());
     let zero = T::zero();
     let one = T::one();
     let two = one + one;
@@ -75,25 +82,25 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
         let (du_a, ds_a) = solve(&[zero; NU], one);
         let mut s_a = one;
         for j in 0..l {
-            let lin = linalg::dot(&ws.w[j], &du_a, m);
-            ws.lin[j] = lin;
+            let lin = linalg::dot(&ws.r[j].w, &du_a, m);
+            ws.r[j].lin = lin;
             let ad = lin - ds_a;
-            let dl = -ws.lam_s[j] + ws.lam_s[j] * ws.ifs[j] * ad;
-            ws.dlam_s[j] = dl;
+            let dl = -ws.r[j].lam_s + ws.r[j].lam_s * ws.r[j].ifs * ad;
+            ws.r[j].dlam_s = dl;
             if dl < zero {
-                s_a = s_a.min(-ws.lam_s[j] / dl);
+                s_a = s_a.min(-ws.r[j].lam_s / dl);
             }
             if ad > zero {
-                s_a = s_a.min(-ws.fs[j] / ad);
+                s_a = s_a.min(-ws.r[j].fs / ad);
             }
             if dims.capped {
-                let dl = -ws.lam_c[j] + ws.lam_c[j] * ws.ifc[j] * lin;
-                ws.dlam_c[j] = dl;
+                let dl = -ws.r[j].lam_c + ws.r[j].lam_c * ws.r[j].ifc * lin;
+                ws.r[j].dlam_c = dl;
                 if dl < zero {
-                    s_a = s_a.min(-ws.lam_c[j] / dl);
+                    s_a = s_a.min(-ws.r[j].lam_c / dl);
                 }
                 if lin > zero {
-                    s_a = s_a.min(-ws.fc[j] / lin);
+                    s_a = s_a.min(-ws.r[j].fc / lin);
                 }
             }
         }
@@ -124,10 +131,11 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
         // affine gap (linearised constraints)
         let mut eta_a = zero;
         for j in 0..l {
-            let ad = ws.lin[j] - ds_a;
-            eta_a = eta_a + (ws.lam_s[j] + s_a * ws.dlam_s[j]) * (-ws.fs[j] - s_a * ad);
+            let ad = ws.r[j].lin - ds_a;
+            eta_a = eta_a + (ws.r[j].lam_s + s_a * ws.r[j].dlam_s) * (-ws.r[j].fs - s_a * ad);
             if dims.capped {
-                eta_a = eta_a + (ws.lam_c[j] + s_a * ws.dlam_c[j]) * (-ws.fc[j] - s_a * ws.lin[j]);
+                eta_a = eta_a
+                    + (ws.r[j].lam_c + s_a * ws.r[j].dlam_c) * (-ws.r[j].fc - s_a * ws.r[j].lin);
             }
         }
         if is_box {
@@ -168,23 +176,23 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
             for c in 0..m {
                 let mut v = zero;
                 for c2 in 0..m {
-                    v = v + ws.q[j][c][c2] * du[c2];
+                    v = v + ws.r[j].q[c][c2] * du[c2];
                 }
-                lin = lin + ws.w[j][c] * du[c];
+                lin = lin + ws.r[j].w[c] * du[c];
                 quad = quad + du[c] * v;
             }
-            ws.lin[j] = lin;
-            ws.quad[j] = quad;
-            let dl = -ws.lam_s[j] + ws.rho_s[j] + ws.lam_s[j] * ws.ifs[j] * (lin - ds_);
-            ws.dlam_s[j] = dl;
+            ws.r[j].lin = lin;
+            ws.r[j].quad = quad;
+            let dl = -ws.r[j].lam_s + ws.r[j].rho_s + ws.r[j].lam_s * ws.r[j].ifs * (lin - ds_);
+            ws.r[j].dlam_s = dl;
             if dl < zero {
-                smax = smax.min(-ws.lam_s[j] / dl);
+                smax = smax.min(-ws.r[j].lam_s / dl);
             }
             if dims.capped {
-                let dl = -ws.lam_c[j] + ws.rho_c[j] + ws.lam_c[j] * ws.ifc[j] * lin;
-                ws.dlam_c[j] = dl;
+                let dl = -ws.r[j].lam_c + ws.r[j].rho_c + ws.r[j].lam_c * ws.r[j].ifc * lin;
+                ws.r[j].dlam_c = dl;
                 if dl < zero {
-                    smax = smax.min(-ws.lam_c[j] / dl);
+                    smax = smax.min(-ws.r[j].lam_c / dl);
                 }
             }
         }
@@ -214,14 +222,14 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
         let mut accepted = false;
         let mut min_slack = T::infinity();
         for j in 0..l {
-            min_slack = min_slack.min(-ws.fs[j]);
+            min_slack = min_slack.min(-ws.r[j].fs);
         }
         let mut sigma_new = sigma;
         for _ in 0..40 {
             if trial_ok(ws, dims, &ub, r2, is_box, &u, &du, ds_, s, false) {
                 let mut qn = T::neg_infinity();
                 for j in 0..l {
-                    qn = qn.max(ws.fs[j] + sigma + s * ws.lin[j] + s * s * ws.quad[j]);
+                    qn = qn.max(ws.r[j].fs + sigma + s * ws.r[j].lin + s * s * ws.r[j].quad);
                 }
                 let floor =
                     qn + min_slack * T::from(0.01).unwrap_or(zero) + qn.abs() * T::epsilon();
@@ -240,9 +248,9 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
         }
         sigma = sigma_new;
         for j in 0..l {
-            ws.lam_s[j] = ws.lam_s[j] + s * ws.dlam_s[j];
+            ws.r[j].lam_s = ws.r[j].lam_s + s * ws.r[j].dlam_s;
             if dims.capped {
-                ws.lam_c[j] = ws.lam_c[j] + s * ws.dlam_c[j];
+                ws.r[j].lam_c = ws.r[j].lam_c + s * ws.r[j].dlam_c;
             }
         }
         if is_box {

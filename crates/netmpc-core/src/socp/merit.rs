@@ -15,14 +15,21 @@ use super::newton::{centring_rhs, NewtonSystem};
 /// Same problem on the QCQP
 /// `min sigma` s.t. `f_i(z) <= 0`, `z = (u, sigma)`, from the strictly feasible `u`.
 /// Returns the last iterate with its status, iteration count and residuals.
-pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn pd_solve_merit<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &mut SocpWorkspace<T, NX, NU, NV>,
     input: &InputBound<T, NU>,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     st: &SocpSettings<T>,
     u0: [T; NU],
 ) -> IpmExit<T, NU> {
-    let (m, l) = (dims.m, dims.l);
+    let (m, l) = (dims.m(), dims.l::<NV>());
     let zero = T::zero();
     let one = T::one();
     let two = one + one;
@@ -82,10 +89,10 @@ pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const N
         // centrality residual (for the line search)
         let mut rcent2 = zero;
         for j in 0..l {
-            let rc = ws.lam_s[j] * -ws.fs[j] - it;
+            let rc = ws.r[j].lam_s * -ws.r[j].fs - it;
             rcent2 = rcent2 + rc * rc;
             if dims.capped {
-                let rc = ws.lam_c[j] * -ws.fc[j] - it;
+                let rc = ws.r[j].lam_c * -ws.r[j].fc - it;
                 rcent2 = rcent2 + rc * rc;
             }
         }
@@ -106,26 +113,26 @@ pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const N
             for c in 0..m {
                 let mut v = zero;
                 for c2 in 0..m {
-                    v = v + ws.q[j][c][c2] * du[c2];
+                    v = v + ws.r[j].q[c][c2] * du[c2];
                 }
-                ws.v[j][c] = v;
-                lin = lin + ws.w[j][c] * du[c];
+                ws.r[j].v[c] = v;
+                lin = lin + ws.r[j].w[c] * du[c];
                 quad = quad + du[c] * v;
             }
-            ws.lin[j] = lin;
-            ws.quad[j] = quad;
-            let ns = -ws.fs[j];
-            let dl = -ws.lam_s[j] + it / ns + ws.lam_s[j] / ns * (lin - ds_);
-            ws.dlam_s[j] = dl;
+            ws.r[j].lin = lin;
+            ws.r[j].quad = quad;
+            let ns = -ws.r[j].fs;
+            let dl = -ws.r[j].lam_s + it / ns + ws.r[j].lam_s / ns * (lin - ds_);
+            ws.r[j].dlam_s = dl;
             if dl < zero {
-                smax = smax.min(-ws.lam_s[j] / dl);
+                smax = smax.min(-ws.r[j].lam_s / dl);
             }
             if dims.capped {
-                let nc = -ws.fc[j];
-                let dl = -ws.lam_c[j] + it / nc + ws.lam_c[j] / nc * lin;
-                ws.dlam_c[j] = dl;
+                let nc = -ws.r[j].fc;
+                let dl = -ws.r[j].lam_c + it / nc + ws.r[j].lam_c / nc * lin;
+                ws.r[j].dlam_c = dl;
                 if dl < zero {
-                    smax = smax.min(-ws.lam_c[j] / dl);
+                    smax = smax.min(-ws.r[j].lam_c / dl);
                 }
             }
         }
@@ -174,9 +181,9 @@ pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const N
         }
         sigma = sigma + s * ds_;
         for j in 0..l {
-            ws.lam_s[j] = ws.lam_s[j] + s * ws.dlam_s[j];
+            ws.r[j].lam_s = ws.r[j].lam_s + s * ws.r[j].dlam_s;
             if dims.capped {
-                ws.lam_c[j] = ws.lam_c[j] + s * ws.dlam_c[j];
+                ws.r[j].lam_c = ws.r[j].lam_c + s * ws.r[j].dlam_c;
             }
         }
         if is_box {

@@ -308,32 +308,71 @@ impl<T: Float, const NU: usize> SocpSolution<T, NU> {
     }
 }
 
-/// Preallocated per-solve data (no allocation per solve): for each vertex `a_j`, `M_j`,
-/// the quadratic `q_j` and the bound `c_j^2`.
+/// The data of one vertex `j` of the online problem, stored contiguously (vertex-major):
+/// the quadratic `q_j(u) = alpha_j + 2 beta_j'u + u'Q_j u`, the bound `c_j^2`, and the
+/// interior-point state of its two rows (epigraph `q_j <= sigma`, radius `q_j <= c_j^2`).
+/// Every pass of an iteration walks the vertices once, reading and writing one of these.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct VertexRow<T, const NU: usize> {
+    pub alpha: T,
+    pub beta: [T; NU],
+    pub q: [[T; NU]; NU],
+    pub c2: T,
+    /// `grad q_j(u)` at the current `u`.
+    pub w: [T; NU],
+    /// `f_soc,j = q_j(u) - sigma` and `f_cap,j = q_j(u) - c_j^2`, with `1 / -f`.
+    pub fs: T,
+    pub fc: T,
+    pub ifs: T,
+    pub ifc: T,
+    /// Multipliers of the two rows and their steps.
+    pub lam_s: T,
+    pub lam_c: T,
+    pub dlam_s: T,
+    pub dlam_c: T,
+    /// `w_j'du` and `du'Q_j du` of the current direction (`q_j` along the line).
+    pub lin: T,
+    pub quad: T,
+    /// Centring weights `rho` of the two rows.
+    pub rho_s: T,
+    pub rho_c: T,
+    /// `Q_j du` (merit line search).
+    pub v: [T; NU],
+}
+
+impl<T: Float, const NU: usize> VertexRow<T, NU> {
+    fn new() -> Self {
+        let z = T::zero();
+        VertexRow {
+            alpha: z,
+            beta: [z; NU],
+            q: [[z; NU]; NU],
+            c2: z,
+            w: [z; NU],
+            fs: z,
+            fc: z,
+            ifs: z,
+            ifc: z,
+            lam_s: z,
+            lam_c: z,
+            dlam_s: z,
+            dlam_c: z,
+            lin: z,
+            quad: z,
+            rho_s: z,
+            rho_c: z,
+            v: [z; NU],
+        }
+    }
+}
+
+/// Preallocated per-solve data (no allocation per solve): for each vertex `a_j`, `M_j`
+/// (the per-call reduction) and its [`VertexRow`].
 #[derive(Clone, Debug)]
 pub struct SocpWorkspace<T, const NX: usize, const NU: usize, const NV: usize> {
     a: [[T; NX]; NV],
     mm: [[[T; NU]; NX]; NV],
-    alpha: [T; NV],
-    beta: [[T; NU]; NV],
-    q: [[[T; NU]; NU]; NV],
-    c2: [T; NV],
-    // per Newton step
-    w: [[T; NU]; NV],
-    // primal-dual state
-    fs: [T; NV],
-    fc: [T; NV],
-    lam_s: [T; NV],
-    lam_c: [T; NV],
-    dlam_s: [T; NV],
-    dlam_c: [T; NV],
-    lin: [T; NV],
-    quad: [T; NV],
-    rho_s: [T; NV],
-    rho_c: [T; NV],
-    ifs: [T; NV],
-    ifc: [T; NV],
-    v: [[T; NU]; NV],
+    r: [VertexRow<T, NU>; NV],
     dsig: T,
 }
 
@@ -351,24 +390,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> SocpWorkspace<
         SocpWorkspace {
             a: [[z; NX]; NV],
             mm: [[[z; NU]; NX]; NV],
-            alpha: [z; NV],
-            beta: [[z; NU]; NV],
-            q: [[[z; NU]; NU]; NV],
-            c2: [z; NV],
-            w: [[z; NU]; NV],
-            fs: [z; NV],
-            fc: [z; NV],
-            lam_s: [z; NV],
-            lam_c: [z; NV],
-            dlam_s: [z; NV],
-            dlam_c: [z; NV],
-            lin: [z; NV],
-            quad: [z; NV],
-            rho_s: [z; NV],
-            rho_c: [z; NV],
-            ifs: [z; NV],
-            ifc: [z; NV],
-            v: [[z; NU]; NV],
+            r: [VertexRow::new(); NV],
             dsig: z,
         }
     }
@@ -389,12 +411,43 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Default
     }
 }
 
-/// Problem dimensions of one solve.
+/// Problem dimensions of one solve. `MC` and `NC` are the input and state dimensions
+/// fixed at compile time (the capacity `NU`, `NX` when the design fills it, so that the
+/// per-vertex loops are unrolled and free of bounds checks), or 0 when they are only known
+/// at run time; [`Dims::m`] and [`Dims::n`] return the same value either way.
 #[derive(Clone, Copy)]
-struct Dims {
+struct Dims<const MC: usize, const NC: usize> {
     m: usize,
+    n: usize,
     l: usize,
     capped: bool,
+}
+
+impl<const MC: usize, const NC: usize> Dims<MC, NC> {
+    /// The input dimension `m` (`MC` when fixed).
+    #[inline(always)]
+    fn m(self) -> usize {
+        if MC > 0 {
+            MC
+        } else {
+            self.m
+        }
+    }
+    /// The state dimension `n` (`NC` when fixed).
+    #[inline(always)]
+    fn n(self) -> usize {
+        if NC > 0 {
+            NC
+        } else {
+            self.n
+        }
+    }
+    /// The number of vertices `l`, bounded by the capacity `NV` (it never exceeds it; the
+    /// bound lets the compiler drop the per-vertex bounds checks).
+    #[inline(always)]
+    fn l<const NV: usize>(self) -> usize {
+        self.l.min(NV)
+    }
 }
 
 /// A setting of [`SocpSettings`] outside its valid range (named by field).
@@ -508,126 +561,84 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> OnlineSolver<T
                 gap: T::nan(),
             };
         }
-        let k = p.target;
-        let dims = Dims {
-            m,
-            l,
-            capped: scale.is_some(),
-        };
-        // --- per-call reduction: a_j = L_k' Phi_j x, M_j = L_k' G_j, q_j(u) ---
-        let lt = fam.lt(k);
-        let ws = &mut self.ws;
-        let mut any_bad_cap = false;
-        for j in 0..l {
-            let mut v = [T::zero(); NX];
-            linalg::mat_vec(d.phi(j), n, n, p.x, &mut v);
-            linalg::upper_mat_vec(lt, n, &v, &mut ws.a[j]);
-            let g = d.g(j);
+        let capped = scale.is_some();
+        // compile-time sizes when the design fills the capacity (the same arithmetic in
+        // the same order either way)
+        if m == NU && n == NX {
+            let dims = Dims::<NU, NX> { m, n, l, capped };
+            solve_reduced(&mut self.ws, &self.settings, d, p, dims, u_fb)
+        } else {
+            let dims = Dims::<0, 0> { m, n, l, capped };
+            solve_reduced(&mut self.ws, &self.settings, d, p, dims, u_fb)
+        }
+    }
+}
+
+/// The solve after the input checks: the per-call reduction, the interior-point
+/// iterations and the final check in the original form (see [`OnlineSolver::solve`]).
+fn solve_reduced<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const NS: usize,
+    const MC: usize,
+    const NC: usize,
+>(
+    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    settings: &SocpSettings<T>,
+    d: &CoreDesign<T, NX, NU, NV, NS>,
+    p: &OnlineProblem<'_, T, NU>,
+    dims: Dims<MC, NC>,
+    u_fb: [T; NU],
+) -> SocpSolution<T, NU> {
+    let k = p.target;
+    let (n, m, l) = (dims.n(), dims.m(), dims.l::<NV>());
+    let fam = d.family(p.family);
+    // --- per-call reduction: a_j = L_k' Phi_j x, M_j = L_k' G_j, q_j(u) ---
+    let lt = fam.lt(k);
+    let mut any_bad_cap = false;
+    for j in 0..l {
+        let mut v = [T::zero(); NX];
+        linalg::mat_vec(d.phi(j), n, n, p.x, &mut v);
+        linalg::upper_mat_vec(lt, n, &v, &mut ws.a[j]);
+        let g = d.g(j);
+        for r in 0..n {
+            for c in 0..m {
+                let mut s = T::zero();
+                for t in r..n {
+                    s = s + lt[r][t] * g[t][c];
+                }
+                ws.mm[j][r][c] = s;
+            }
+        }
+        ws.r[j].alpha = linalg::dot(&ws.a[j], &ws.a[j], n);
+        for c in 0..m {
+            let mut b = T::zero();
             for r in 0..n {
-                for c in 0..m {
-                    let mut s = T::zero();
-                    for t in r..n {
-                        s = s + lt[r][t] * g[t][c];
-                    }
-                    ws.mm[j][r][c] = s;
-                }
+                b = b + ws.mm[j][r][c] * ws.a[j][r];
             }
-            ws.alpha[j] = linalg::dot(&ws.a[j], &ws.a[j], n);
-            for c in 0..m {
-                let mut b = T::zero();
+            ws.r[j].beta[c] = b;
+            for c2 in c..m {
+                let mut s = T::zero();
                 for r in 0..n {
-                    b = b + ws.mm[j][r][c] * ws.a[j][r];
+                    s = s + ws.mm[j][r][c] * ws.mm[j][r][c2];
                 }
-                ws.beta[j][c] = b;
-                for c2 in c..m {
-                    let mut s = T::zero();
-                    for r in 0..n {
-                        s = s + ws.mm[j][r][c] * ws.mm[j][r][c2];
-                    }
-                    ws.q[j][c][c2] = s;
-                    ws.q[j][c2][c] = s;
-                }
-            }
-            if let Some(cj) = p.tightening.cap(fam, k, j) {
-                if !(cj > T::zero()) {
-                    any_bad_cap = true;
-                }
-                ws.c2[j] = cj * cj;
+                ws.r[j].q[c][c2] = s;
+                ws.r[j].q[c2][c] = s;
             }
         }
-        let fallback = |ws: &SocpWorkspace<T, NX, NU, NV>, e: IpmExit<T, NU>| {
-            let (s, slack) = evaluate_ws(ws, n, dims, &u_fb);
-            SocpSolution {
-                u: u_fb,
-                s,
-                min_slack: slack,
-                status: e.status,
-                iterations: e.iterations,
-                primal_residual: primal_residual(dims, slack),
-                dual_residual: e.dual_residual,
-                gap: e.gap,
+        if let Some(cj) = p.tightening.cap(fam, k, j) {
+            if !(cj > T::zero()) {
+                any_bad_cap = true;
             }
-        };
-        if any_bad_cap {
-            return fallback(ws, IpmExit::no_start());
+            ws.r[j].c2 = cj * cj;
         }
-        // --- strictly feasible start: the fallback, slightly shrunk towards 0 if needed ---
-        let mut u = [T::zero(); NU];
-        let mut found = false;
-        let shrink = [
-            T::one(),
-            T::from(0.999).unwrap(),
-            T::from(0.9).unwrap(),
-            T::zero(),
-        ];
-        for th in shrink {
-            for c in 0..m {
-                u[c] = u_fb[c] * th;
-            }
-            if strictly_in_u(d.input(), m, &u) && strictly_capped(ws, dims, &u) {
-                found = true;
-                break;
-            }
-        }
-        if !found {
-            return fallback(ws, IpmExit::no_start());
-        }
-        let st = self.settings;
-        // Mehrotra predictor-corrector with half the iteration budget; if it fails (rare),
-        // the monotone merit-function variant with the rest of the budget.
-        let st1 = SocpSettings {
-            max_iter: st.max_iter / 2,
-            ..st
-        };
-        let mut e = pd_solve(ws, d.input(), dims, &st1, u);
-        if !e.status.is_accepted() {
-            let it1 = e.iterations;
-            let st2 = SocpSettings {
-                max_iter: st.max_iter.saturating_sub(it1),
-                ..st
-            };
-            e = pd_solve_merit(ws, d.input(), dims, &st2, u);
-            e.iterations += it1;
-            if !e.status.is_accepted() {
-                return fallback(ws, e);
-            }
-        }
-        // --- final check in the original form (Solved and AlmostSolved alike), project
-        // into U ---
-        let mut u = e.u;
-        d.project_input(&mut u);
-        let (s, slack) = evaluate_ws(ws, n, dims, &u);
-        if (dims.capped && !(slack >= T::zero())) || !s.is_finite() {
-            return fallback(
-                ws,
-                IpmExit {
-                    status: SocpStatus::Fallback,
-                    ..e
-                },
-            );
-        }
+    }
+    let fallback = |ws: &SocpWorkspace<T, NX, NU, NV>, e: IpmExit<T, NU>| {
+        let (s, slack) = evaluate_ws(ws, dims, &u_fb);
         SocpSolution {
-            u,
+            u: u_fb,
             s,
             min_slack: slack,
             status: e.status,
@@ -636,6 +647,74 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> OnlineSolver<T
             dual_residual: e.dual_residual,
             gap: e.gap,
         }
+    };
+    if any_bad_cap {
+        return fallback(ws, IpmExit::no_start());
+    }
+    // --- strictly feasible start: the fallback, slightly shrunk towards 0 if needed ---
+    let mut u = [T::zero(); NU];
+    let mut found = false;
+    let shrink = [
+        T::one(),
+        T::from(0.999).unwrap(),
+        T::from(0.9).unwrap(),
+        T::zero(),
+    ];
+    for th in shrink {
+        for c in 0..m {
+            u[c] = u_fb[c] * th;
+        }
+        if strictly_in_u(d.input(), m, &u) && strictly_capped(ws, dims, &u) {
+            found = true;
+            break;
+        }
+    }
+    if !found {
+        return fallback(ws, IpmExit::no_start());
+    }
+    let st = *settings;
+    // Mehrotra predictor-corrector with half the iteration budget; if it fails (rare),
+    // the monotone merit-function variant with the rest of the budget.
+    let st1 = SocpSettings {
+        max_iter: st.max_iter / 2,
+        ..st
+    };
+    let mut e = pd_solve(ws, d.input(), dims, &st1, u);
+    if !e.status.is_accepted() {
+        let it1 = e.iterations;
+        let st2 = SocpSettings {
+            max_iter: st.max_iter.saturating_sub(it1),
+            ..st
+        };
+        e = pd_solve_merit(ws, d.input(), dims, &st2, u);
+        e.iterations += it1;
+        if !e.status.is_accepted() {
+            return fallback(ws, e);
+        }
+    }
+    // --- final check in the original form (Solved and AlmostSolved alike), project
+    // into U ---
+    let mut u = e.u;
+    d.project_input(&mut u);
+    let (s, slack) = evaluate_ws(ws, dims, &u);
+    if (dims.capped && !(slack >= T::zero())) || !s.is_finite() {
+        return fallback(
+            ws,
+            IpmExit {
+                status: SocpStatus::Fallback,
+                ..e
+            },
+        );
+    }
+    SocpSolution {
+        u,
+        s,
+        min_slack: slack,
+        status: e.status,
+        iterations: e.iterations,
+        primal_residual: primal_residual(dims, slack),
+        dual_residual: e.dual_residual,
+        gap: e.gap,
     }
 }
 
@@ -665,7 +744,10 @@ impl<T: Float, const NU: usize> IpmExit<T, NU> {
 }
 
 /// Violation of (27) at a `u` in U from its smallest slack (0 without radius rows).
-fn primal_residual<T: Float>(dims: Dims, min_slack: T) -> T {
+fn primal_residual<T: Float, const MC: usize, const NC: usize>(
+    dims: Dims<MC, NC>,
+    min_slack: T,
+) -> T {
     if !dims.capped || min_slack >= T::zero() {
         T::zero()
     } else if min_slack.is_nan() {

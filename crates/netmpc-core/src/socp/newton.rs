@@ -51,9 +51,9 @@ impl<T: Float, const NU: usize> NewtonSystem<T, NU> {
     /// Assemble and factor `H` at `(u, lambda)` (current `f`, `w` in the workspace;
     /// `uu = u'u`). `None` if the Schur complement is not numerically SPD.
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn assemble<const NX: usize, const NV: usize>(
+    pub(super) fn assemble<const NX: usize, const NV: usize, const MC: usize, const NC: usize>(
         ws: &SocpWorkspace<T, NX, NU, NV>,
-        dims: Dims,
+        dims: Dims<MC, NC>,
         rows: &InputRows<T, NU>,
         u: &[T; NU],
         uu: T,
@@ -61,26 +61,27 @@ impl<T: Float, const NU: usize> NewtonSystem<T, NU> {
         llo: &[T; NU],
         lb: T,
     ) -> Option<Self> {
-        let (m, l) = (dims.m, dims.l);
+        let (m, l) = (dims.m(), dims.l::<NV>());
         let (zero, one) = (T::zero(), T::one());
         let two = one + one;
         let mut huu = [[zero; NU]; NU];
         let mut hus = [zero; NU];
         let mut hss = zero;
         for j in 0..l {
-            let ds = ws.lam_s[j] * ws.ifs[j];
+            let ds = ws.r[j].lam_s * ws.r[j].ifs;
             let mut dww = ds;
-            let mut lq = ws.lam_s[j];
+            let mut lq = ws.r[j].lam_s;
             hss = hss + ds;
             if dims.capped {
-                dww = dww + ws.lam_c[j] * ws.ifc[j];
-                lq = lq + ws.lam_c[j];
+                dww = dww + ws.r[j].lam_c * ws.r[j].ifc;
+                lq = lq + ws.r[j].lam_c;
             }
             for c in 0..m {
-                let wc = ws.w[j][c];
+                let wc = ws.r[j].w[c];
                 hus[c] = hus[c] - ds * wc;
                 for c2 in c..m {
-                    huu[c][c2] = huu[c][c2] + dww * wc * ws.w[j][c2] + two * lq * ws.q[j][c][c2];
+                    huu[c][c2] =
+                        huu[c][c2] + dww * wc * ws.r[j].w[c2] + two * lq * ws.r[j].q[c][c2];
                 }
             }
         }
@@ -131,34 +132,41 @@ impl<T: Float, const NU: usize> NewtonSystem<T, NU> {
 /// The centring right-hand side with `rho_i = (it + kappa_i) / (-f_i)`: the plain
 /// primal-dual step (`affine = None`, `kappa = 0`, the merit iteration) or Mehrotra's
 /// corrector (`kappa` from the affine direction). Fills `ws.rho_s`, `ws.rho_c`.
-pub(super) fn centring_rhs<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn centring_rhs<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &mut SocpWorkspace<T, NX, NU, NV>,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     rows: &InputRows<T, NU>,
     u: &[T; NU],
     uu: T,
     it: T,
     affine: Option<&Affine<'_, T, NU>>,
 ) -> Rhs<T, NU> {
-    let (m, l) = (dims.m, dims.l);
+    let (m, l) = (dims.m(), dims.l::<NV>());
     let (zero, one) = (T::zero(), T::one());
     let two = one + one;
     let mut gu = [zero; NU];
     let mut gs = one;
     for j in 0..l {
-        let ks = affine.map_or(zero, |a| ws.dlam_s[j] * (ws.lin[j] - a.dsigma));
-        let rs = (it + ks) * ws.ifs[j];
-        ws.rho_s[j] = rs;
+        let ks = affine.map_or(zero, |a| ws.r[j].dlam_s * (ws.r[j].lin - a.dsigma));
+        let rs = (it + ks) * ws.r[j].ifs;
+        ws.r[j].rho_s = rs;
         gs = gs - rs;
         let mut rw = rs;
         if dims.capped {
-            let kc = affine.map_or(zero, |_| ws.dlam_c[j] * ws.lin[j]);
-            let rc = (it + kc) * ws.ifc[j];
-            ws.rho_c[j] = rc;
+            let kc = affine.map_or(zero, |_| ws.r[j].dlam_c * ws.r[j].lin);
+            let rc = (it + kc) * ws.r[j].ifc;
+            ws.r[j].rho_c = rc;
             rw = rw + rc;
         }
         for c in 0..m {
-            gu[c] = gu[c] + rw * ws.w[j][c];
+            gu[c] = gu[c] + rw * ws.r[j].w[c];
         }
     }
     let (mut rhi, mut rlo) = ([zero; NU], [zero; NU]);
@@ -196,22 +204,23 @@ mod tests {
     type Ws = SocpWorkspace<f64, 2, 2, 2>;
 
     /// `q_j(u) = ||a_j + M_j u||^2` for two vertices, m = 2, with radius rows.
-    fn instance() -> (Ws, Dims) {
+    fn instance() -> (Ws, Dims<2, 2>) {
         let mut ws = Ws::new();
         let a = [[0.7, -0.2], [0.4, 0.5]];
         let mm = [[[1.0, 0.3], [-0.2, 0.8]], [[0.6, -0.4], [0.5, 1.1]]];
         for j in 0..2 {
-            ws.alpha[j] = a[j][0] * a[j][0] + a[j][1] * a[j][1];
+            ws.r[j].alpha = a[j][0] * a[j][0] + a[j][1] * a[j][1];
             for c in 0..2 {
-                ws.beta[j][c] = (0..2).map(|r| mm[j][r][c] * a[j][r]).sum();
+                ws.r[j].beta[c] = (0..2).map(|r| mm[j][r][c] * a[j][r]).sum();
                 for c2 in 0..2 {
-                    ws.q[j][c][c2] = (0..2).map(|r| mm[j][r][c] * mm[j][r][c2]).sum();
+                    ws.r[j].q[c][c2] = (0..2).map(|r| mm[j][r][c] * mm[j][r][c2]).sum();
                 }
             }
-            ws.c2[j] = 4.0;
+            ws.r[j].c2 = 4.0;
         }
         let dims = Dims {
             m: 2,
+            n: 2,
             l: 2,
             capped: true,
         };
@@ -243,13 +252,13 @@ mod tests {
             }
         };
         for j in 0..2 {
-            let w = [ws.w[j][0], ws.w[j][1]];
+            let w = [ws.r[j].w[0], ws.r[j].w[1]];
             let q2 = [
-                [2.0 * ws.q[j][0][0], 2.0 * ws.q[j][0][1]],
-                [2.0 * ws.q[j][1][0], 2.0 * ws.q[j][1][1]],
+                [2.0 * ws.r[j].q[0][0], 2.0 * ws.r[j].q[0][1]],
+                [2.0 * ws.r[j].q[1][0], 2.0 * ws.r[j].q[1][1]],
             ];
-            add(ws.lam_s[j], -ws.fs[j], [w[0], w[1], -1.0], q2);
-            add(ws.lam_c[j], -ws.fc[j], [w[0], w[1], 0.0], q2);
+            add(ws.r[j].lam_s, -ws.r[j].fs, [w[0], w[1], -1.0], q2);
+            add(ws.r[j].lam_c, -ws.r[j].fc, [w[0], w[1], 0.0], q2);
         }
         for c in 0..2 {
             let mut e = [0.0; 3];
@@ -309,9 +318,9 @@ mod tests {
         let (du1, ds1) = sys.solve(&r1.gu, r1.gs);
         // Mehrotra path, zero affine direction (dlam_aff, lin from the predictor = 0)
         for j in 0..2 {
-            ws.dlam_s[j] = 0.0;
-            ws.dlam_c[j] = 0.0;
-            ws.lin[j] = 0.0;
+            ws.r[j].dlam_s = 0.0;
+            ws.r[j].dlam_c = 0.0;
+            ws.r[j].lin = 0.0;
         }
         let z = [0.0; 2];
         let aff = Affine {
