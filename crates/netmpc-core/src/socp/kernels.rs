@@ -7,6 +7,29 @@ use super::*;
 use crate::linalg;
 use num_traits::Float;
 
+/// `a.min(b)` for an `a` that is not NaN, in one comparison: a NaN `b` is ignored, as
+/// [`Float::min`] does (the running minima of the ratio tests start at 1 or `+inf` and stay
+/// numbers). `Float::min` also checks `a` for NaN, which costs several instructions per
+/// call in the per-vertex loops.
+#[inline(always)]
+pub(super) fn min_nn<T: Float>(a: T, b: T) -> T {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
+
+/// `a.max(b)` for an `a` that is not NaN (see [`min_nn`]).
+#[inline(always)]
+pub(super) fn max_nn<T: Float>(a: T, b: T) -> T {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
 /// `q_j(u) = alpha_j + 2 beta_j'u + u'Q_j u`.
 #[inline]
 pub(super) fn qval<T: Float, const NX: usize, const NU: usize, const NV: usize>(
@@ -53,6 +76,73 @@ pub(super) fn strictly_capped<
     !dims.capped || (0..dims.l::<NV>()).all(|j| qval(ws, j, dims.m(), u) < ws.r[j].c2)
 }
 
+/// `f_soc,j = q_j(u) - sigma`, `f_cap,j = q_j(u) - c_j^2`, `w_j = grad q_j(u)` and
+/// `1 / -f` of one vertex.
+#[inline(always)]
+fn eval_row<T: Float, const NU: usize, const MC: usize, const NC: usize>(
+    r: &mut VertexRow<T, NU>,
+    dims: Dims<MC, NC>,
+    u: &[T; NU],
+    sigma: T,
+) {
+    let two = T::one() + T::one();
+    let m = dims.m();
+    let mut q = r.alpha;
+    for c in 0..m {
+        let mut qu = T::zero();
+        for c2 in 0..m {
+            qu = qu + r.q[c][c2] * u[c2];
+        }
+        r.w[c] = two * (r.beta[c] + qu);
+        q = q + u[c] * (two * r.beta[c] + qu);
+    }
+    r.fs = q - sigma;
+    r.fc = if dims.capped { q - r.c2 } else { -T::one() };
+    r.ifs = T::one() / -r.fs;
+    r.ifc = T::one() / -r.fc;
+}
+
+/// Adds one vertex's terms to the vertex part of [`residuals`] (in vertex order, so the
+/// sums are the same whether they are formed here or in a separate pass).
+#[inline(always)]
+fn add_row_sums<T: Float, const NU: usize, const MC: usize, const NC: usize>(
+    r: &VertexRow<T, NU>,
+    dims: Dims<MC, NC>,
+    sums: &mut VertexSums<T, NU>,
+) {
+    sums.eta = sums.eta - r.lam_s * r.fs;
+    sums.rds = sums.rds - r.lam_s;
+    let lsum = r.lam_s + r.lam_c;
+    if dims.capped {
+        sums.eta = sums.eta - r.lam_c * r.fc;
+    }
+    for c in 0..dims.m() {
+        sums.rd[c] = sums.rd[c] + lsum * r.w[c];
+    }
+}
+
+/// The vertex rows' part of the surrogate gap and of the dual residual at the current
+/// `(f, w, lambda)` ([`residuals`] adds the input rows).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct VertexSums<T, const NU: usize> {
+    /// `-sum_j (lambda_soc,j f_soc,j + lambda_cap,j f_cap,j)`.
+    pub eta: T,
+    /// `1 - sum_j lambda_soc,j` (the `sigma` row of the dual residual).
+    pub rds: T,
+    /// `sum_j (lambda_soc,j + lambda_cap,j) w_j` (the `u` rows, without the input rows).
+    pub rd: [T; NU],
+}
+
+impl<T: Float, const NU: usize> VertexSums<T, NU> {
+    pub(super) fn new() -> Self {
+        VertexSums {
+            eta: T::zero(),
+            rds: T::one(),
+            rd: [T::zero(); NU],
+        }
+    }
+}
+
 /// `f_soc,j = q_j(u) - sigma`, `f_cap,j = q_j(u) - c_j^2` and `w_j = grad q_j(u)`.
 pub(super) fn eval_f<
     T: Float,
@@ -67,26 +157,58 @@ pub(super) fn eval_f<
     u: &[T; NU],
     sigma: T,
 ) {
-    let two = T::one() + T::one();
-    for j in 0..dims.l::<NV>() {
-        let mut q = ws.r[j].alpha;
-        for c in 0..dims.m() {
-            let mut qu = T::zero();
-            for c2 in 0..dims.m() {
-                qu = qu + ws.r[j].q[c][c2] * u[c2];
-            }
-            ws.r[j].w[c] = two * (ws.r[j].beta[c] + qu);
-            q = q + u[c] * (two * ws.r[j].beta[c] + qu);
-        }
-        ws.r[j].fs = q - sigma;
-        ws.r[j].fc = if dims.capped {
-            q - ws.r[j].c2
-        } else {
-            -T::one()
-        };
-        ws.r[j].ifs = T::one() / -ws.r[j].fs;
-        ws.r[j].ifc = T::one() / -ws.r[j].fc;
+    for r in ws.r[..dims.l::<NV>()].iter_mut() {
+        eval_row(r, dims, u, sigma);
     }
+}
+
+/// The vertex part of [`residuals`] at the current point, into `ws.sums`.
+pub(super) fn vertex_sums<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
+    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims<MC, NC>,
+) {
+    let mut sums = VertexSums::new();
+    for r in ws.r[..dims.l::<NV>()].iter() {
+        add_row_sums(r, dims, &mut sums);
+    }
+    ws.sums = sums;
+}
+
+/// One pass over the vertices after a step of length `s`: the vertex multipliers move by
+/// `s dlambda`, then `f`, `w` are evaluated at the new `(u, sigma)` ([`eval_f`]) and the
+/// vertex part of [`residuals`] is formed ([`vertex_sums`]). The same values as those
+/// three passes in sequence (every vertex's update depends only on its own data).
+pub(super) fn step_and_eval<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
+    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims<MC, NC>,
+    s: T,
+    u: &[T; NU],
+    sigma: T,
+) {
+    let mut sums = VertexSums::new();
+    for r in ws.r[..dims.l::<NV>()].iter_mut() {
+        r.lam_s = r.lam_s + s * r.dlam_s;
+        if dims.capped {
+            r.lam_c = r.lam_c + s * r.dlam_c;
+        }
+        eval_row(r, dims, u, sigma);
+        add_row_sums(r, dims, &mut sums);
+    }
+    ws.sums = sums;
 }
 
 /// Strict feasibility of `(u + s du, sigma + s dsigma)`, with `q_j` along the line as the
@@ -312,6 +434,7 @@ pub(super) fn central_start<
     } else {
         lb = one / (t0 * (r2 - linalg::dot(u, u, m)));
     }
+    vertex_sums(ws, dims);
     (sigma, lhi, llo, lb)
 }
 
@@ -325,7 +448,8 @@ pub(super) struct Residuals<T> {
     pub rdual2: T,
 }
 
-/// Surrogate gap and dual residual at `(u, lambda)` (current `f` and `w` in the workspace).
+/// Surrogate gap and dual residual at `(u, lambda)` (current `f`, `w` and their vertex
+/// sums `ws.sums` in the workspace).
 pub(super) fn residuals<
     T: Float,
     const NX: usize,
@@ -342,24 +466,16 @@ pub(super) fn residuals<
     llo: &[T; NU],
     lb: T,
 ) -> Residuals<T> {
-    let (m, l) = (dims.m(), dims.l::<NV>());
-    let (zero, one) = (T::zero(), T::one());
-    let two = one + one;
+    let m = dims.m();
+    let two = T::one() + T::one();
     let (ub, r2) = (rows.ub, rows.r2);
-    let mut eta = zero;
-    let mut rd = [zero; NU];
-    let mut rds = one;
-    for j in 0..l {
-        eta = eta - ws.r[j].lam_s * ws.r[j].fs;
-        rds = rds - ws.r[j].lam_s;
-        let lsum = ws.r[j].lam_s + ws.r[j].lam_c;
-        if dims.capped {
-            eta = eta - ws.r[j].lam_c * ws.r[j].fc;
-        }
-        for c in 0..m {
-            rd[c] = rd[c] + lsum * ws.r[j].w[c];
-        }
-    }
+    // the vertex rows, formed by the pass that evaluated f ([`step_and_eval`] or
+    // [`central_start`])
+    let VertexSums {
+        mut eta,
+        rds,
+        mut rd,
+    } = ws.sums;
     let uu = linalg::dot(u, u, m);
     if rows.is_box {
         for c in 0..m {

@@ -88,19 +88,19 @@ pub(super) fn pd_solve<
             let dl = -ws.r[j].lam_s + ws.r[j].lam_s * ws.r[j].ifs * ad;
             ws.r[j].dlam_s = dl;
             if dl < zero {
-                s_a = s_a.min(-ws.r[j].lam_s / dl);
+                s_a = min_nn(s_a, -ws.r[j].lam_s / dl);
             }
             if ad > zero {
-                s_a = s_a.min(-ws.r[j].fs / ad);
+                s_a = min_nn(s_a, -ws.r[j].fs / ad);
             }
             if dims.capped {
                 let dl = -ws.r[j].lam_c + ws.r[j].lam_c * ws.r[j].ifc * lin;
                 ws.r[j].dlam_c = dl;
                 if dl < zero {
-                    s_a = s_a.min(-ws.r[j].lam_c / dl);
+                    s_a = min_nn(s_a, -ws.r[j].lam_c / dl);
                 }
                 if lin > zero {
-                    s_a = s_a.min(-ws.r[j].fc / lin);
+                    s_a = min_nn(s_a, -ws.r[j].fc / lin);
                 }
             }
         }
@@ -113,19 +113,19 @@ pub(super) fn pd_solve<
                 dlo_a[c] = -llo[c] - llo[c] / nl[c] * du_a[c];
                 for (lam, dl) in [(lhi[c], dhi_a[c]), (llo[c], dlo_a[c])] {
                     if dl < zero {
-                        s_a = s_a.min(-lam / dl);
+                        s_a = min_nn(s_a, -lam / dl);
                     }
                 }
                 if du_a[c] > zero {
-                    s_a = s_a.min(nh[c] / du_a[c]);
+                    s_a = min_nn(s_a, nh[c] / du_a[c]);
                 } else if du_a[c] < zero {
-                    s_a = s_a.min(-nl[c] / du_a[c]);
+                    s_a = min_nn(s_a, -nl[c] / du_a[c]);
                 }
             }
         } else {
             dlb_a = -lb + lb / nb * two * udu_a;
             if dlb_a < zero {
-                s_a = s_a.min(-lb / dlb_a);
+                s_a = min_nn(s_a, -lb / dlb_a);
             }
         }
         // affine gap (linearised constraints)
@@ -168,9 +168,12 @@ pub(super) fn pd_solve<
         if !ds_.is_finite() || du[..m].iter().any(|v| !v.is_finite()) {
             return exit(stalled(relaxed), u, iters);
         }
-        // --- dual direction and the largest step keeping lambda >= 0 ---
+        // --- dual direction and the largest step keeping lambda >= 0 (and, in the same
+        // pass, the smallest epigraph slack for the lift of sigma below) ---
         let mut smax = one;
+        let mut min_slack = T::infinity();
         for j in 0..l {
+            min_slack = min_nn(min_slack, -ws.r[j].fs);
             let mut lin = zero;
             let mut quad = zero;
             for c in 0..m {
@@ -186,13 +189,13 @@ pub(super) fn pd_solve<
             let dl = -ws.r[j].lam_s + ws.r[j].rho_s + ws.r[j].lam_s * ws.r[j].ifs * (lin - ds_);
             ws.r[j].dlam_s = dl;
             if dl < zero {
-                smax = smax.min(-ws.r[j].lam_s / dl);
+                smax = min_nn(smax, -ws.r[j].lam_s / dl);
             }
             if dims.capped {
                 let dl = -ws.r[j].lam_c + ws.r[j].rho_c + ws.r[j].lam_c * ws.r[j].ifc * lin;
                 ws.r[j].dlam_c = dl;
                 if dl < zero {
-                    smax = smax.min(-ws.r[j].lam_c / dl);
+                    smax = min_nn(smax, -ws.r[j].lam_c / dl);
                 }
             }
         }
@@ -203,16 +206,16 @@ pub(super) fn pd_solve<
                 dhi[c] = -lhi[c] + rhi[c] + lhi[c] / nh[c] * du[c];
                 dlo[c] = -llo[c] + rlo[c] - llo[c] / nl[c] * du[c];
                 if dhi[c] < zero {
-                    smax = smax.min(-lhi[c] / dhi[c]);
+                    smax = min_nn(smax, -lhi[c] / dhi[c]);
                 }
                 if dlo[c] < zero {
-                    smax = smax.min(-llo[c] / dlo[c]);
+                    smax = min_nn(smax, -llo[c] / dlo[c]);
                 }
             }
         } else {
             dlb = -lb + rb + lb / nb * two * linalg::dot(&u, &du, m);
             if dlb < zero {
-                smax = smax.min(-lb / dlb);
+                smax = min_nn(smax, -lb / dlb);
             }
         }
         // --- backtracking on strict feasibility of the caps and U; sigma is then lifted
@@ -220,16 +223,15 @@ pub(super) fn pd_solve<
         // larger sigma is always feasible): the curvature of q_j cannot block the step ---
         let mut s = T::from(0.99).unwrap_or(one) * smax;
         let mut accepted = false;
-        let mut min_slack = T::infinity();
-        for j in 0..l {
-            min_slack = min_slack.min(-ws.r[j].fs);
-        }
         let mut sigma_new = sigma;
         for _ in 0..40 {
             if trial_ok(ws, dims, &ub, r2, is_box, &u, &du, ds_, s, false) {
                 let mut qn = T::neg_infinity();
                 for j in 0..l {
-                    qn = qn.max(ws.r[j].fs + sigma + s * ws.r[j].lin + s * s * ws.r[j].quad);
+                    qn = max_nn(
+                        qn,
+                        ws.r[j].fs + sigma + s * ws.r[j].lin + s * s * ws.r[j].quad,
+                    );
                 }
                 let floor =
                     qn + min_slack * T::from(0.01).unwrap_or(zero) + qn.abs() * T::epsilon();
@@ -247,12 +249,6 @@ pub(super) fn pd_solve<
             u[c] = u[c] + s * du[c];
         }
         sigma = sigma_new;
-        for j in 0..l {
-            ws.r[j].lam_s = ws.r[j].lam_s + s * ws.r[j].dlam_s;
-            if dims.capped {
-                ws.r[j].lam_c = ws.r[j].lam_c + s * ws.r[j].dlam_c;
-            }
-        }
         if is_box {
             for c in 0..m {
                 lhi[c] = lhi[c] + s * dhi[c];
@@ -261,6 +257,8 @@ pub(super) fn pd_solve<
         } else {
             lb = lb + s * dlb;
         }
-        eval_f(ws, dims, &u, sigma);
+        // the vertex multipliers' step, f and w at the new point, and the vertex part
+        // of the next residuals, in one pass
+        step_and_eval(ws, dims, s, &u, sigma);
     }
 }

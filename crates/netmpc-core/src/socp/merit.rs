@@ -125,14 +125,14 @@ pub(super) fn pd_solve_merit<
             let dl = -ws.r[j].lam_s + it / ns + ws.r[j].lam_s / ns * (lin - ds_);
             ws.r[j].dlam_s = dl;
             if dl < zero {
-                smax = smax.min(-ws.r[j].lam_s / dl);
+                smax = min_nn(smax, -ws.r[j].lam_s / dl);
             }
             if dims.capped {
                 let nc = -ws.r[j].fc;
                 let dl = -ws.r[j].lam_c + it / nc + ws.r[j].lam_c / nc * lin;
                 ws.r[j].dlam_c = dl;
                 if dl < zero {
-                    smax = smax.min(-ws.r[j].lam_c / dl);
+                    smax = min_nn(smax, -ws.r[j].lam_c / dl);
                 }
             }
         }
@@ -144,17 +144,17 @@ pub(super) fn pd_solve_merit<
                 dhi[c] = -lhi[c] + it / nh + lhi[c] / nh * du[c];
                 dlo[c] = -llo[c] + it / nl - llo[c] / nl * du[c];
                 if dhi[c] < zero {
-                    smax = smax.min(-lhi[c] / dhi[c]);
+                    smax = min_nn(smax, -lhi[c] / dhi[c]);
                 }
                 if dlo[c] < zero {
-                    smax = smax.min(-llo[c] / dlo[c]);
+                    smax = min_nn(smax, -llo[c] / dlo[c]);
                 }
             }
         } else {
             let nb = r2 - uu;
             dlb = -lb + it / nb + lb / nb * two * linalg::dot(&u, &du, m);
             if dlb < zero {
-                smax = smax.min(-lb / dlb);
+                smax = min_nn(smax, -lb / dlb);
             }
         }
         // --- backtracking: strict feasibility, then residual decrease ---
@@ -180,12 +180,6 @@ pub(super) fn pd_solve_merit<
             u[c] = u[c] + s * du[c];
         }
         sigma = sigma + s * ds_;
-        for j in 0..l {
-            ws.r[j].lam_s = ws.r[j].lam_s + s * ws.r[j].dlam_s;
-            if dims.capped {
-                ws.r[j].lam_c = ws.r[j].lam_c + s * ws.r[j].dlam_c;
-            }
-        }
         if is_box {
             for c in 0..m {
                 lhi[c] = lhi[c] + s * dhi[c];
@@ -194,6 +188,8 @@ pub(super) fn pd_solve_merit<
         } else {
             lb = lb + s * dlb;
         }
-        eval_f(ws, dims, &u, sigma);
+        // the vertex multipliers' step, f and w at the new point, and the vertex part
+        // of the next residuals, in one pass
+        step_and_eval(ws, dims, s, &u, sigma);
     }
 }

@@ -373,6 +373,8 @@ pub struct SocpWorkspace<T, const NX: usize, const NU: usize, const NV: usize> {
     a: [[T; NX]; NV],
     mm: [[[T; NU]; NX]; NV],
     r: [VertexRow<T, NU>; NV],
+    /// The vertex part of the residuals at the current point.
+    sums: kernels::VertexSums<T, NU>,
     dsig: T,
 }
 
@@ -391,6 +393,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> SocpWorkspace<
             a: [[z; NX]; NV],
             mm: [[[z; NU]; NX]; NV],
             r: [VertexRow::new(); NV],
+            sums: kernels::VertexSums::new(),
             dsig: z,
         }
     }
@@ -598,10 +601,27 @@ fn solve_reduced<
     // --- per-call reduction: a_j = L_k' Phi_j x, M_j = L_k' G_j, q_j(u) ---
     let lt = fam.lt(k);
     let mut any_bad_cap = false;
+    // `p.x` has at least `n` entries (checked in `solve`)
+    let x = &p.x[..n];
     for j in 0..l {
+        // v = Phi_j x, a_j = L_k' v (as `linalg::mat_vec`, `linalg::upper_mat_vec`, with
+        // the sizes known here)
+        let phi = d.phi(j);
         let mut v = [T::zero(); NX];
-        linalg::mat_vec(d.phi(j), n, n, p.x, &mut v);
-        linalg::upper_mat_vec(lt, n, &v, &mut ws.a[j]);
+        for i in 0..n {
+            let mut s = T::zero();
+            for t in 0..n {
+                s = s + phi[i][t] * x[t];
+            }
+            v[i] = s;
+        }
+        for i in 0..n {
+            let mut s = T::zero();
+            for t in i..n {
+                s = s + lt[i][t] * v[t];
+            }
+            ws.a[j][i] = s;
+        }
         let g = d.g(j);
         for r in 0..n {
             for c in 0..m {
