@@ -102,27 +102,48 @@ fn eval_row<T: Float, const NU: usize, const MC: usize, const NC: usize>(
     r.ifc = T::one() / -r.fc;
 }
 
-/// Adds one vertex's terms to the vertex part of [`residuals`] (in vertex order, so the
-/// sums are the same whether they are formed here or in a separate pass).
+/// Adds one vertex's terms to the vertex part of [`residuals`] and of the Newton matrix
+/// (in vertex order, so the sums are the same whether they are formed here or in a
+/// separate pass).
 #[inline(always)]
 fn add_row_sums<T: Float, const NU: usize, const MC: usize, const NC: usize>(
     r: &VertexRow<T, NU>,
     dims: Dims<MC, NC>,
     sums: &mut VertexSums<T, NU>,
 ) {
+    let m = dims.m();
+    let two = T::one() + T::one();
     sums.eta = sums.eta - r.lam_s * r.fs;
     sums.rds = sums.rds - r.lam_s;
     let lsum = r.lam_s + r.lam_c;
     if dims.capped {
         sums.eta = sums.eta - r.lam_c * r.fc;
     }
-    for c in 0..dims.m() {
+    for c in 0..m {
         sums.rd[c] = sums.rd[c] + lsum * r.w[c];
+    }
+    // the Newton matrix `H = sum_i lambda_i hess f_i + sum_i (lambda_i / -f_i) grad f_i
+    // grad f_i'` of the two rows (`newton::NewtonSystem::assemble` adds the input rows)
+    let ds = r.lam_s * r.ifs;
+    let mut dww = ds;
+    let mut lq = r.lam_s;
+    sums.hss = sums.hss + ds;
+    if dims.capped {
+        dww = dww + r.lam_c * r.ifc;
+        lq = lq + r.lam_c;
+    }
+    for c in 0..m {
+        let wc = r.w[c];
+        sums.hus[c] = sums.hus[c] - ds * wc;
+        for c2 in c..m {
+            sums.huu[c][c2] = sums.huu[c][c2] + dww * wc * r.w[c2] + two * lq * r.q[c][c2];
+        }
     }
 }
 
-/// The vertex rows' part of the surrogate gap and of the dual residual at the current
-/// `(f, w, lambda)` ([`residuals`] adds the input rows).
+/// The vertex rows' part of the surrogate gap, of the dual residual and of the Newton
+/// matrix at the current `(f, w, lambda)` ([`residuals`] and
+/// `newton::NewtonSystem::assemble` add the input rows).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct VertexSums<T, const NU: usize> {
     /// `-sum_j (lambda_soc,j f_soc,j + lambda_cap,j f_cap,j)`.
@@ -131,6 +152,11 @@ pub(super) struct VertexSums<T, const NU: usize> {
     pub rds: T,
     /// `sum_j (lambda_soc,j + lambda_cap,j) w_j` (the `u` rows, without the input rows).
     pub rd: [T; NU],
+    /// The vertex rows' part of the Newton matrix: the `u` block (upper triangle), the
+    /// `(u, sigma)` column and the `sigma` diagonal entry.
+    pub huu: [[T; NU]; NU],
+    pub hus: [T; NU],
+    pub hss: T,
 }
 
 impl<T: Float, const NU: usize> VertexSums<T, NU> {
@@ -139,6 +165,9 @@ impl<T: Float, const NU: usize> VertexSums<T, NU> {
             eta: T::zero(),
             rds: T::one(),
             rd: [T::zero(); NU],
+            huu: [[T::zero(); NU]; NU],
+            hus: [T::zero(); NU],
+            hss: T::zero(),
         }
     }
 }
@@ -261,6 +290,58 @@ pub(super) fn trial_ok<
         }
     }
     true
+}
+
+/// The trial of the Mehrotra iteration at step `s`: `None` unless `u + s du` is strictly
+/// in U and every radius row stays strictly feasible (as [`trial_ok`] without the
+/// epigraph rows); else `max_j (f_soc,j + sigma + s lin_j + s^2 quad_j)`, the largest
+/// `q_j` along the line, from which `sigma` is lifted. One pass over the vertices.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn trial_lift<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims<MC, NC>,
+    ub: &[T; NU],
+    r2: T,
+    is_box: bool,
+    u: &[T; NU],
+    du: &[T; NU],
+    s: T,
+    sigma: T,
+) -> Option<T> {
+    let m = dims.m();
+    if is_box {
+        for c in 0..m {
+            let v = u[c] + s * du[c];
+            if !(v < ub[c] && v > -ub[c]) {
+                return None;
+            }
+        }
+    } else {
+        let mut nn = T::zero();
+        for c in 0..m {
+            let v = u[c] + s * du[c];
+            nn = nn + v * v;
+        }
+        if !(nn < r2) {
+            return None;
+        }
+    }
+    let mut qn = T::neg_infinity();
+    for r in ws.r[..dims.l::<NV>()].iter() {
+        let dq = s * r.lin + s * s * r.quad;
+        if dims.capped && !(r.fc + dq < T::zero()) {
+            return None;
+        }
+        qn = max_nn(qn, r.fs + sigma + s * r.lin + s * s * r.quad);
+    }
+    Some(qn)
 }
 
 /// `||r_t||` (dual and centrality residuals) at step `s` along the primal-dual direction.
@@ -475,6 +556,7 @@ pub(super) fn residuals<
         mut eta,
         rds,
         mut rd,
+        ..
     } = ws.sums;
     let uu = linalg::dot(u, u, m);
     if rows.is_box {

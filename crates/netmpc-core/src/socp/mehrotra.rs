@@ -225,14 +225,7 @@ pub(super) fn pd_solve<
         let mut accepted = false;
         let mut sigma_new = sigma;
         for _ in 0..40 {
-            if trial_ok(ws, dims, &ub, r2, is_box, &u, &du, ds_, s, false) {
-                let mut qn = T::neg_infinity();
-                for j in 0..l {
-                    qn = max_nn(
-                        qn,
-                        ws.r[j].fs + sigma + s * ws.r[j].lin + s * s * ws.r[j].quad,
-                    );
-                }
+            if let Some(qn) = trial_lift(ws, dims, &ub, r2, is_box, &u, &du, s, sigma) {
                 let floor =
                     qn + min_slack * T::from(0.01).unwrap_or(zero) + qn.abs() * T::epsilon();
                 sigma_new = (sigma + s * ds_).max(floor);

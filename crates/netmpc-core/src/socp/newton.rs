@@ -10,7 +10,7 @@
 //! number of right-hand sides (Mehrotra's predictor and corrector).
 // Dense kernels index several arrays over runtime dimensions.
 #![allow(clippy::needless_range_loop)]
-use super::kernels::InputRows;
+use super::kernels::{InputRows, VertexSums};
 use super::*;
 use crate::linalg;
 use num_traits::Float;
@@ -48,8 +48,8 @@ pub(super) struct Rhs<T, const NU: usize> {
 }
 
 impl<T: Float, const NU: usize> NewtonSystem<T, NU> {
-    /// Assemble and factor `H` at `(u, lambda)` (current `f`, `w` in the workspace;
-    /// `uu = u'u`). `None` if the Schur complement is not numerically SPD.
+    /// Assemble and factor `H` at `(u, lambda)` (current `f`, `w` and the vertex part of
+    /// `H` in the workspace, `ws.sums`; `uu = u'u`). `None` if the Schur complement is not numerically SPD.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn assemble<const NX: usize, const NV: usize, const MC: usize, const NC: usize>(
         ws: &SocpWorkspace<T, NX, NU, NV>,
@@ -61,30 +61,14 @@ impl<T: Float, const NU: usize> NewtonSystem<T, NU> {
         llo: &[T; NU],
         lb: T,
     ) -> Option<Self> {
-        let (m, l) = (dims.m(), dims.l::<NV>());
+        let m = dims.m();
         let (zero, one) = (T::zero(), T::one());
         let two = one + one;
-        let mut huu = [[zero; NU]; NU];
-        let mut hus = [zero; NU];
-        let mut hss = zero;
-        for j in 0..l {
-            let ds = ws.r[j].lam_s * ws.r[j].ifs;
-            let mut dww = ds;
-            let mut lq = ws.r[j].lam_s;
-            hss = hss + ds;
-            if dims.capped {
-                dww = dww + ws.r[j].lam_c * ws.r[j].ifc;
-                lq = lq + ws.r[j].lam_c;
-            }
-            for c in 0..m {
-                let wc = ws.r[j].w[c];
-                hus[c] = hus[c] - ds * wc;
-                for c2 in c..m {
-                    huu[c][c2] =
-                        huu[c][c2] + dww * wc * ws.r[j].w[c2] + two * lq * ws.r[j].q[c][c2];
-                }
-            }
-        }
+        // the vertex rows' part, formed by the pass that evaluated f
+        // (`kernels::add_row_sums`)
+        let VertexSums {
+            mut huu, hus, hss, ..
+        } = ws.sums;
         if rows.is_box {
             for c in 0..m {
                 let (nh, nl) = (rows.ub[c] - u[c], rows.ub[c] + u[c]);
