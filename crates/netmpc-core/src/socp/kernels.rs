@@ -191,7 +191,7 @@ pub(super) fn eval_f<
     }
 }
 
-/// The vertex part of [`residuals`] at the current point, into `ws.sums`.
+/// The vertex part of [`residuals`] and of the Newton matrix at the current point.
 pub(super) fn vertex_sums<
     T: Float,
     const NX: usize,
@@ -200,14 +200,14 @@ pub(super) fn vertex_sums<
     const MC: usize,
     const NC: usize,
 >(
-    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    ws: &SocpWorkspace<T, NX, NU, NV>,
     dims: Dims<MC, NC>,
-) {
+) -> VertexSums<T, NU> {
     let mut sums = VertexSums::new();
     for r in ws.r[..dims.l::<NV>()].iter() {
         add_row_sums(r, dims, &mut sums);
     }
-    ws.sums = sums;
+    sums
 }
 
 /// One pass over the vertices after a step of length `s`: the vertex multipliers move by
@@ -227,7 +227,7 @@ pub(super) fn step_and_eval<
     s: T,
     u: &[T; NU],
     sigma: T,
-) {
+) -> VertexSums<T, NU> {
     let mut sums = VertexSums::new();
     for r in ws.r[..dims.l::<NV>()].iter_mut() {
         r.lam_s = r.lam_s + s * r.dlam_s;
@@ -237,7 +237,7 @@ pub(super) fn step_and_eval<
         eval_row(r, dims, u, sigma);
         add_row_sums(r, dims, &mut sums);
     }
-    ws.sums = sums;
+    sums
 }
 
 /// Strict feasibility of `(u + s du, sigma + s dsigma)`, with `q_j` along the line as the
@@ -515,7 +515,6 @@ pub(super) fn central_start<
     } else {
         lb = one / (t0 * (r2 - linalg::dot(u, u, m)));
     }
-    vertex_sums(ws, dims);
     (sigma, lhi, llo, lb)
 }
 
@@ -529,17 +528,10 @@ pub(super) struct Residuals<T> {
     pub rdual2: T,
 }
 
-/// Surrogate gap and dual residual at `(u, lambda)` (current `f`, `w` and their vertex
-/// sums `ws.sums` in the workspace).
-pub(super) fn residuals<
-    T: Float,
-    const NX: usize,
-    const NU: usize,
-    const NV: usize,
-    const MC: usize,
-    const NC: usize,
->(
-    ws: &SocpWorkspace<T, NX, NU, NV>,
+/// Surrogate gap and dual residual at `(u, lambda)` from the vertex sums `sums` (formed
+/// with the current `f` and `w`) and the input rows.
+pub(super) fn residuals<T: Float, const NU: usize, const MC: usize, const NC: usize>(
+    sums: &VertexSums<T, NU>,
     dims: Dims<MC, NC>,
     rows: &InputRows<T, NU>,
     u: &[T; NU],
@@ -557,7 +549,7 @@ pub(super) fn residuals<
         rds,
         mut rd,
         ..
-    } = ws.sums;
+    } = *sums;
     let uu = linalg::dot(u, u, m);
     if rows.is_box {
         for c in 0..m {

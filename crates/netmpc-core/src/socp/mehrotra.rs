@@ -41,11 +41,12 @@ pub(super) fn pd_solve<
     let mut u = u0;
     let rows = InputRows { is_box, ub, r2 };
     let (mut sigma, mut lhi, mut llo, mut lb) = central_start(ws, dims, st, &rows, &u);
+    let mut sums = vertex_sums(ws, dims);
     let half = T::from(0.5).unwrap_or(one);
     let mut iters = 0u32;
     loop {
         // --- residuals at the current point ---
-        let Residuals { eta, uu, rdual2 } = residuals(ws, dims, &rows, &u, &lhi, &llo, lb);
+        let Residuals { eta, uu, rdual2 } = residuals(&sums, dims, &rows, &u, &lhi, &llo, lb);
         let exit = move |status, u, iterations| IpmExit {
             status,
             u,
@@ -74,7 +75,7 @@ pub(super) fn pd_solve<
                 nl[c] = ub[c] + u[c];
             }
         }
-        let Some(sys) = NewtonSystem::assemble(ws, dims, &rows, &u, uu, &lhi, &llo, lb) else {
+        let Some(sys) = NewtonSystem::assemble(&sums, dims, &rows, &u, uu, &lhi, &llo, lb) else {
             return exit(stalled(relaxed), u, iters);
         };
         let solve = |gu: &[T; NU], gs: T| sys.solve(gu, gs);
@@ -252,6 +253,6 @@ pub(super) fn pd_solve<
         }
         // the vertex multipliers' step, f and w at the new point, and the vertex part
         // of the next residuals, in one pass
-        step_and_eval(ws, dims, s, &u, sigma);
+        sums = step_and_eval(ws, dims, s, &u, sigma);
     }
 }

@@ -43,12 +43,13 @@ pub(super) fn pd_solve_merit<
     let mut u = u0;
     let rows = InputRows { is_box, ub, r2 };
     let (mut sigma, mut lhi, mut llo, mut lb) = central_start(ws, dims, st, &rows, &u);
+    let mut sums = vertex_sums(ws, dims);
     let half = T::from(0.5).unwrap_or(one);
     let ls_alpha = T::from(0.01).unwrap_or(zero);
     let mut iters = 0u32;
     loop {
         // --- residuals at the current point ---
-        let Residuals { eta, uu, rdual2 } = residuals(ws, dims, &rows, &u, &lhi, &llo, lb);
+        let Residuals { eta, uu, rdual2 } = residuals(&sums, dims, &rows, &u, &lhi, &llo, lb);
         let exit = move |status, u, iterations| IpmExit {
             status,
             u,
@@ -78,7 +79,7 @@ pub(super) fn pd_solve_merit<
         let t = st.mu * ncon / eta;
         let it = one / t;
         // --- Newton system (shared with the Mehrotra iteration, `newton.rs`): H dz = -g ---
-        let Some(sys) = NewtonSystem::assemble(ws, dims, &rows, &u, uu, &lhi, &llo, lb) else {
+        let Some(sys) = NewtonSystem::assemble(&sums, dims, &rows, &u, uu, &lhi, &llo, lb) else {
             return exit(stalled(relaxed), u, iters);
         };
         let g = centring_rhs(ws, dims, &rows, &u, uu, it, None);
@@ -190,6 +191,6 @@ pub(super) fn pd_solve_merit<
         }
         // the vertex multipliers' step, f and w at the new point, and the vertex part
         // of the next residuals, in one pass
-        step_and_eval(ws, dims, s, &u, sigma);
+        sums = step_and_eval(ws, dims, s, &u, sigma);
     }
 }

@@ -373,8 +373,6 @@ pub struct SocpWorkspace<T, const NX: usize, const NU: usize, const NV: usize> {
     a: [[T; NX]; NV],
     mm: [[[T; NU]; NX]; NV],
     r: [VertexRow<T, NU>; NV],
-    /// The vertex part of the residuals at the current point.
-    sums: kernels::VertexSums<T, NU>,
     dsig: T,
 }
 
@@ -393,7 +391,6 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> SocpWorkspace<
             a: [[z; NX]; NV],
             mm: [[[z; NU]; NX]; NV],
             r: [VertexRow::new(); NV],
-            sums: kernels::VertexSums::new(),
             dsig: z,
         }
     }

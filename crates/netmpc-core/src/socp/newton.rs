@@ -48,11 +48,11 @@ pub(super) struct Rhs<T, const NU: usize> {
 }
 
 impl<T: Float, const NU: usize> NewtonSystem<T, NU> {
-    /// Assemble and factor `H` at `(u, lambda)` (current `f`, `w` and the vertex part of
-    /// `H` in the workspace, `ws.sums`; `uu = u'u`). `None` if the Schur complement is not numerically SPD.
+    /// Assemble and factor `H` at `(u, lambda)` (`sums`: the vertex part of `H`, formed with
+    /// `f` and `w`; `uu = u'u`). `None` if the Schur complement is not numerically SPD.
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn assemble<const NX: usize, const NV: usize, const MC: usize, const NC: usize>(
-        ws: &SocpWorkspace<T, NX, NU, NV>,
+    pub(super) fn assemble<const MC: usize, const NC: usize>(
+        sums: &VertexSums<T, NU>,
         dims: Dims<MC, NC>,
         rows: &InputRows<T, NU>,
         u: &[T; NU],
@@ -68,7 +68,7 @@ impl<T: Float, const NU: usize> NewtonSystem<T, NU> {
         // (`kernels::add_row_sums`)
         let VertexSums {
             mut huu, hus, hss, ..
-        } = ws.sums;
+        } = *sums;
         if rows.is_box {
             for c in 0..m {
                 let (nh, nl) = (rows.ub[c] - u[c], rows.ub[c] + u[c]);
@@ -182,7 +182,7 @@ pub(super) fn centring_rhs<
 
 #[cfg(test)]
 mod tests {
-    use super::super::kernels::{central_start, InputRows};
+    use super::super::kernels::{central_start, vertex_sums, InputRows};
     use super::*;
 
     type Ws = SocpWorkspace<f64, 2, 2, 2>;
@@ -294,8 +294,9 @@ mod tests {
         let u = [0.2, -0.3];
         let st = SocpSettings::<f64>::new();
         let (_sigma, lhi, llo, lb) = central_start(&mut ws, dims, &st, &rows, &u);
+        let sums = vertex_sums(&ws, dims);
         let uu = u[0] * u[0] + u[1] * u[1];
-        let sys = NewtonSystem::assemble(&ws, dims, &rows, &u, uu, &lhi, &llo, lb).unwrap();
+        let sys = NewtonSystem::assemble(&sums, dims, &rows, &u, uu, &lhi, &llo, lb).unwrap();
         let it = 0.01;
         // merit path
         let r1 = centring_rhs(&mut ws, dims, &rows, &u, uu, it, None);
