@@ -31,6 +31,18 @@
 //! below `tol_feas`. If it fails within half the iteration budget, the plain primal-dual
 //! iteration with a residual-norm line search (monotone, slower) runs with the rest.
 //!
+//! # Implementation
+//!
+//! The data of each vertex (its quadratic, `c_j^2` and the interior-point state of its two
+//! rows) is one contiguous `VertexRow` (vertex-major), and each iteration walks the rows in
+//! a few fused passes (after a step, one pass updates the multipliers, evaluates `q_j`, its
+//! gradient and forms the vertex part of the residuals and of the Newton matrix). When the
+//! design fills the capacity (`m == NU`, `n == NX`) the sizes are compile-time constants
+//! (`Dims<MC, NC>`), else the same code runs with run-time sizes. Sums over the vertices
+//! keep their order and no fused multiply-add is used, so the results are the same to the
+//! bit on every target (docs/deploy.md, "Firmware under qemu"; BENCHMARKS.md, "Online step
+//! near the arithmetic floor").
+//!
 //! # Statuses (Clarabel-like)
 //!
 //! [`SocpStatus::Solved`]: the tolerances above hold. [`SocpStatus::AlmostSolved`]: the
