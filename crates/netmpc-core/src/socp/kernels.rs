@@ -7,6 +7,29 @@ use super::*;
 use crate::linalg;
 use num_traits::Float;
 
+/// `a.min(b)` for an `a` that is not NaN, in one comparison: a NaN `b` is ignored, as
+/// [`Float::min`] does (the running minima of the ratio tests start at 1 or `+inf` and stay
+/// numbers). `Float::min` also checks `a` for NaN, which costs several instructions per
+/// call in the per-vertex loops.
+#[inline(always)]
+pub(super) fn min_nn<T: Float>(a: T, b: T) -> T {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
+
+/// `a.max(b)` for an `a` that is not NaN (see [`min_nn`]).
+#[inline(always)]
+pub(super) fn max_nn<T: Float>(a: T, b: T) -> T {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
 /// `q_j(u) = alpha_j + 2 beta_j'u + u'Q_j u`.
 #[inline]
 pub(super) fn qval<T: Float, const NX: usize, const NU: usize, const NV: usize>(
@@ -16,13 +39,13 @@ pub(super) fn qval<T: Float, const NX: usize, const NU: usize, const NV: usize>(
     u: &[T; NU],
 ) -> T {
     let two = T::one() + T::one();
-    let mut s = ws.alpha[j];
+    let mut s = ws.r[j].alpha;
     for c in 0..m {
         let mut qu = T::zero();
         for c2 in 0..m {
-            qu = qu + ws.q[j][c][c2] * u[c2];
+            qu = qu + ws.r[j].q[c][c2] * u[c2];
         }
-        s = s + u[c] * (two * ws.beta[j][c] + qu);
+        s = s + u[c] * (two * ws.r[j].beta[c] + qu);
     }
     s
 }
@@ -38,45 +61,198 @@ pub(super) fn strictly_in_u<T: Float, const NU: usize>(
     }
 }
 
-pub(super) fn strictly_capped<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn strictly_capped<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &SocpWorkspace<T, NX, NU, NV>,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     u: &[T; NU],
 ) -> bool {
-    !dims.capped || (0..dims.l).all(|j| qval(ws, j, dims.m, u) < ws.c2[j])
+    !dims.capped || (0..dims.l::<NV>()).all(|j| qval(ws, j, dims.m(), u) < ws.r[j].c2)
 }
 
-/// `f_soc,j = q_j(u) - sigma`, `f_cap,j = q_j(u) - c_j^2` and `w_j = grad q_j(u)`.
-pub(super) fn eval_f<T: Float, const NX: usize, const NU: usize, const NV: usize>(
-    ws: &mut SocpWorkspace<T, NX, NU, NV>,
-    dims: Dims,
+/// `f_soc,j = q_j(u) - sigma`, `f_cap,j = q_j(u) - c_j^2`, `w_j = grad q_j(u)` and
+/// `1 / -f` of one vertex.
+#[inline(always)]
+fn eval_row<T: Float, const NU: usize, const MC: usize, const NC: usize>(
+    r: &mut VertexRow<T, NU>,
+    dims: Dims<MC, NC>,
     u: &[T; NU],
     sigma: T,
 ) {
     let two = T::one() + T::one();
-    for j in 0..dims.l {
-        let mut q = ws.alpha[j];
-        for c in 0..dims.m {
-            let mut qu = T::zero();
-            for c2 in 0..dims.m {
-                qu = qu + ws.q[j][c][c2] * u[c2];
-            }
-            ws.w[j][c] = two * (ws.beta[j][c] + qu);
-            q = q + u[c] * (two * ws.beta[j][c] + qu);
+    let m = dims.m();
+    let mut q = r.alpha;
+    for c in 0..m {
+        let mut qu = T::zero();
+        for c2 in 0..m {
+            qu = qu + r.q[c][c2] * u[c2];
         }
-        ws.fs[j] = q - sigma;
-        ws.fc[j] = if dims.capped { q - ws.c2[j] } else { -T::one() };
-        ws.ifs[j] = T::one() / -ws.fs[j];
-        ws.ifc[j] = T::one() / -ws.fc[j];
+        r.w[c] = two * (r.beta[c] + qu);
+        q = q + u[c] * (two * r.beta[c] + qu);
     }
+    r.fs = q - sigma;
+    r.fc = if dims.capped { q - r.c2 } else { -T::one() };
+    r.ifs = T::one() / -r.fs;
+    r.ifc = T::one() / -r.fc;
+}
+
+/// Adds one vertex's terms to the vertex part of [`residuals`] and of the Newton matrix
+/// (in vertex order, so the sums are the same whether they are formed here or in a
+/// separate pass).
+#[inline(always)]
+fn add_row_sums<T: Float, const NU: usize, const MC: usize, const NC: usize>(
+    r: &VertexRow<T, NU>,
+    dims: Dims<MC, NC>,
+    sums: &mut VertexSums<T, NU>,
+) {
+    let m = dims.m();
+    let two = T::one() + T::one();
+    sums.eta = sums.eta - r.lam_s * r.fs;
+    sums.rds = sums.rds - r.lam_s;
+    let lsum = r.lam_s + r.lam_c;
+    if dims.capped {
+        sums.eta = sums.eta - r.lam_c * r.fc;
+    }
+    for c in 0..m {
+        sums.rd[c] = sums.rd[c] + lsum * r.w[c];
+    }
+    // the Newton matrix `H = sum_i lambda_i hess f_i + sum_i (lambda_i / -f_i) grad f_i
+    // grad f_i'` of the two rows (`newton::NewtonSystem::assemble` adds the input rows)
+    let ds = r.lam_s * r.ifs;
+    let mut dww = ds;
+    let mut lq = r.lam_s;
+    sums.hss = sums.hss + ds;
+    if dims.capped {
+        dww = dww + r.lam_c * r.ifc;
+        lq = lq + r.lam_c;
+    }
+    for c in 0..m {
+        let wc = r.w[c];
+        sums.hus[c] = sums.hus[c] - ds * wc;
+        for c2 in c..m {
+            sums.huu[c][c2] = sums.huu[c][c2] + dww * wc * r.w[c2] + two * lq * r.q[c][c2];
+        }
+    }
+}
+
+/// The vertex rows' part of the surrogate gap, of the dual residual and of the Newton
+/// matrix at the current `(f, w, lambda)` ([`residuals`] and
+/// `newton::NewtonSystem::assemble` add the input rows).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct VertexSums<T, const NU: usize> {
+    /// `-sum_j (lambda_soc,j f_soc,j + lambda_cap,j f_cap,j)`.
+    pub eta: T,
+    /// `1 - sum_j lambda_soc,j` (the `sigma` row of the dual residual).
+    pub rds: T,
+    /// `sum_j (lambda_soc,j + lambda_cap,j) w_j` (the `u` rows, without the input rows).
+    pub rd: [T; NU],
+    /// The vertex rows' part of the Newton matrix: the `u` block (upper triangle), the
+    /// `(u, sigma)` column and the `sigma` diagonal entry.
+    pub huu: [[T; NU]; NU],
+    pub hus: [T; NU],
+    pub hss: T,
+}
+
+impl<T: Float, const NU: usize> VertexSums<T, NU> {
+    pub(super) fn new() -> Self {
+        VertexSums {
+            eta: T::zero(),
+            rds: T::one(),
+            rd: [T::zero(); NU],
+            huu: [[T::zero(); NU]; NU],
+            hus: [T::zero(); NU],
+            hss: T::zero(),
+        }
+    }
+}
+
+/// `f_soc,j = q_j(u) - sigma`, `f_cap,j = q_j(u) - c_j^2` and `w_j = grad q_j(u)`.
+pub(super) fn eval_f<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
+    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims<MC, NC>,
+    u: &[T; NU],
+    sigma: T,
+) {
+    for r in ws.r[..dims.l::<NV>()].iter_mut() {
+        eval_row(r, dims, u, sigma);
+    }
+}
+
+/// The vertex part of [`residuals`] and of the Newton matrix at the current point.
+pub(super) fn vertex_sums<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims<MC, NC>,
+) -> VertexSums<T, NU> {
+    let mut sums = VertexSums::new();
+    for r in ws.r[..dims.l::<NV>()].iter() {
+        add_row_sums(r, dims, &mut sums);
+    }
+    sums
+}
+
+/// One pass over the vertices after a step of length `s`: the vertex multipliers move by
+/// `s dlambda`, then `f`, `w` are evaluated at the new `(u, sigma)` ([`eval_f`]) and the
+/// vertex part of [`residuals`] is formed ([`vertex_sums`]). The same values as those
+/// three passes in sequence (every vertex's update depends only on its own data).
+pub(super) fn step_and_eval<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
+    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims<MC, NC>,
+    s: T,
+    u: &[T; NU],
+    sigma: T,
+) -> VertexSums<T, NU> {
+    let mut sums = VertexSums::new();
+    for r in ws.r[..dims.l::<NV>()].iter_mut() {
+        r.lam_s = r.lam_s + s * r.dlam_s;
+        if dims.capped {
+            r.lam_c = r.lam_c + s * r.dlam_c;
+        }
+        eval_row(r, dims, u, sigma);
+        add_row_sums(r, dims, &mut sums);
+    }
+    sums
 }
 
 /// Strict feasibility of `(u + s du, sigma + s dsigma)`, with `q_j` along the line as the
 /// quadratic `q_j + s lin_j + s^2 quad_j` (current `f` in the workspace).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn trial_ok<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn trial_ok<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &SocpWorkspace<T, NX, NU, NV>,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     ub: &[T; NU],
     r2: T,
     is_box: bool,
@@ -86,7 +262,7 @@ pub(super) fn trial_ok<T: Float, const NX: usize, const NU: usize, const NV: usi
     s: T,
     check_soc: bool,
 ) -> bool {
-    let m = dims.m;
+    let m = dims.m();
     if is_box {
         for c in 0..m {
             let v = u[c] + s * du[c];
@@ -104,23 +280,82 @@ pub(super) fn trial_ok<T: Float, const NX: usize, const NU: usize, const NV: usi
             return false;
         }
     }
-    for j in 0..dims.l {
-        let dq = s * ws.lin[j] + s * s * ws.quad[j];
-        if check_soc && !(ws.fs[j] + dq - s * dsigma < T::zero()) {
+    for j in 0..dims.l::<NV>() {
+        let dq = s * ws.r[j].lin + s * s * ws.r[j].quad;
+        if check_soc && !(ws.r[j].fs + dq - s * dsigma < T::zero()) {
             return false;
         }
-        if dims.capped && !(ws.fc[j] + dq < T::zero()) {
+        if dims.capped && !(ws.r[j].fc + dq < T::zero()) {
             return false;
         }
     }
     true
 }
 
+/// The trial of the Mehrotra iteration at step `s`: `None` unless `u + s du` is strictly
+/// in U and every radius row stays strictly feasible (as [`trial_ok`] without the
+/// epigraph rows); else `max_j (f_soc,j + sigma + s lin_j + s^2 quad_j)`, the largest
+/// `q_j` along the line, from which `sigma` is lifted. One pass over the vertices.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn trial_lift<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims<MC, NC>,
+    ub: &[T; NU],
+    r2: T,
+    is_box: bool,
+    u: &[T; NU],
+    du: &[T; NU],
+    s: T,
+    sigma: T,
+) -> Option<T> {
+    let m = dims.m();
+    if is_box {
+        for c in 0..m {
+            let v = u[c] + s * du[c];
+            if !(v < ub[c] && v > -ub[c]) {
+                return None;
+            }
+        }
+    } else {
+        let mut nn = T::zero();
+        for c in 0..m {
+            let v = u[c] + s * du[c];
+            nn = nn + v * v;
+        }
+        if !(nn < r2) {
+            return None;
+        }
+    }
+    let mut qn = T::neg_infinity();
+    for r in ws.r[..dims.l::<NV>()].iter() {
+        let dq = s * r.lin + s * s * r.quad;
+        if dims.capped && !(r.fc + dq < T::zero()) {
+            return None;
+        }
+        qn = max_nn(qn, r.fs + sigma + s * r.lin + s * s * r.quad);
+    }
+    Some(qn)
+}
+
 /// `||r_t||` (dual and centrality residuals) at step `s` along the primal-dual direction.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn trial_residual<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn trial_residual<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &SocpWorkspace<T, NX, NU, NV>,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     ub: &[T; NU],
     r2: T,
     is_box: bool,
@@ -135,30 +370,30 @@ pub(super) fn trial_residual<T: Float, const NX: usize, const NU: usize, const N
     dlo: &[T; NU],
     dlb: T,
 ) -> T {
-    let m = dims.m;
+    let m = dims.m();
     let two = T::one() + T::one();
     let mut rd = [T::zero(); NU];
     let mut rds = T::one();
     let mut rc2 = T::zero();
     // sigma moves by s * dsigma; recover it from f_s along the line
-    for j in 0..dims.l {
-        let dq = s * ws.lin[j] + s * s * ws.quad[j];
-        let ls = ws.lam_s[j] + s * ws.dlam_s[j];
+    for j in 0..dims.l::<NV>() {
+        let dq = s * ws.r[j].lin + s * s * ws.r[j].quad;
+        let ls = ws.r[j].lam_s + s * ws.r[j].dlam_s;
         rds = rds - ls;
         let mut lsum = ls;
         // f_s(s) = f_s + dq - s dsigma: dsigma enters via lin/f bookkeeping in trial_ok;
         // here the centrality uses the same expression
-        let fs = ws.fs[j] + dq - s * ws.dsig;
+        let fs = ws.r[j].fs + dq - s * ws.dsig;
         let rc = -ls * fs - it;
         rc2 = rc2 + rc * rc;
         if dims.capped {
-            let lc = ws.lam_c[j] + s * ws.dlam_c[j];
+            let lc = ws.r[j].lam_c + s * ws.r[j].dlam_c;
             lsum = lsum + lc;
-            let rc = -lc * (ws.fc[j] + dq) - it;
+            let rc = -lc * (ws.r[j].fc + dq) - it;
             rc2 = rc2 + rc * rc;
         }
         for c in 0..m {
-            rd[c] = rd[c] + lsum * (ws.w[j][c] + two * s * ws.v[j][c]);
+            rd[c] = rd[c] + lsum * (ws.r[j].w[c] + two * s * ws.r[j].v[c]);
         }
     }
     if is_box {
@@ -184,19 +419,26 @@ pub(super) fn trial_residual<T: Float, const NX: usize, const NU: usize, const N
 }
 
 /// `(max_j ||a_j + M_j u||, min_j (c_j - ||a_j + M_j u||))` in the original form.
-pub(super) fn evaluate_ws<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn evaluate_ws<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &SocpWorkspace<T, NX, NU, NV>,
-    n: usize,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     u: &[T; NU],
 ) -> (T, T) {
+    let n = dims.n();
     let mut smax = T::zero();
     let mut slack = T::infinity();
-    for j in 0..dims.l {
+    for j in 0..dims.l::<NV>() {
         let mut nrm2 = T::zero();
         for r in 0..n {
             let mut y = ws.a[j][r];
-            for c in 0..dims.m {
+            for c in 0..dims.m() {
                 y = y + ws.mm[j][r][c] * u[c];
             }
             nrm2 = nrm2 + y * y;
@@ -206,7 +448,7 @@ pub(super) fn evaluate_ws<T: Float, const NX: usize, const NU: usize, const NV: 
             smax = nrm;
         }
         if dims.capped {
-            let sl = ws.c2[j].sqrt() - nrm;
+            let sl = ws.r[j].c2.sqrt() - nrm;
             if !(sl >= slack) {
                 slack = sl;
             }
@@ -227,14 +469,21 @@ pub(super) struct InputRows<T, const NU: usize> {
 /// `t0 = sum_j 1/(-f_soc,j)`, so that `sum_j lambda_soc,j = 1` (the sigma row of the dual
 /// residual vanishes). Fills `ws.lam_s`, `ws.lam_c` and the constraint values `ws.f*`;
 /// returns `(sigma, lambda_hi, lambda_lo, lambda_ball)` of the input rows.
-pub(super) fn central_start<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn central_start<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &mut SocpWorkspace<T, NX, NU, NV>,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     st: &SocpSettings<T>,
     rows: &InputRows<T, NU>,
     u: &[T; NU],
 ) -> (T, [T; NU], [T; NU], T) {
-    let (m, l) = (dims.m, dims.l);
+    let (m, l) = (dims.m(), dims.l::<NV>());
     let (zero, one) = (T::zero(), T::one());
     let (is_box, ub, r2) = (rows.is_box, rows.ub, rows.r2);
     let mut qmax = zero;
@@ -248,12 +497,12 @@ pub(super) fn central_start<T: Float, const NX: usize, const NU: usize, const NV
     eval_f(ws, dims, u, sigma);
     let mut t0 = zero;
     for j in 0..l {
-        t0 = t0 + one / -ws.fs[j];
+        t0 = t0 + one / -ws.r[j].fs;
     }
     for j in 0..l {
-        ws.lam_s[j] = one / (t0 * -ws.fs[j]);
-        ws.lam_c[j] = if dims.capped {
-            one / (t0 * -ws.fc[j])
+        ws.r[j].lam_s = one / (t0 * -ws.r[j].fs);
+        ws.r[j].lam_c = if dims.capped {
+            one / (t0 * -ws.r[j].fc)
         } else {
             zero
         };
@@ -279,34 +528,28 @@ pub(super) struct Residuals<T> {
     pub rdual2: T,
 }
 
-/// Surrogate gap and dual residual at `(u, lambda)` (current `f` and `w` in the workspace).
-pub(super) fn residuals<T: Float, const NX: usize, const NU: usize, const NV: usize>(
-    ws: &SocpWorkspace<T, NX, NU, NV>,
-    dims: Dims,
+/// Surrogate gap and dual residual at `(u, lambda)` from the vertex sums `sums` (formed
+/// with the current `f` and `w`) and the input rows.
+pub(super) fn residuals<T: Float, const NU: usize, const MC: usize, const NC: usize>(
+    sums: &VertexSums<T, NU>,
+    dims: Dims<MC, NC>,
     rows: &InputRows<T, NU>,
     u: &[T; NU],
     lhi: &[T; NU],
     llo: &[T; NU],
     lb: T,
 ) -> Residuals<T> {
-    let (m, l) = (dims.m, dims.l);
-    let (zero, one) = (T::zero(), T::one());
-    let two = one + one;
+    let m = dims.m();
+    let two = T::one() + T::one();
     let (ub, r2) = (rows.ub, rows.r2);
-    let mut eta = zero;
-    let mut rd = [zero; NU];
-    let mut rds = one;
-    for j in 0..l {
-        eta = eta - ws.lam_s[j] * ws.fs[j];
-        rds = rds - ws.lam_s[j];
-        let lsum = ws.lam_s[j] + ws.lam_c[j];
-        if dims.capped {
-            eta = eta - ws.lam_c[j] * ws.fc[j];
-        }
-        for c in 0..m {
-            rd[c] = rd[c] + lsum * ws.w[j][c];
-        }
-    }
+    // the vertex rows, formed by the pass that evaluated f ([`step_and_eval`] or
+    // [`central_start`])
+    let VertexSums {
+        mut eta,
+        rds,
+        mut rd,
+        ..
+    } = *sums;
     let uu = linalg::dot(u, u, m);
     if rows.is_box {
         for c in 0..m {

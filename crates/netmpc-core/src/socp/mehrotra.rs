@@ -13,14 +13,21 @@ use super::newton::{centring_rhs, Affine, NewtonSystem, Rhs};
 /// Primal-dual interior-point iteration (Boyd & Vandenberghe, Algorithm 11.2) on the QCQP
 /// `min sigma` s.t. `f_i(z) <= 0`, `z = (u, sigma)`, from the strictly feasible `u`.
 /// Returns the last iterate with its status, iteration count and residuals.
-pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn pd_solve<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &mut SocpWorkspace<T, NX, NU, NV>,
     input: &InputBound<T, NU>,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     st: &SocpSettings<T>,
     u0: [T; NU],
 ) -> IpmExit<T, NU> {
-    let (m, l) = (dims.m, dims.l);
+    let (m, l) = (dims.m(), dims.l::<NV>());
     let zero = T::zero();
     let one = T::one();
     let two = one + one;
@@ -34,11 +41,12 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
     let mut u = u0;
     let rows = InputRows { is_box, ub, r2 };
     let (mut sigma, mut lhi, mut llo, mut lb) = central_start(ws, dims, st, &rows, &u);
+    let mut sums = vertex_sums(ws, dims);
     let half = T::from(0.5).unwrap_or(one);
     let mut iters = 0u32;
     loop {
         // --- residuals at the current point ---
-        let Residuals { eta, uu, rdual2 } = residuals(ws, dims, &rows, &u, &lhi, &llo, lb);
+        let Residuals { eta, uu, rdual2 } = residuals(&sums, dims, &rows, &u, &lhi, &llo, lb);
         let exit = move |status, u, iterations| IpmExit {
             status,
             u,
@@ -67,7 +75,7 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
                 nl[c] = ub[c] + u[c];
             }
         }
-        let Some(sys) = NewtonSystem::assemble(ws, dims, &rows, &u, uu, &lhi, &llo, lb) else {
+        let Some(sys) = NewtonSystem::assemble(&sums, dims, &rows, &u, uu, &lhi, &llo, lb) else {
             return exit(stalled(relaxed), u, iters);
         };
         let solve = |gu: &[T; NU], gs: T| sys.solve(gu, gs);
@@ -75,25 +83,25 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
         let (du_a, ds_a) = solve(&[zero; NU], one);
         let mut s_a = one;
         for j in 0..l {
-            let lin = linalg::dot(&ws.w[j], &du_a, m);
-            ws.lin[j] = lin;
+            let lin = linalg::dot(&ws.r[j].w, &du_a, m);
+            ws.r[j].lin = lin;
             let ad = lin - ds_a;
-            let dl = -ws.lam_s[j] + ws.lam_s[j] * ws.ifs[j] * ad;
-            ws.dlam_s[j] = dl;
+            let dl = -ws.r[j].lam_s + ws.r[j].lam_s * ws.r[j].ifs * ad;
+            ws.r[j].dlam_s = dl;
             if dl < zero {
-                s_a = s_a.min(-ws.lam_s[j] / dl);
+                s_a = min_nn(s_a, -ws.r[j].lam_s / dl);
             }
             if ad > zero {
-                s_a = s_a.min(-ws.fs[j] / ad);
+                s_a = min_nn(s_a, -ws.r[j].fs / ad);
             }
             if dims.capped {
-                let dl = -ws.lam_c[j] + ws.lam_c[j] * ws.ifc[j] * lin;
-                ws.dlam_c[j] = dl;
+                let dl = -ws.r[j].lam_c + ws.r[j].lam_c * ws.r[j].ifc * lin;
+                ws.r[j].dlam_c = dl;
                 if dl < zero {
-                    s_a = s_a.min(-ws.lam_c[j] / dl);
+                    s_a = min_nn(s_a, -ws.r[j].lam_c / dl);
                 }
                 if lin > zero {
-                    s_a = s_a.min(-ws.fc[j] / lin);
+                    s_a = min_nn(s_a, -ws.r[j].fc / lin);
                 }
             }
         }
@@ -106,28 +114,29 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
                 dlo_a[c] = -llo[c] - llo[c] / nl[c] * du_a[c];
                 for (lam, dl) in [(lhi[c], dhi_a[c]), (llo[c], dlo_a[c])] {
                     if dl < zero {
-                        s_a = s_a.min(-lam / dl);
+                        s_a = min_nn(s_a, -lam / dl);
                     }
                 }
                 if du_a[c] > zero {
-                    s_a = s_a.min(nh[c] / du_a[c]);
+                    s_a = min_nn(s_a, nh[c] / du_a[c]);
                 } else if du_a[c] < zero {
-                    s_a = s_a.min(-nl[c] / du_a[c]);
+                    s_a = min_nn(s_a, -nl[c] / du_a[c]);
                 }
             }
         } else {
             dlb_a = -lb + lb / nb * two * udu_a;
             if dlb_a < zero {
-                s_a = s_a.min(-lb / dlb_a);
+                s_a = min_nn(s_a, -lb / dlb_a);
             }
         }
         // affine gap (linearised constraints)
         let mut eta_a = zero;
         for j in 0..l {
-            let ad = ws.lin[j] - ds_a;
-            eta_a = eta_a + (ws.lam_s[j] + s_a * ws.dlam_s[j]) * (-ws.fs[j] - s_a * ad);
+            let ad = ws.r[j].lin - ds_a;
+            eta_a = eta_a + (ws.r[j].lam_s + s_a * ws.r[j].dlam_s) * (-ws.r[j].fs - s_a * ad);
             if dims.capped {
-                eta_a = eta_a + (ws.lam_c[j] + s_a * ws.dlam_c[j]) * (-ws.fc[j] - s_a * ws.lin[j]);
+                eta_a = eta_a
+                    + (ws.r[j].lam_c + s_a * ws.r[j].dlam_c) * (-ws.r[j].fc - s_a * ws.r[j].lin);
             }
         }
         if is_box {
@@ -160,31 +169,34 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
         if !ds_.is_finite() || du[..m].iter().any(|v| !v.is_finite()) {
             return exit(stalled(relaxed), u, iters);
         }
-        // --- dual direction and the largest step keeping lambda >= 0 ---
+        // --- dual direction and the largest step keeping lambda >= 0 (and, in the same
+        // pass, the smallest epigraph slack for the lift of sigma below) ---
         let mut smax = one;
+        let mut min_slack = T::infinity();
         for j in 0..l {
+            min_slack = min_nn(min_slack, -ws.r[j].fs);
             let mut lin = zero;
             let mut quad = zero;
             for c in 0..m {
                 let mut v = zero;
                 for c2 in 0..m {
-                    v = v + ws.q[j][c][c2] * du[c2];
+                    v = v + ws.r[j].q[c][c2] * du[c2];
                 }
-                lin = lin + ws.w[j][c] * du[c];
+                lin = lin + ws.r[j].w[c] * du[c];
                 quad = quad + du[c] * v;
             }
-            ws.lin[j] = lin;
-            ws.quad[j] = quad;
-            let dl = -ws.lam_s[j] + ws.rho_s[j] + ws.lam_s[j] * ws.ifs[j] * (lin - ds_);
-            ws.dlam_s[j] = dl;
+            ws.r[j].lin = lin;
+            ws.r[j].quad = quad;
+            let dl = -ws.r[j].lam_s + ws.r[j].rho_s + ws.r[j].lam_s * ws.r[j].ifs * (lin - ds_);
+            ws.r[j].dlam_s = dl;
             if dl < zero {
-                smax = smax.min(-ws.lam_s[j] / dl);
+                smax = min_nn(smax, -ws.r[j].lam_s / dl);
             }
             if dims.capped {
-                let dl = -ws.lam_c[j] + ws.rho_c[j] + ws.lam_c[j] * ws.ifc[j] * lin;
-                ws.dlam_c[j] = dl;
+                let dl = -ws.r[j].lam_c + ws.r[j].rho_c + ws.r[j].lam_c * ws.r[j].ifc * lin;
+                ws.r[j].dlam_c = dl;
                 if dl < zero {
-                    smax = smax.min(-ws.lam_c[j] / dl);
+                    smax = min_nn(smax, -ws.r[j].lam_c / dl);
                 }
             }
         }
@@ -195,16 +207,16 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
                 dhi[c] = -lhi[c] + rhi[c] + lhi[c] / nh[c] * du[c];
                 dlo[c] = -llo[c] + rlo[c] - llo[c] / nl[c] * du[c];
                 if dhi[c] < zero {
-                    smax = smax.min(-lhi[c] / dhi[c]);
+                    smax = min_nn(smax, -lhi[c] / dhi[c]);
                 }
                 if dlo[c] < zero {
-                    smax = smax.min(-llo[c] / dlo[c]);
+                    smax = min_nn(smax, -llo[c] / dlo[c]);
                 }
             }
         } else {
             dlb = -lb + rb + lb / nb * two * linalg::dot(&u, &du, m);
             if dlb < zero {
-                smax = smax.min(-lb / dlb);
+                smax = min_nn(smax, -lb / dlb);
             }
         }
         // --- backtracking on strict feasibility of the caps and U; sigma is then lifted
@@ -212,17 +224,9 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
         // larger sigma is always feasible): the curvature of q_j cannot block the step ---
         let mut s = T::from(0.99).unwrap_or(one) * smax;
         let mut accepted = false;
-        let mut min_slack = T::infinity();
-        for j in 0..l {
-            min_slack = min_slack.min(-ws.fs[j]);
-        }
         let mut sigma_new = sigma;
         for _ in 0..40 {
-            if trial_ok(ws, dims, &ub, r2, is_box, &u, &du, ds_, s, false) {
-                let mut qn = T::neg_infinity();
-                for j in 0..l {
-                    qn = qn.max(ws.fs[j] + sigma + s * ws.lin[j] + s * s * ws.quad[j]);
-                }
+            if let Some(qn) = trial_lift(ws, dims, &ub, r2, is_box, &u, &du, s, sigma) {
                 let floor =
                     qn + min_slack * T::from(0.01).unwrap_or(zero) + qn.abs() * T::epsilon();
                 sigma_new = (sigma + s * ds_).max(floor);
@@ -239,12 +243,6 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
             u[c] = u[c] + s * du[c];
         }
         sigma = sigma_new;
-        for j in 0..l {
-            ws.lam_s[j] = ws.lam_s[j] + s * ws.dlam_s[j];
-            if dims.capped {
-                ws.lam_c[j] = ws.lam_c[j] + s * ws.dlam_c[j];
-            }
-        }
         if is_box {
             for c in 0..m {
                 lhi[c] = lhi[c] + s * dhi[c];
@@ -253,6 +251,8 @@ pub(super) fn pd_solve<T: Float, const NX: usize, const NU: usize, const NV: usi
         } else {
             lb = lb + s * dlb;
         }
-        eval_f(ws, dims, &u, sigma);
+        // the vertex multipliers' step, f and w at the new point, and the vertex part
+        // of the next residuals, in one pass
+        sums = step_and_eval(ws, dims, s, &u, sigma);
     }
 }

@@ -15,14 +15,21 @@ use super::newton::{centring_rhs, NewtonSystem};
 /// Same problem on the QCQP
 /// `min sigma` s.t. `f_i(z) <= 0`, `z = (u, sigma)`, from the strictly feasible `u`.
 /// Returns the last iterate with its status, iteration count and residuals.
-pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+pub(super) fn pd_solve_merit<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
     ws: &mut SocpWorkspace<T, NX, NU, NV>,
     input: &InputBound<T, NU>,
-    dims: Dims,
+    dims: Dims<MC, NC>,
     st: &SocpSettings<T>,
     u0: [T; NU],
 ) -> IpmExit<T, NU> {
-    let (m, l) = (dims.m, dims.l);
+    let (m, l) = (dims.m(), dims.l::<NV>());
     let zero = T::zero();
     let one = T::one();
     let two = one + one;
@@ -36,12 +43,13 @@ pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const N
     let mut u = u0;
     let rows = InputRows { is_box, ub, r2 };
     let (mut sigma, mut lhi, mut llo, mut lb) = central_start(ws, dims, st, &rows, &u);
+    let mut sums = vertex_sums(ws, dims);
     let half = T::from(0.5).unwrap_or(one);
     let ls_alpha = T::from(0.01).unwrap_or(zero);
     let mut iters = 0u32;
     loop {
         // --- residuals at the current point ---
-        let Residuals { eta, uu, rdual2 } = residuals(ws, dims, &rows, &u, &lhi, &llo, lb);
+        let Residuals { eta, uu, rdual2 } = residuals(&sums, dims, &rows, &u, &lhi, &llo, lb);
         let exit = move |status, u, iterations| IpmExit {
             status,
             u,
@@ -71,7 +79,7 @@ pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const N
         let t = st.mu * ncon / eta;
         let it = one / t;
         // --- Newton system (shared with the Mehrotra iteration, `newton.rs`): H dz = -g ---
-        let Some(sys) = NewtonSystem::assemble(ws, dims, &rows, &u, uu, &lhi, &llo, lb) else {
+        let Some(sys) = NewtonSystem::assemble(&sums, dims, &rows, &u, uu, &lhi, &llo, lb) else {
             return exit(stalled(relaxed), u, iters);
         };
         let g = centring_rhs(ws, dims, &rows, &u, uu, it, None);
@@ -82,10 +90,10 @@ pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const N
         // centrality residual (for the line search)
         let mut rcent2 = zero;
         for j in 0..l {
-            let rc = ws.lam_s[j] * -ws.fs[j] - it;
+            let rc = ws.r[j].lam_s * -ws.r[j].fs - it;
             rcent2 = rcent2 + rc * rc;
             if dims.capped {
-                let rc = ws.lam_c[j] * -ws.fc[j] - it;
+                let rc = ws.r[j].lam_c * -ws.r[j].fc - it;
                 rcent2 = rcent2 + rc * rc;
             }
         }
@@ -106,26 +114,26 @@ pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const N
             for c in 0..m {
                 let mut v = zero;
                 for c2 in 0..m {
-                    v = v + ws.q[j][c][c2] * du[c2];
+                    v = v + ws.r[j].q[c][c2] * du[c2];
                 }
-                ws.v[j][c] = v;
-                lin = lin + ws.w[j][c] * du[c];
+                ws.r[j].v[c] = v;
+                lin = lin + ws.r[j].w[c] * du[c];
                 quad = quad + du[c] * v;
             }
-            ws.lin[j] = lin;
-            ws.quad[j] = quad;
-            let ns = -ws.fs[j];
-            let dl = -ws.lam_s[j] + it / ns + ws.lam_s[j] / ns * (lin - ds_);
-            ws.dlam_s[j] = dl;
+            ws.r[j].lin = lin;
+            ws.r[j].quad = quad;
+            let ns = -ws.r[j].fs;
+            let dl = -ws.r[j].lam_s + it / ns + ws.r[j].lam_s / ns * (lin - ds_);
+            ws.r[j].dlam_s = dl;
             if dl < zero {
-                smax = smax.min(-ws.lam_s[j] / dl);
+                smax = min_nn(smax, -ws.r[j].lam_s / dl);
             }
             if dims.capped {
-                let nc = -ws.fc[j];
-                let dl = -ws.lam_c[j] + it / nc + ws.lam_c[j] / nc * lin;
-                ws.dlam_c[j] = dl;
+                let nc = -ws.r[j].fc;
+                let dl = -ws.r[j].lam_c + it / nc + ws.r[j].lam_c / nc * lin;
+                ws.r[j].dlam_c = dl;
                 if dl < zero {
-                    smax = smax.min(-ws.lam_c[j] / dl);
+                    smax = min_nn(smax, -ws.r[j].lam_c / dl);
                 }
             }
         }
@@ -137,17 +145,17 @@ pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const N
                 dhi[c] = -lhi[c] + it / nh + lhi[c] / nh * du[c];
                 dlo[c] = -llo[c] + it / nl - llo[c] / nl * du[c];
                 if dhi[c] < zero {
-                    smax = smax.min(-lhi[c] / dhi[c]);
+                    smax = min_nn(smax, -lhi[c] / dhi[c]);
                 }
                 if dlo[c] < zero {
-                    smax = smax.min(-llo[c] / dlo[c]);
+                    smax = min_nn(smax, -llo[c] / dlo[c]);
                 }
             }
         } else {
             let nb = r2 - uu;
             dlb = -lb + it / nb + lb / nb * two * linalg::dot(&u, &du, m);
             if dlb < zero {
-                smax = smax.min(-lb / dlb);
+                smax = min_nn(smax, -lb / dlb);
             }
         }
         // --- backtracking: strict feasibility, then residual decrease ---
@@ -173,12 +181,6 @@ pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const N
             u[c] = u[c] + s * du[c];
         }
         sigma = sigma + s * ds_;
-        for j in 0..l {
-            ws.lam_s[j] = ws.lam_s[j] + s * ws.dlam_s[j];
-            if dims.capped {
-                ws.lam_c[j] = ws.lam_c[j] + s * ws.dlam_c[j];
-            }
-        }
         if is_box {
             for c in 0..m {
                 lhi[c] = lhi[c] + s * dhi[c];
@@ -187,6 +189,8 @@ pub(super) fn pd_solve_merit<T: Float, const NX: usize, const NU: usize, const N
         } else {
             lb = lb + s * dlb;
         }
-        eval_f(ws, dims, &u, sigma);
+        // the vertex multipliers' step, f and w at the new point, and the vertex part
+        // of the next residuals, in one pass
+        sums = step_and_eval(ws, dims, s, &u, sigma);
     }
 }
