@@ -218,3 +218,29 @@ fn settings_and_design_errors_are_reported() {
     let o = c.step(&other.unwrap(), 0, [meas(0, 0.5, None)]);
     assert!(o.command.is_none() && o.reasons.contains(WindowReason::DesignMismatch));
 }
+
+#[test]
+fn a_held_terminal_command_stays_certified_while_its_sample_is_young_enough() {
+    let w = design(1, true);
+    let mut c = C::new(&w, WindowSettings::default()).unwrap();
+    c.step(&w, 0, [meas(0, 0.5, None)]);
+    // Anchored at 1 with iota(1) = 2; iota(3) = iota(4) = ... = 0 (the terminal gain).
+    for t in 1..=4 {
+        assert!(c.step(&w, t, [meas(t, 0.4, t.checked_sub(1))]).certified);
+    }
+    // Slot 4 applied the command issued at 3 (K_0, sample 3: age 1 <= h_w = 1 at slot 4):
+    // the certified form, the chain holds.
+    let o = c.step(&w, 5, [meas(5, 0.4, Some(3))]);
+    assert_eq!(o.broke, None);
+    assert!(o.certified);
+    // Slot 5 applied it again: its sample is 2 old at slot 5 > h_w: broken.
+    let o = c.step(&w, 6, [meas(6, 0.4, Some(3))]);
+    assert_eq!(o.broke, Some(BreakCause::OffSchedule));
+    // A held command of another gain breaks it at once: slot 1 (iota 2) holding the
+    // command of slot 0 (iota 3) after a fresh start.
+    let mut c = C::new(&w, WindowSettings::default()).unwrap();
+    c.step(&w, 0, [meas(0, 0.5, None)]);
+    assert!(c.step(&w, 1, [meas(1, 0.5, Some(0))]).certified);
+    let o = c.step(&w, 2, [meas(2, 0.5, Some(0))]);
+    assert_eq!(o.broke, Some(BreakCause::OffSchedule));
+}

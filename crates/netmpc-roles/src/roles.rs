@@ -32,24 +32,32 @@ pub struct ControllerReport {
     pub infeasible: bool,
     /// Packets that were rejected (malformed, bad tag, stale...), by reason.
     pub rejected: Vec<(&'static str, u32)>,
-    /// The countdown controller's claim for a certified command (`None` otherwise).
+    /// The countdown controller's command (`None` for the other schemes and when nothing
+    /// was sent).
     pub window: Option<WindowClaim>,
 }
 
-/// What a certified countdown command claims (docs/online.md, "Window countdown
-/// controller"): if every slot from `anchor` to `slot` applies the command issued
-/// `slot - issued` samples before it, the true window at `slot` satisfies
+/// A countdown command and, when certified, its claim (docs/online.md, "Window countdown
+/// controller"). The claim: if at every slot `s` from `anchor` to `slot` the applied
+/// command has the gain index `iota(s) = max(0, anchor_index - (s - anchor))` and a sample
+/// at most `margin` old at `s`, the true window at `slot` satisfies
 /// `V_index(z(slot)) <= 1`. The simulator checks it on the true states.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct WindowClaim {
     /// Application slot of the command.
     pub slot: Tick,
-    /// Issue time of the command (`slot - issued` is the playback delay).
+    /// Issue time of the command.
     pub issued: Tick,
     /// Gain index `iota(slot)`.
     pub index: usize,
-    /// Anchor `t_a` of the confirmed schedule.
-    pub anchor: Tick,
+    /// Stamp of the sample the command applies.
+    pub sample: Tick,
+    /// Anchor `t_a` and `iota(t_a)` of the confirmed schedule (`None`: speculative).
+    pub anchor: Option<(Tick, usize)>,
+    /// The certified window margin `min(h_w, h)` (samples).
+    pub margin: Tick,
+    /// Whether the controller certified the command.
+    pub certified: bool,
 }
 
 /// What the actuator role did in one sample.

@@ -88,12 +88,15 @@ impl<
             solve_ns,
             infeasible: false,
             rejected,
-            window: match (o.certified, o.index, o.anchor) {
-                (true, Some(index), Some(anchor)) => Some(WindowClaim {
+            window: match (o.index, o.sample, o.command) {
+                (Some(index), Some(sample), Some(_)) => Some(WindowClaim {
                     slot: o.slot as Tick,
                     issued: o.issued_at as Tick,
                     index,
-                    anchor: anchor as Tick,
+                    sample: sample as Tick,
+                    anchor: o.anchor.zip(o.anchor_index).map(|(a, i)| (a as Tick, i)),
+                    margin: self.design.margin.min(self.design.h() as u32) as Tick,
+                    certified: o.certified,
                 }),
                 _ => None,
             },

@@ -210,9 +210,9 @@ impl Engine {
     /// countdown controller"): an escape is then a certified command's claim
     /// ([`netmpc_roles::roles::WindowClaim`]) failing on the true window
     /// `z(t) = [x(t); ...; x(t-h)]` at its application slot: `z'M_index z > 1 + 1e-9`,
-    /// checked when every slot from the claim's anchor to `t` applied the command issued
-    /// `slot - issued` samples earlier (the claim's condition; otherwise it is void and
-    /// not checked). [`Summary::window_claim_checks`] counts the claims checked. The
+    /// checked when at every slot from the claim's anchor to `t` the applied command had
+    /// the scheduled gain and a sample within the margin (the claim's condition, the
+    /// theorem's; otherwise it is void and not checked). [`Summary::window_claim_checks`] counts the claims checked. The
     /// outer sets are not used.
     pub fn with_window_escape(mut self, h: usize, sets: Vec<Mat>) -> Self {
         self.window_escape = Some((h, sets));
@@ -239,6 +239,7 @@ impl Engine {
         let mut z: Vec<f64> = Vec::new();
         let mut applied: Vec<Option<Tick>> = Vec::new();
         let mut claims = std::collections::BTreeMap::new();
+        let mut issued = std::collections::HashMap::new();
         let mut window_checks = 0u64;
         let mut chain = ChainCache::default();
         for t in 0..self.cfg.steps {
@@ -288,10 +289,13 @@ impl Engine {
                     z.truncate(n * (h + 1));
                     applied.push(a_report.seq);
                     if let Some(c) = c_report.window {
-                        claims.insert(c.slot, c);
+                        issued.insert(c.issued, (c.index, c.sample));
+                        if c.certified {
+                            claims.insert(c.slot, c);
+                        }
                     }
                     match claims.remove(&t) {
-                        Some(c) if window_claim_applies(&c, &applied, &mut chain) => {
+                        Some(c) if window_claim_applies(&c, &applied, &issued, &mut chain) => {
                             window_checks += 1;
                             sets.get(c.index)
                                 .is_none_or(|p| quad_form(p, &z) > 1.0 + 1e-9)
@@ -348,30 +352,36 @@ impl Engine {
     }
 }
 
-/// `(anchor, playback delay, last slot verified on schedule)` of the last claim checked.
-type ChainCache = Option<(Tick, Tick, Tick)>;
+/// `(anchor, last slot verified)` of the last claim checked.
+type ChainCache = Option<(Tick, Tick)>;
 
-/// Whether a countdown claim's condition held: every slot from its anchor to its slot
-/// applied the command issued `slot - issued` samples before (`applied[t]` is the issue
-/// time of the command applied at `t`). `cache` skips the slots a previous claim of the
-/// same anchor already verified.
+/// Whether a countdown claim's condition held (docs/theory.md §12, "LK window sequences"):
+/// at every slot `s` from its anchor to its slot the applied command (`applied[s]`, its
+/// issue time) had the scheduled gain index `iota(s)` and a sample at most `margin` old
+/// at `s` (`issued`: issue time -> gain index, sample stamp, of every countdown command).
+/// `cache` skips the slots a previous claim of the same anchor already verified.
 fn window_claim_applies(
     c: &netmpc_roles::roles::WindowClaim,
     applied: &[Option<Tick>],
+    issued: &std::collections::HashMap<Tick, (usize, Tick)>,
     cache: &mut ChainCache,
 ) -> bool {
-    let d = c.slot.saturating_sub(c.issued);
+    let Some((anchor, i_a)) = c.anchor else {
+        return false;
+    };
     let from = match *cache {
-        Some((a, dd, upto)) if a == c.anchor && dd == d && upto < c.slot => upto + 1,
-        _ => c.anchor,
+        Some((a, upto)) if a == anchor && upto < c.slot => upto + 1,
+        _ => anchor,
     };
     let ok = (from..=c.slot).all(|s| {
+        let iota = i_a.saturating_sub((s - anchor) as usize);
         applied
             .get(s as usize)
             .copied()
             .flatten()
-            .is_some_and(|q| q + d == s)
+            .and_then(|q| issued.get(&q))
+            .is_some_and(|&(j, tx)| j == iota && tx <= s && s - tx <= c.margin)
     });
-    *cache = ok.then_some((c.anchor, d, c.slot));
+    *cache = ok.then_some((anchor, c.slot));
     ok
 }

@@ -23,11 +23,14 @@
 //!   the schedule is void and a new one starts at the next uncommitted slot, from `i_0 = N`.
 //!   The first guess of a new schedule is `min(N, i* + (t_0 - t_w))`, `i*` the smallest
 //!   index containing the newest complete window (`N` when none does).
-//! - **The chain.** The certificate needs every application from `t_a` on to be the
-//!   scheduled one. The sensor reports, with `x(t_x)`, the issue time of the command the
-//!   actuator applied at `t_x - 1` ([`Measurement::applied`]); the slot `s` was on schedule
-//!   iff that issue time is `s - d`. An off-schedule report (a late or lost command the
-//!   actuator replaced by its stored one, or zero) breaks the chain; so does a report that
+//! - **The chain.** The certificate needs every application from `t_a` on to be
+//!   of the certified form. The sensor reports, with `x(t_x)`, the issue time of the command
+//!   the actuator applied at `t_x - 1` ([`Measurement::applied`]); the slot `s` is on the
+//!   certified form iff that command has the gain index `iota(s)` and a sample at most
+//!   `h_w` old at `s` (the command issued for `s` at `s - d`, or a held one with the same
+//!   gain: in the terminal phase a held `K_0 x` stays certified while its sample is young
+//!   enough). Anything else (a held command of another gain, one too old, zero) breaks the
+//!   chain; so does a report that
 //!   has not arrived when a measurement `patience` samples newer has
 //!   ([`WindowSettings::report_patience`]). A command whose sample would be older than the
 //!   margin at application breaks it too (its input is not of the certified form). After
@@ -250,6 +253,10 @@ pub struct WindowOutcome<T, const NU: usize> {
     pub reasons: WindowReasons,
     /// The anchor `t_a` of the confirmed schedule.
     pub anchor: Option<u32>,
+    /// `iota(t_a)`, the index the confirmed schedule had at its anchor.
+    pub anchor_index: Option<usize>,
+    /// The stamp `t_x` of the sample the command applies.
+    pub sample: Option<u32>,
     /// A complete window confirmed the schedule in this step.
     pub confirmed_now: bool,
     /// The chain broke in this step (at most the first cause is reported).
@@ -284,6 +291,15 @@ struct Sample<T, const NX: usize> {
     applied: Option<u32>,
 }
 
+/// A command the controller issued: its issue time, the stamp of its sample and its gain
+/// index (what the chain needs to know about a slot's applied input).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Issued {
+    issue: u32,
+    sample: u32,
+    index: usize,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Schedule {
     t0: u32,
@@ -304,6 +320,8 @@ pub struct WindowController<T, const NX: usize, const NU: usize> {
     n: usize,
     m: usize,
     h: usize,
+    /// `N` of the design given to `new`.
+    top: usize,
     ring: [Option<Sample<T, NX>>; WINDOW_RING],
     newest: Option<u32>,
     schedule: Option<Schedule>,
@@ -314,6 +332,10 @@ pub struct WindowController<T, const NX: usize, const NU: usize> {
     checked_to: Option<u32>,
     /// Speculate from `N` (after a failed check).
     from_top: bool,
+    /// The last commands issued, by issue time modulo the ring.
+    issued: [Option<Issued>; WINDOW_RING],
+    /// `min(h_w, h)` of the design given to `new`.
+    margin: u32,
     counters: WindowCounters,
 }
 
@@ -340,6 +362,7 @@ impl<T: Float, const NX: usize, const NU: usize> WindowController<T, NX, NU> {
             n: w.n(),
             m: w.m(),
             h: w.h(),
+            top: w.top(),
             ring: [None; WINDOW_RING],
             newest: None,
             schedule: None,
@@ -347,6 +370,8 @@ impl<T: Float, const NX: usize, const NU: usize> WindowController<T, NX, NU> {
             next_slot: 0,
             checked_to: None,
             from_top: false,
+            issued: [None; WINDOW_RING],
+            margin: w.margin.min(w.h() as u32),
             counters: WindowCounters::default(),
         })
     }
@@ -495,6 +520,8 @@ impl<T: Float, const NX: usize, const NU: usize> WindowController<T, NX, NU> {
             certified: false,
             reasons: WindowReasons::default(),
             anchor: None,
+            anchor_index: None,
+            sample: None,
             confirmed_now: false,
             broke: None,
             command: None,
@@ -560,7 +587,16 @@ impl<T: Float, const NX: usize, const NU: usize> WindowController<T, NX, NU> {
         o.index = Some(i);
         o.age = Some(age);
         o.anchor = self.anchor;
+        o.sample = Some(newest);
         o.command = Command::new(newest, &u[..self.m]).ok();
+        if o.command.is_some() {
+            self.issued[o.issued_at as usize % WINDOW_RING] = Some(Issued {
+                issue: o.issued_at,
+                sample: newest,
+                index: i,
+            });
+        }
+        o.anchor_index = self.anchor.map(|a| sched.index(a).min(w.top()));
         o.branch = if self.anchor.is_some() {
             WindowBranch::Countdown
         } else {
@@ -585,9 +621,12 @@ impl<T: Float, const NX: usize, const NU: usize> WindowController<T, NX, NU> {
     }
 
     /// Advance the confirmed slots through the arrived reports; the cause if the chain
-    /// broke.
+    /// broke. Slot `s` is on the certified form iff the command applied there (the report
+    /// carried by the measurement of `s + 1`) has the scheduled gain index `iota(s)` and a
+    /// sample at most `min(h_w, h)` old at `s` (docs/theory.md §12): the command issued
+    /// for `s`, or a held one with the same gain (in the terminal phase, `K_0`).
     fn follow_reports(&mut self, newest: u32) -> Option<BreakCause> {
-        let d = self.settings.playback;
+        let sched = self.schedule?;
         loop {
             let s = self.next_slot;
             let carrier = s.wrapping_add(1);
@@ -595,10 +634,19 @@ impl<T: Float, const NX: usize, const NU: usize> WindowController<T, NX, NU> {
                 return None; // its report cannot have been sent yet
             }
             match self.sample(carrier) {
-                Some(m) if m.applied == Some(s.wrapping_sub(d)) => {
-                    self.next_slot = s.wrapping_add(1)
+                Some(m) => {
+                    let ok = m.applied.is_some_and(|q| {
+                        self.issued[q as usize % WINDOW_RING].is_some_and(|c| {
+                            c.issue == q
+                                && c.index == sched.index(s).min(self.top)
+                                && stamp_age(s, c.sample).is_some_and(|a| a <= self.margin)
+                        })
+                    });
+                    if !ok {
+                        return Some(BreakCause::OffSchedule);
+                    }
+                    self.next_slot = s.wrapping_add(1);
                 }
-                Some(_) => return Some(BreakCause::OffSchedule),
                 None => {
                     let waited = stamp_age(newest, carrier).unwrap_or(0);
                     return (waited > self.settings.report_patience)
