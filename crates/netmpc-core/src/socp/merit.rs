@@ -159,6 +159,8 @@ pub(super) fn pd_solve_merit<
             }
         }
         // --- backtracking: strict feasibility, then residual decrease ---
+        // (the centrality residual of a trial point moves sigma by s * ds_ too)
+        ws.dsig = ds_;
         let r0 = (rdual2 + rcent2).sqrt();
         let mut s = T::from(0.99).unwrap_or(one) * smax;
         let mut accepted = false;
