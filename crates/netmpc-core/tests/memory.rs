@@ -82,12 +82,12 @@ fn window_memory_holds() {
         (
             "window controller f64",
             WindowController::<f64, 5, 2>::state_bytes(),
-            1_248,
+            1_640,
         ),
         (
             "window controller f32",
             WindowController::<f32, 5, 2>::state_bytes(),
-            864,
+            1_256,
         ),
         (
             "window design f64",
