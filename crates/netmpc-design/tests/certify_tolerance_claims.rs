@@ -11,7 +11,9 @@ mod prediction_support;
 use netmpc_design::artifact::{ClaimStatus, DesignArtifact, FamilyId};
 use netmpc_design::certify::coords::Scaled;
 use netmpc_design::certify::eig::sym;
-use netmpc_design::certify::prediction::{family_pred_radii, predictive_margin, step_gauges};
+use netmpc_design::certify::prediction::{
+    family_pred_radii, gamma, gamma_float, pred_radius_terms, predictive_margin, step_gauges,
+};
 use netmpc_design::certify::sequence::FamilyScaled;
 use netmpc_design::certify::{certify, CertifySettings};
 use prediction_support::analytic_with_bound;
@@ -140,6 +142,9 @@ fn predictive_margin_within_rounding_is_marginal() {
     assert!((0.0..1e-14).contains(&pm.slack), "slack {:e}", pm.slack);
     let mut a = base.clone();
     a.prediction.as_mut().unwrap().d_p *= lo;
+    // the design would store the radii of the scaled d_p (the controller subtracts them)
+    let d_p = a.prediction.as_ref().unwrap().d_p.clone();
+    a.dd.pred_radii = family_pred_radii(&fs, &sc, &sym(&sc.cov(&d_p)));
     let (s, slack2, d) = claim(&a, &st, "dd.predictive_margin");
     assert_eq!(s, ClaimStatus::Marginal, "{d}");
     assert!(slack2 < slack && slack2 >= 0.0, "{slack2:e}");
@@ -148,4 +153,120 @@ fn predictive_margin_within_rounding_is_marginal() {
             && d.contains(&format!("proved only for a <= {}", m - 1)),
         "{d}"
     );
+}
+
+/// The robot fixture's prediction record restored the two ways a design can store it:
+/// `outward = true` as the design now does (`gamma` and every `rho_{k,j}` rounded outward,
+/// `docs/theory.md` §7), `false` with the plain floating-point values.
+fn restored(outward: bool) -> DesignArtifact {
+    let mut a = robot();
+    let sc = Scaled::new(&a).0;
+    let pr = a.prediction.clone().expect("robot fixture has a bound");
+    let d_hat = sym(&sc.cov(&pr.d_shape));
+    let a_nom_hat = sc.state_map(&pr.a_nom);
+    let g = if outward {
+        gamma(&a_nom_hat, &d_hat, pr.a_max)
+    } else {
+        gamma_float(&a_nom_hat, &d_hat, pr.a_max)
+    }
+    .expect("gamma");
+    let d_p = &pr.d_shape * (g * g);
+    let d_p_hat = sym(&sc.cov(&d_p));
+    for id in [FamilyId::Dd, FamilyId::Iod] {
+        let fs = FamilyScaled::new(id, a.family(id), &sc);
+        let rho: Vec<Vec<f64>> = if outward {
+            family_pred_radii(&fs, &sc, &d_p_hat)
+        } else {
+            fs.l.iter()
+                .map(|l| {
+                    let (im, own) = pred_radius_terms(l.as_ref().unwrap(), &sc.a, &d_p_hat);
+                    im.into_iter().map(|v| v + own).collect()
+                })
+                .collect()
+        };
+        match id {
+            FamilyId::Dd => a.dd.pred_radii = rho,
+            FamilyId::Iod => a.iod.pred_radii = rho,
+        }
+    }
+    let p = a.prediction.as_mut().unwrap();
+    p.gamma = g;
+    p.d_p = d_p;
+    a
+}
+
+const CONSISTENCY: [&str; 4] = [
+    "prediction.gamma",
+    "prediction.d_p",
+    "dd.pred_radii",
+    "iod.pred_radii",
+];
+
+/// `gamma`, `d_p` and every `rho_{k,j}` stored as plain floats agree with the recomputed
+/// values to the last bit, yet are not proved upper bounds of the exact numbers: each is
+/// `marginal` (they used to be `certified` at the relative tolerance 1e-6). Rounded
+/// outward as the design stores them, each is proved with a rounding-error bound.
+#[test]
+fn prediction_consistency_claims_are_proved_not_decided_at_the_tolerance() {
+    let st = settings();
+    let r = certify(&restored(false), &st);
+    for name in CONSISTENCY {
+        let c = r.get(name).unwrap();
+        assert_eq!(c.status, ClaimStatus::Marginal, "{name}: {}", c.detail);
+        assert!(c.detail.contains("NOT proved"), "{name}: {}", c.detail);
+    }
+    let a = restored(true);
+    let r = certify(&a, &st);
+    for name in CONSISTENCY.iter().chain(&["prediction.nominal"]) {
+        let c = r.get(name).unwrap();
+        assert_eq!(c.status, ClaimStatus::Certified, "{name}: {}", c.detail);
+        assert!(c.margin > 0.0, "{name}: {}", c.margin);
+    }
+    assert!(r
+        .get("dd.pred_radii")
+        .unwrap()
+        .detail
+        .contains("recomputed"));
+    // one stored rho lowered by 1e-8 (relative, inside rtol): not an upper bound, marginal
+    let mut b = a.clone();
+    b.dd.pred_radii[3][1] *= 1.0 - 1e-8;
+    let (s, _, d) = claim(&b, &st, "dd.pred_radii");
+    assert_eq!(s, ClaimStatus::Marginal, "{d}");
+    assert!(d.contains("NOT proved an upper bound for 1 of"), "{d}");
+    // d_p lowered by 1e-8 still dominates gamma_c^2 D for the proved gamma_c (the outward
+    // rounding leaves 0.9 f of slack); d_p = gamma_float^2 d_shape does not
+    let mut b = a.clone();
+    b.prediction.as_mut().unwrap().d_p *= 1.0 - 1e-8;
+    assert_eq!(claim(&b, &st, "prediction.d_p").0, ClaimStatus::Certified);
+    let plain = restored(false).prediction.unwrap();
+    let mut b = a.clone();
+    b.prediction.as_mut().unwrap().d_p = plain.d_p.clone();
+    let (s, _, d) = claim(&b, &st, "prediction.d_p");
+    assert_ne!(s, ClaimStatus::Certified, "{d}");
+    assert!(d.contains("NOT proved"), "{d}");
+    // gamma lowered to the float value times (1 - 5e-7): below the exact max (inside
+    // rtol), marginal
+    let g = plain.gamma;
+    let mut b = a.clone();
+    b.prediction.as_mut().unwrap().gamma = g * (1.0 - 5e-7);
+    let (s, _, d) = claim(&b, &st, "prediction.gamma");
+    assert_eq!(s, ClaimStatus::Marginal, "{d}");
+}
+
+/// `prediction.nominal` is certified when `a_nom`, `b_nom` are the vertex means within
+/// the a-priori rounding bound of a mean; an entry off by 1e-10 (relative, inside rtol)
+/// is outside that bound: `marginal`.
+#[test]
+fn nominal_model_off_by_more_than_the_rounding_of_a_mean_is_marginal() {
+    let st = settings();
+    let a = robot();
+    assert_eq!(
+        claim(&a, &st, "prediction.nominal").0,
+        ClaimStatus::Certified
+    );
+    let mut b = a.clone();
+    b.prediction.as_mut().unwrap().a_nom[(0, 0)] *= 1.0 + 1e-10;
+    let (s, _, d) = claim(&b, &st, "prediction.nominal");
+    assert_eq!(s, ClaimStatus::Marginal, "{d}");
+    assert!(d.contains("NOT within the a-priori rounding bound"), "{d}");
 }

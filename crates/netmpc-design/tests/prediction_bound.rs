@@ -7,7 +7,7 @@ mod prediction_support;
 use netmpc_core::design::Family;
 use netmpc_design::artifact::DesignArtifact;
 use netmpc_design::certify::certify;
-use netmpc_design::certify::prediction::{gamma, pred_radii};
+use netmpc_design::certify::prediction::{gamma, gamma_float, pred_radii, GAMMA_OUTWARD, OUTWARD};
 use netmpc_design::matrix::Mat;
 use netmpc_design::model_file::{load_model, parse_model};
 use netmpc_design::synth::prediction::{attach, prediction_bound};
@@ -54,14 +54,24 @@ tau_c_max = 1
     assert!(close(r.a_nom[(0, 0)], 1.2, 1e-15));
     assert!(close(r.b_nom[(0, 0)], 0.6, 1e-15));
     assert!(close(d[(0, 0)], 0.09, 1e-6), "D = {d}");
-    let g = gamma(&r.a_nom, d, r.a_max).unwrap();
+    let g = gamma_float(&r.a_nom, d, r.a_max).unwrap();
     assert!(close(g, 1.2f64.powi(4), 1e-12), "gamma = {g}");
+    // the stored gamma is rounded outward by the first factor that proves (docs/theory.md §7)
+    let g_out = gamma(&r.a_nom, d, r.a_max).unwrap();
+    assert!(
+        GAMMA_OUTWARD.iter().any(|f| g_out == g * (1.0 + f)),
+        "{g_out}"
+    );
     let d_p = d * (g * g);
     let p = 4.0; // target E(4): |x| <= 0.5
     let l = Mat::from_element(1, 1, 2.0);
     let rho = pred_radii(&l, &[Mat::from_element(1, 1, 1.1)], &d_p);
     let expect = (p * d_p[(0, 0)]).sqrt() * (1.1 + 1.0);
-    assert!(close(rho[0], expect, 1e-12), "{} vs {expect}", rho[0]);
+    assert!(
+        close(rho[0] / (1.0 + OUTWARD), expect, 1e-12),
+        "{} vs {expect}",
+        rho[0]
+    );
 }
 
 /// The analytic design (`Phi_j = a_j I`, `a = (0.2, 0.3)`, same `G_j`, `X_op = [-10, 10]^2`,
@@ -79,7 +89,8 @@ fn analytic_design_closed_form() {
         assert!(close(pr.d_shape[(r, c)], 0.5, 1e-5), "D = {}", pr.d_shape);
     }
     assert!(pr.d_shape[(0, 1)].abs() < 1e-6);
-    assert!(close(pr.gamma, 1.0, 1e-12));
+    // gamma = 1 rounded outward (docs/theory.md §7)
+    assert!(pr.gamma > 1.0 && close(pr.gamma, 1.0, 1e-8), "{}", pr.gamma);
     let av = [0.2, 0.3];
     let mut margins = Vec::new();
     for f in [&a.dd, &a.iod] {

@@ -22,6 +22,8 @@
 //! scaled coordinates.
 use super::coords::Scaled;
 use super::eig::{chol, image_gauge_sq, lambda_max, solve_lower, spec_norm_sq};
+use super::prediction_proof::prove_gamma;
+use super::rigorous::Bounded;
 use super::sequence::FamilyScaled;
 use crate::matrix::Mat;
 use crate::model::Vertex;
@@ -40,10 +42,41 @@ pub fn vertex_mean(vertices: &[Vertex]) -> Option<(Mat, Mat)> {
     Some((a / l, b / l))
 }
 
-/// `gamma = max_{p < a_max} ||D^(-1/2) A^p D^(1/2)||_2` (`>= 1`: `p = 0` is included).
-/// With the Cholesky factor `D = L L'` the norm is `||L^-1 A^p L||_2` (`D^(1/2) = L Q`
-/// for an orthogonal `Q`). `None` when `D` is not positive definite or `a_max = 0`.
+/// Relative outward rounding of the stored `rho_{k,j}`: the design stores `(1 + OUTWARD)`
+/// times the floating-point value, so that `verify` can prove with rounding-error bounds
+/// that each stored number is an upper bound of the exact one (`docs/theory.md` §7; a
+/// float value itself is as likely below the exact value as above).
+pub const OUTWARD: f64 = 1e-9;
+
+/// Relative outward roundings tried for the stored `gamma`, smallest first: the design
+/// stores `(1 + f)` times the float value for the first `f` at which
+/// [`prove_gamma`] proves the float value times `(1 + f/10)` (the remaining `0.9 f`
+/// is the slack of the proof of `D_p - gamma^2 D >= 0`, `docs/theory.md` §7).
+pub const GAMMA_OUTWARD: [f64; 6] = [1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4];
+
+/// The stored `gamma`: [`gamma_float`] rounded outward by the first of
+/// [`GAMMA_OUTWARD`] that proves (the last one when none does; `verify` then reports the
+/// claim marginal). `a`, `d` are the scaled `A_nom_hat`, `D_hat` (two and three roundings
+/// from the stored numbers).
 pub fn gamma(a: &Mat, d: &Mat, a_max: u32) -> Option<f64> {
+    let g = gamma_float(a, d, a_max)?;
+    let (ab, db) = (
+        Bounded::rounded(a.clone(), 2),
+        Bounded::rounded(d.clone(), 3),
+    );
+    let f = GAMMA_OUTWARD
+        .iter()
+        .copied()
+        .find(|f| prove_gamma(&ab, &db, a_max, g * (1.0 + f / 10.0)))
+        .unwrap_or(GAMMA_OUTWARD[GAMMA_OUTWARD.len() - 1]);
+    Some(g * (1.0 + f))
+}
+
+/// `gamma = max_{p < a_max} ||D^(-1/2) A^p D^(1/2)||_2` (`>= 1`: `p = 0` is included) in
+/// floating point. With the Cholesky factor `D = L L'` the norm is `||L^-1 A^p L||_2`
+/// (`D^(1/2) = L Q` for an orthogonal `Q`). `None` when `D` is not positive definite or
+/// `a_max = 0`.
+pub fn gamma_float(a: &Mat, d: &Mat, a_max: u32) -> Option<f64> {
     if a_max == 0 {
         return None;
     }
@@ -64,10 +97,14 @@ pub fn gamma(a: &Mat, d: &Mat, a_max: u32) -> Option<f64> {
 }
 
 /// `rho_j = ||L' A_j D_p^(1/2)||_2 + ||L' D_p^(1/2)||_2` for every vertex map `A_j`, with
-/// `L` the lower Cholesky factor of the target `P = L L'`.
+/// `L` the lower Cholesky factor of the target `P = L L'`, rounded outward by [`OUTWARD`]
+/// (the stored value).
 pub fn pred_radii(l: &Mat, a: &[Mat], d_p: &Mat) -> Vec<f64> {
     let (images, own) = pred_radius_terms(l, a, d_p);
-    images.into_iter().map(|v| v + own).collect()
+    images
+        .into_iter()
+        .map(|v| (v + own) * (1.0 + OUTWARD))
+        .collect()
 }
 
 /// The two terms of [`pred_radii`]: `(||L' A_j D_p^(1/2)||_2 for every j, ||L' D_p^(1/2)||_2)`
@@ -218,12 +255,17 @@ mod tests {
         // 1-state: ||a^p|| = |a|^p, p < 3.
         let a = Mat::from_element(1, 1, 1.5);
         let d = Mat::from_element(1, 1, 4.0);
-        assert!((gamma(&a, &d, 3).unwrap() - 2.25).abs() < 1e-14);
-        assert!((gamma(&(a * 0.5), &d, 3).unwrap() - 1.0).abs() < 1e-14);
+        assert!((gamma_float(&a, &d, 3).unwrap() - 2.25).abs() < 1e-14);
+        assert!((gamma_float(&(&a * 0.5), &d, 3).unwrap() - 1.0).abs() < 1e-14);
+        // the stored value: rounded outward by the first factor that proves (here 1e-9)
+        assert_eq!(gamma(&a, &d, 3).unwrap(), 2.25 * (1.0 + GAMMA_OUTWARD[0]));
+        assert_eq!(gamma(&(a * 0.5), &d, 3).unwrap(), 1.0 + GAMMA_OUTWARD[0]);
         // A rotation with D = I: every power is orthogonal.
         let (c, s) = (0.3f64.cos(), 0.3f64.sin());
         let r = Mat::from_row_slice(2, 2, &[c, -s, s, c]);
-        assert!((gamma(&r, &Mat::identity(2, 2), 10).unwrap() - 1.0).abs() < 1e-12);
+        assert!((gamma_float(&r, &Mat::identity(2, 2), 10).unwrap() - 1.0).abs() < 1e-12);
+        let g = gamma(&r, &Mat::identity(2, 2), 10).unwrap();
+        assert!(g > 1.0 && g <= 1.0 + 1e-8, "{g}");
         assert!(gamma(&r, &Mat::zeros(2, 2), 10).is_none());
     }
 

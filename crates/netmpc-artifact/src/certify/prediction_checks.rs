@@ -3,13 +3,22 @@
 //! containment `S_j ⊆ E(D)`, `gamma`, `D_p = gamma^2 D`, every stored `rho_{k,j}` and the
 //! certified predictive margin of each family. Every stored number is recomputed from
 //! the stored matrices and must agree (relative tolerance `consistency_rtol`), so an edit
-//! of any of them is a violation; the margin is certified only when
-//! [`super::prediction_proof`] proves it with rounding-error bounds.
+//! of any of them is a violation; a claim is certified only when what soundness needs is
+//! proved with rounding-error bounds ([`super::prediction_proof`]): the stored `gamma`,
+//! `rho_{k,j}` are upper bounds of the exact norms, `D_p - gamma^2 D` is positive
+//! semidefinite, `a_nom`, `b_nom` are the vertex means within the rounding of a mean, the
+//! margin holds for the exact data. Agreement within the tolerance alone is `marginal`.
 use super::containment::prove_zonotopes_in_ellipsoid;
 use super::coords::Scaled;
 use super::eig::{chol, psd_margin, rel_diff, sym};
-use super::prediction::{family_pred_radii, gamma, predictive_margin, step_gauges, vertex_mean};
-use super::prediction_proof::{prove_predictive_margin, step_terms, MarginData, MarginProof};
+use super::prediction::{
+    family_pred_radii, gamma, gamma_float, pred_radius_terms, predictive_margin, step_gauges,
+    vertex_mean, GAMMA_OUTWARD,
+};
+use super::prediction_proof::{
+    mean_error_bound, prove_dominates, prove_gamma, prove_pred_radius, prove_predictive_margin,
+    step_terms, MarginData, MarginProof,
+};
 use super::radii::max_zonotope_gauge_sq;
 use super::report::{CertifySettings, Check};
 use super::rigorous::Bounded;
@@ -66,25 +75,9 @@ pub fn check_prediction(
     let d_hat = sym(&sc.cov(&pr.d_shape));
     let a_nom_hat = sc.state_map(&pr.a_nom);
     out.push(check_containment(pr, &d_hat, &a_nom_hat, sc, st));
-    // gamma from D and A_nom (scale-invariant; evaluated in scaled coordinates).
-    let g = gamma(&a_nom_hat, &d_hat, a_max).unwrap_or(f64::NAN);
-    let dg = (pr.gamma - g).abs() / g.abs().max(f64::MIN_POSITIVE);
-    out.push(Check::certified(
-        "prediction.gamma",
-        rtol - dg >= 0.0 && pr.gamma >= 1.0 - rtol,
-        rtol - dg,
-        format!(
-            "stored gamma = {:.9} against max_{{p < a_max = {a_max}}} ||D^(-1/2) A_nom^p D^(1/2)||_2 = {g:.9} recomputed (Cholesky of D, eigenvalues); margin = rtol - relative difference",
-            pr.gamma
-        ),
-    ));
-    let dd = rel_diff(&pr.d_p, &(&pr.d_shape * (pr.gamma * pr.gamma)));
-    out.push(Check::certified(
-        "prediction.d_p",
-        rtol - dd >= 0.0,
-        rtol - dd,
-        "d_p = gamma^2 d_shape (relative Frobenius difference; margin = rtol - difference)".into(),
-    ));
+    let (g_proved, gamma_check) = check_gamma(pr, &d_hat, &a_nom_hat, a_max, rtol);
+    out.push(gamma_check);
+    out.push(check_d_p(pr, sc, &d_hat, g_proved, rtol));
     let d_p_hat = sym(&sc.cov(&pr.d_p));
     for fs in fams {
         out.extend(check_family(a, a_max, fs, sc, &d_p_hat, st));
@@ -92,23 +85,135 @@ pub fn check_prediction(
     out
 }
 
-/// `nominal = "vertex_mean"`, `a_nom`, `b_nom` are the vertex means, and
-/// `a_max = mati + tau_c_max`.
+/// `nominal = "vertex_mean"`, `a_max = mati + tau_c_max`, and the stored `a_nom`, `b_nom`
+/// are the vertex means within the a-priori rounding bound of a mean of `l` terms
+/// ([`mean_error_bound`]): certified when `|stored - fl(mean)| <= gamma_l mean_j |.|`
+/// entrywise (so `|stored - mean| <= 2 gamma_l mean_j |.|` exactly), marginal when
+/// only within `rtol`, else violated (the bound is proved for the stored matrices
+/// whatever they are; this claim states what they are).
 fn check_nominal(a: &DesignArtifact, pr: &PredictionRecord, rtol: f64) -> Check {
     let net = &a.model.network;
     let a_max = net.mati.saturating_add(net.tau_c_max);
-    let (da, db) = match vertex_mean(&a.model.vertices) {
-        Some((am, bm)) => (rel_diff(&pr.a_nom, &am), rel_diff(&pr.b_nom, &bm)),
-        None => (f64::INFINITY, f64::INFINITY),
+    let vs = &a.model.vertices;
+    let within = |stored: &Mat, mean: &Mat, terms: Vec<&Mat>| {
+        mean_error_bound(&terms).is_some_and(|b| {
+            stored.shape() == mean.shape()
+                && stored
+                    .iter()
+                    .zip(mean.iter())
+                    .zip(b.iter())
+                    .all(|((s, m), e)| (s - m).abs() <= *e)
+        })
     };
-    let m = rtol - da.max(db);
-    Check::certified(
+    let (da, db, exact) = match vertex_mean(vs) {
+        Some((am, bm)) => (
+            rel_diff(&pr.a_nom, &am),
+            rel_diff(&pr.b_nom, &bm),
+            within(&pr.a_nom, &am, vs.iter().map(|v| &v.phi).collect())
+                && within(&pr.b_nom, &bm, vs.iter().map(|v| &v.g).collect()),
+        ),
+        None => (f64::INFINITY, f64::INFINITY, false),
+    };
+    let structural = pr.nominal == "vertex_mean" && pr.a_max == a_max;
+    let m = if structural { rtol - da.max(db) } else { -1.0 };
+    consistency_check(
         "prediction.nominal",
-        pr.nominal == "vertex_mean" && pr.a_max == a_max && m >= 0.0,
-        if pr.a_max == a_max { m } else { -1.0 },
+        structural && exact,
+        m,
         format!(
-            "nominal = {:?} (expected \"vertex_mean\"), a_nom and b_nom = mean of the vertices (relative differences {da:.1e}, {db:.1e}), a_max = {} (expected mati + tau_c_max = {a_max})",
-            pr.nominal, pr.a_max
+            "nominal = {:?} (expected \"vertex_mean\"), a_max = {} (expected mati + tau_c_max = {a_max}), a_nom and b_nom = mean of the {} vertices (relative differences {da:.1e}, {db:.1e}; {}); margin = rtol - relative difference",
+            pr.nominal,
+            pr.a_max,
+            vs.len(),
+            if exact { "within the a-priori rounding bound gamma_l mean_j |.| of the float mean, hence within twice it of the exact mean" } else { "NOT within the a-priori rounding bound of a mean: holds within the tolerance at most" }
+        ),
+    )
+}
+
+/// `prediction.gamma`: every `||D^(-1/2) A_nom^p D^(1/2)||_2`, `p < a_max`, is proved
+/// `<= gamma_c` ([`prove_gamma`]) for the first `gamma_c` of `(1 + f/10)` float max
+/// (`f` in [`GAMMA_OUTWARD`]) or the stored value that is `<=` the stored `gamma` and
+/// proves, so the stored `gamma >= gamma_c` bounds the exact max; the stored value
+/// must also agree with the float max within `rtol` (else violated). Returns the proved
+/// `gamma_c` (`None` when unproved) for `prediction.d_p`.
+fn check_gamma(
+    pr: &PredictionRecord,
+    d_hat: &Mat,
+    a_nom_hat: &Mat,
+    a_max: u32,
+    rtol: f64,
+) -> (Option<f64>, Check) {
+    let g = gamma_float(a_nom_hat, d_hat, a_max).unwrap_or(f64::NAN);
+    // the design stores the outward-rounded value; a float value is consistent too
+    let g_out = gamma(a_nom_hat, d_hat, a_max).unwrap_or(f64::NAN);
+    let rel = |x: f64| (pr.gamma - x).abs() / g.abs().max(f64::MIN_POSITIVE);
+    let dg = rel(g).min(rel(g_out));
+    let (ab, db) = (
+        Bounded::rounded(a_nom_hat.clone(), 2),
+        Bounded::rounded(d_hat.clone(), 3),
+    );
+    // the candidates of the design's outward rounding, then the stored value itself
+    let tried: Vec<f64> = GAMMA_OUTWARD
+        .iter()
+        .map(|f| g * (1.0 + f / 10.0))
+        .filter(|c| *c <= pr.gamma)
+        .chain([pr.gamma])
+        .filter(|c| c.is_finite())
+        .collect();
+    let found = tried
+        .iter()
+        .copied()
+        .find(|&c| prove_gamma(&ab, &db, a_max, c));
+    let proved = found.is_some();
+    let g_c = found.unwrap_or(pr.gamma);
+    let consistent = pr.gamma >= 1.0 - rtol;
+    let check = consistency_check(
+        "prediction.gamma",
+        proved,
+        if consistent { rtol - dg } else { -1.0 },
+        format!(
+            "stored gamma = {:.12} against max_{{p < a_max = {a_max}}} ||D^(-1/2) A_nom^p D^(1/2)||_2 = {g:.12} recomputed (floating point; rounded outward as the design stores it: {g_out:.12}); {}; margin = rtol - relative difference to the nearer of the two",
+            pr.gamma,
+            if proved {
+                format!("every norm proved <= {g_c:.12} <= stored gamma (g^2 D - A^p D A^p' > 0 with a rounding-error bound)")
+            } else {
+                format!("NOT proved that the stored gamma bounds the exact norms (tried {g_c:.12}): holds within the tolerance at most")
+            }
+        ),
+    );
+    (proved.then_some(g_c), check)
+}
+
+/// `prediction.d_p`: `D_p - g^2 D` proved positive semidefinite ([`prove_dominates`])
+/// with `g` the proved `gamma_c` of [`check_gamma`] (the stored `gamma` when unproved),
+/// so `E(D_p)` contains `A_nom^p E(D)` for every `p < a_max`; `d_p` must also agree
+/// with `gamma^2 d_shape` within `rtol` (else violated).
+fn check_d_p(
+    pr: &PredictionRecord,
+    sc: &Scaled,
+    d_hat: &Mat,
+    g_proved: Option<f64>,
+    rtol: f64,
+) -> Check {
+    let dd = rel_diff(&pr.d_p, &(&pr.d_shape * (pr.gamma * pr.gamma)));
+    let g = g_proved.unwrap_or(pr.gamma);
+    let proved = prove_dominates(
+        &Bounded::rounded(sym(&sc.cov(&pr.d_p)), 3),
+        &Bounded::rounded(d_hat.clone(), 3),
+        g,
+        pr.d_p == pr.d_shape,
+    );
+    consistency_check(
+        "prediction.d_p",
+        proved,
+        rtol - dd,
+        format!(
+            "d_p = gamma^2 d_shape (relative Frobenius difference {dd:.1e}); {}; margin = rtol - difference",
+            if proved {
+                format!("d_p - g^2 d_shape proved positive semidefinite with a rounding-error bound for g = {g:.12} ({})", if g_proved.is_some() { "the proved bound of gamma" } else { "the stored gamma" })
+            } else {
+                format!("NOT proved that d_p - g^2 d_shape is positive semidefinite (g = {g:.12}): holds within the tolerance at most")
+            }
         ),
     )
 }
@@ -206,14 +311,30 @@ fn check_family(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
             (l.min(*v), h.max(*v))
         });
-    let mut out = vec![Check::certified(
+    let up = if present {
+        prove_stored_radii(f, fs, sc, d_p_hat)
+    } else {
+        RadiiProof::default()
+    };
+    let mut out = vec![consistency_check(
         format!("{fam}.pred_radii"),
-        present && rtol - worst.0 >= 0.0,
+        present && up.unproved == 0,
         if present { rtol - worst.0 } else { -1.0 },
         if present {
             format!(
-                "stored rho_{{k,j}} = ||L_k' Phi_j D_p^(1/2)|| + ||L_k' D_p^(1/2)|| recomputed from P_k and d_p (range {lo:.4e} .. {hi:.4e}); worst set {} vertex {} (stored {:.9e}, recomputed {:.9e}); margin = rtol - relative difference",
-                worst.1, worst.2, worst.3, worst.4
+                "stored rho_{{k,j}} against ||L_k' Phi_j D_p^(1/2)|| + ||L_k' D_p^(1/2)|| recomputed from P_k and d_p (range {lo:.4e} .. {hi:.4e}; worst set {} vertex {}: stored {:.12e}, recomputed {:.12e}); {}; margin = rtol - relative difference",
+                worst.1,
+                worst.2,
+                worst.3,
+                worst.4,
+                if up.unproved == 0 {
+                    "every stored rho_{k,j} proved an upper bound of the exact sum of norms (each norm <= c as a positive definite matrix with a rounding-error bound)".to_string()
+                } else {
+                    format!(
+                        "NOT proved an upper bound for {} of {} (k, j); worst relative shortfall {:.1e} at set {} vertex {} (stored minus float sum over the float sum; holds within the tolerance at most)",
+                        up.unproved, up.total, -up.shortfall.0, up.shortfall.1, up.shortfall.2
+                    )
+                }
             )
         } else {
             format!(
@@ -225,7 +346,8 @@ fn check_family(
     )];
     let (g, input_ok) = step_gauges(fs, sc, st.tol);
     let pm = predictive_margin(&g, &rho, a_max, input_ok);
-    let proof = prove_family_margin(f, fs, sc, d_p_hat, &g, pm.margin);
+    let used = if present { &f.pred_radii } else { &rho };
+    let proof = prove_family_margin(f, fs, sc, used, &g, pm.margin);
     let stored = f.certified_predictive_margin;
     let maximal = if pm.margin == a_max {
         format!("a = a_max = {a_max}")
@@ -270,27 +392,79 @@ fn check_family(
     out
 }
 
-/// The rigorous proof of the float margin `target` ([`prove_predictive_margin`]) from
-/// the stored sets, gains, vertices and `d_p` (formation errors as in
-/// `prediction.contains`: `D_p_hat` three roundings, the rest [`BoundedScaled`]).
-fn prove_family_margin(
+/// A stored number recomputed and proved: `Certified` when `proved` and the stored value
+/// agrees with the recomputed one (`margin = rtol - relative difference >= 0`), `Marginal`
+/// when it only agrees, `Violated` otherwise.
+fn consistency_check(name: impl Into<String>, proved: bool, margin: f64, detail: String) -> Check {
+    Check::proved(name, proved && margin >= 0.0, margin, 0.0, detail)
+}
+
+/// Outcome of [`prove_stored_radii`].
+#[derive(Default)]
+struct RadiiProof {
+    /// Entries `(k, j)` checked and not proved.
+    total: usize,
+    unproved: usize,
+    /// The smallest relative float slack `(stored - (image + own)) / (image + own)` over the
+    /// unproved entries, with its set and vertex.
+    shortfall: (f64, usize, usize),
+}
+
+/// Prove every stored `rho_{k,j}` an upper bound of the exact
+/// `||L_k' Phi_j D_p^(1/2)|| + ||L_k' D_p^(1/2)||` ([`prove_pred_radius`]; formation errors
+/// as in [`prove_family_margin`]). A set that is not positive definite is unproved.
+fn prove_stored_radii(
     f: &FamilyRecord,
     fs: &FamilyScaled,
     sc: &Scaled,
     d_p_hat: &Mat,
+) -> RadiiProof {
+    let bs = BoundedScaled::new(f, sc);
+    let d_p = Bounded::rounded(d_p_hat.clone(), 3);
+    let mut out = RadiiProof {
+        shortfall: (f64::INFINITY, 0, 0),
+        ..RadiiProof::default()
+    };
+    for (k, stored) in f.pred_radii.iter().enumerate() {
+        let (images, own) = match &fs.l[k] {
+            Some(l) => pred_radius_terms(l, &sc.a, d_p_hat),
+            None => (vec![f64::NAN; sc.a.len()], f64::NAN),
+        };
+        for (j, (&s, &image)) in stored.iter().zip(&images).enumerate() {
+            out.total += 1;
+            if prove_pred_radius(&bs.p[k], &bs.a[j], &d_p, s, image, own) {
+                continue;
+            }
+            out.unproved += 1;
+            let t = image + own;
+            let rel = (s - t) / t.abs().max(f64::MIN_POSITIVE);
+            if rel.is_nan() || rel < out.shortfall.0 {
+                out.shortfall = (if rel.is_nan() { f64::NEG_INFINITY } else { rel }, k, j);
+            }
+        }
+    }
+    out
+}
+
+/// The rigorous proof of the float margin `target` ([`prove_predictive_margin`]) from
+/// the stored sets, gains, vertices ([`BoundedScaled`]) and the radii `rho` the controller
+/// uses (the stored ones; the recomputed ones when none are stored).
+fn prove_family_margin(
+    f: &FamilyRecord,
+    fs: &FamilyScaled,
+    sc: &Scaled,
+    rho: &[Vec<f64>],
     gauges: &[Vec<f64>],
     target: u32,
 ) -> MarginProof {
     let bs = BoundedScaled::new(f, sc);
     let inputs = (1..fs.p.len()).all(|k| fs.copy[k] || prove_input(&bs.p[k], &bs.k[k], sc));
-    let d_p = Bounded::rounded(d_p_hat.clone(), 3);
     let data = MarginData {
         p: &bs.p,
         k: &bs.k,
         a: &bs.a,
         b: &bs.b,
-        d_p: &d_p,
     };
-    let terms = step_terms(&fs.l, &sc.a, d_p_hat, gauges);
+    let terms = step_terms(gauges, rho);
     prove_predictive_margin(&data, &terms, target, &|k| fs.repeated_step(k), inputs)
 }

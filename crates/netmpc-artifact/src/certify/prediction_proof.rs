@@ -23,7 +23,7 @@
 //! float margin is retried at up to [`RETRIES`] smaller ages (each adds `rho` of slack);
 //! the family's proved margin is the smallest age proved over all steps and vertices.
 use super::radii::prove_radius;
-use super::rigorous::Bounded;
+use super::rigorous::{self, prove_pd, Bounded};
 use super::sequence::prove_step;
 use crate::matrix::Mat;
 
@@ -33,24 +33,22 @@ const U: f64 = f64::EPSILON / 2.0;
 /// Smaller ages tried when a step does not prove at the float margin.
 pub const RETRIES: u32 = 2;
 
-/// Floating-point values of one step `k` and vertex `j`: `g_{k,j}` and the two terms of
-/// `rho_{k-1,j}` (`image = ||L_{k-1}' Phi_j D_p^(1/2)||`, `own = ||L_{k-1}' D_p^(1/2)||`).
+/// Values of one step `k` and vertex `j`: the float `g_{k,j}` and the stored
+/// `rho_{k-1,j}` (the number the controller subtracts, proved an upper bound of the
+/// exact sum of norms by the `F.pred_radii` claim, [`prove_pred_radius`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepTerms {
     pub g: f64,
-    pub image: f64,
-    pub own: f64,
+    pub rho: f64,
 }
 
 /// The stored data of one family in scaled coordinates, each with its formation-error
-/// bound: `p[k] = P_hat_k`, `k[k] = K_hat_k`, `a[j] = A_hat_j`, `b[j] = B_hat_j`, and
-/// `d_p = D_p_hat`.
+/// bound: `p[k] = P_hat_k`, `k[k] = K_hat_k`, `a[j] = A_hat_j`, `b[j] = B_hat_j`.
 pub struct MarginData<'a> {
     pub p: &'a [Bounded],
     pub k: &'a [Bounded],
     pub a: &'a [Bounded],
     pub b: &'a [Bounded],
-    pub d_p: &'a Bounded,
 }
 
 /// Outcome of [`prove_predictive_margin`].
@@ -68,30 +66,18 @@ fn upper_scaled_sum(a: f64, x: f64, y: f64) -> f64 {
     (a * (x + y)) * (1.0 + 4.0 * U)
 }
 
-/// `g_{k,j} + a rho_{k-1,j} <= 1` for the exact data (module doc). `false` when the float
-/// slack is not positive or any proof fails.
+/// `g_{k,j} + a rho_{k-1,j} <= 1` for the exact `g` and the stored `rho` (module doc).
+/// `false` when the float slack is not positive or any proof fails.
 fn prove_at(d: &MarginData, k: usize, j: usize, t: &StepTerms, a: u32) -> bool {
     let af = a as f64;
-    let s = 1.0 - (t.g + af * (t.image + t.own));
+    let s = 1.0 - (t.g + af * t.rho);
     if s.is_nan() || s <= 0.0 {
         return false;
     }
-    let r_g = 1.0 - t.g - s / 4.0;
-    if r_g.is_nan()
-        || r_g < 0.0
-        || !prove_step(&d.p[k], &d.p[k - 1], &d.a[j], &d.b[j], &d.k[k], r_g)
-    {
-        return false;
-    }
-    if a == 0 {
-        return true;
-    }
-    let e = s / (4.0 * af);
-    let (c1, c2) = (t.image + e, t.own + e);
-    let n = d.p[k - 1].v.nrows();
-    upper_scaled_sum(af, c1, c2) <= r_g
-        && prove_radius(&d.p[k - 1], &d.a[j], Some(d.d_p), c1, 1.0)
-        && prove_radius(&d.p[k - 1], &Bounded::identity(n), Some(d.d_p), c2, 1.0)
+    let r_g = 1.0 - t.g - s / 2.0;
+    r_g >= 0.0
+        && (a == 0 || upper_scaled_sum(af, t.rho, 0.0) <= r_g)
+        && prove_step(&d.p[k], &d.p[k - 1], &d.a[j], &d.b[j], &d.k[k], r_g)
 }
 
 /// Prove the predictive margin `target` (the float margin of
@@ -128,26 +114,95 @@ pub fn prove_predictive_margin(
     MarginProof { proved, limiting }
 }
 
-/// The float terms of every step of a family from its Cholesky factors (`l[k]`, `None`
-/// when not positive definite), the scaled vertex maps and `D_p_hat`, and the gauges of
-/// [`super::prediction::step_gauges`] (`gauges[k - 1][j] = g_{k,j}`).
-pub fn step_terms(
-    l: &[Option<Mat>],
-    a: &[Mat],
-    d_p: &Mat,
-    gauges: &[Vec<f64>],
-) -> Vec<Vec<StepTerms>> {
+/// `rho >= ||L' A D_p^(1/2)||_2 + ||L' D_p^(1/2)||_2` for the exact stored `P = L L'`
+/// (`p`), vertex map `a` and `d_p` (the stored `rho_{k,j}` is an upper bound,
+/// `docs/theory.md` §7): with the float terms `image`, `own` and the float slack
+/// `s = rho - (image + own) > 0`, `c_1 = image + s/4`, `c_2 = own + s/4` are proved as
+/// in [`prove_predictive_margin`] and `c_1 + c_2 <= rho` by the a-priori bound of the sum.
+/// `false` when the float slack is not positive or a proof fails.
+pub fn prove_pred_radius(
+    p: &Bounded,
+    a: &Bounded,
+    d_p: &Bounded,
+    rho: f64,
+    image: f64,
+    own: f64,
+) -> bool {
+    let s = rho - (image + own);
+    if s.is_nan() || s <= 0.0 {
+        return false;
+    }
+    let (c1, c2) = (image + s / 4.0, own + s / 4.0);
+    let n = p.v.nrows();
+    upper_scaled_sum(1.0, c1, c2) <= rho
+        && prove_radius(p, a, Some(d_p), c1, 1.0)
+        && prove_radius(p, &Bounded::identity(n), Some(d_p), c2, 1.0)
+}
+
+/// `||D^(-1/2) A^p D^(1/2)||_2 <= g` for every `p < a_max` and the exact `A`, `D` (the
+/// stored `gamma` bound, `docs/theory.md` §7): `p = 0` is `g >= 1` (exact), `p >= 1` is
+/// `g^2 D - A^p D A^p' > 0` proved with [`prove_pd`] (the powers formed with
+/// [`Bounded::mul`], so their rounding is in the bound). `false` when any fails.
+pub fn prove_gamma(a: &Bounded, d: &Bounded, a_max: u32, g: f64) -> bool {
+    if g.is_nan() || g < 1.0 || !g.is_finite() || a_max == 0 {
+        return false;
+    }
+    let g2 = g * g;
+    let gd = d.scale_bounded(g2, g2 * 4.0 * f64::EPSILON);
+    let mut ap = a.clone();
+    for _ in 1..a_max {
+        let m = gd.sub(&ap.mul(d).mul(&ap.transpose()));
+        if !prove_pd(&m).proved {
+            return false;
+        }
+        ap = a.mul(&ap);
+    }
+    true
+}
+
+/// `D_p - g^2 D` is positive semidefinite for the exact stored `D_p`, `D` and the float
+/// `g` (`D_p` may only be larger than `g^2 D`, `docs/theory.md` §7): exactly zero when
+/// `g = 1` and `D_p = D` entry for entry, otherwise proved positive definite.
+pub fn prove_dominates(d_p: &Bounded, d: &Bounded, g: f64, exact_equal: bool) -> bool {
+    if g == 1.0 && exact_equal {
+        return true;
+    }
+    let g2 = g * g;
+    prove_pd(&d_p.sub(&d.scale_bounded(g2, g2 * 4.0 * f64::EPSILON))).proved
+}
+
+/// The a-priori bound of a mean of `l` terms (`docs/theory.md` §7): a floating-point
+/// `fl(sum_j X_j) / l` differs from the exact mean entrywise by at most
+/// `gamma_l mean_j |X_j|` (`l - 1` additions and one division). Returns that bound,
+/// inflated for its own rounding.
+pub fn mean_error_bound(terms: &[&Mat]) -> Option<Mat> {
+    let first = terms.first()?;
+    let l = terms.len();
+    let mut s = Mat::zeros(first.nrows(), first.ncols());
+    for t in terms {
+        s += t.abs();
+    }
+    Some(s * (rigorous::gamma(l) / l as f64 * rigorous::inflate(l)))
+}
+
+/// The terms of every step of a family: `gauges[k - 1][j] = g_{k,j}` of
+/// [`super::prediction::step_gauges`] and `rho[k - 1][j] = rho_{k-1,j}` as stored
+/// (`NaN` where missing).
+pub fn step_terms(gauges: &[Vec<f64>], rho: &[Vec<f64>]) -> Vec<Vec<StepTerms>> {
     gauges
         .iter()
         .enumerate()
         .map(|(k1, row)| {
-            let (images, own) = match l.get(k1).and_then(Option::as_ref) {
-                Some(l) => super::prediction::pred_radius_terms(l, a, d_p),
-                None => (vec![f64::NAN; a.len()], f64::NAN),
-            };
             row.iter()
-                .zip(images)
-                .map(|(&g, image)| StepTerms { g, image, own })
+                .enumerate()
+                .map(|(j, &g)| StepTerms {
+                    g,
+                    rho: rho
+                        .get(k1)
+                        .and_then(|r| r.get(j))
+                        .copied()
+                        .unwrap_or(f64::NAN),
+                })
                 .collect()
         })
         .collect()
@@ -166,18 +221,16 @@ mod tests {
     /// `g = 1/2` and `rho_0 = 2 sqrt(d)`; the float margin and the proved one.
     fn case(d: f64, a_max: u32) -> (u32, MarginProof) {
         let (p, k) = ([ex(1.0), ex(4.0)], [ex(0.0), ex(0.0)]);
-        let (a, b, dp) = ([ex(1.0)], [ex(0.0)], ex(d));
+        let (a, b) = ([ex(1.0)], [ex(0.0)]);
         let data = MarginData {
             p: &p,
             k: &k,
             a: &a,
             b: &b,
-            d_p: &dp,
         };
-        let l = vec![Some(Mat::from_element(1, 1, 1.0))];
         let gauges = vec![vec![0.5]];
-        let terms = step_terms(&l, &[Mat::from_element(1, 1, 1.0)], &dp.v, &gauges);
-        let rho = vec![vec![terms[0][0].image + terms[0][0].own]];
+        let rho = vec![vec![2.0 * d.sqrt()]];
+        let terms = step_terms(&gauges, &rho);
         let m = predictive_margin(&gauges, &rho, a_max, true).margin;
         (
             m,
@@ -218,21 +271,14 @@ mod tests {
     #[test]
     fn no_proof_without_inputs_or_at_a_tight_gauge() {
         let (p, k) = ([ex(1.0), ex(1.0)], [ex(0.0), ex(0.0)]);
-        let (a, b, dp) = ([ex(1.0)], [ex(0.0)], ex(0.01));
+        let (a, b) = ([ex(1.0)], [ex(0.0)]);
         let data = MarginData {
             p: &p,
             k: &k,
             a: &a,
             b: &b,
-            d_p: &dp,
         };
-        let t = |g| {
-            vec![vec![StepTerms {
-                g,
-                image: 0.1,
-                own: 0.1,
-            }]]
-        };
+        let t = |g| vec![vec![StepTerms { g, rho: 0.2 }]];
         let none = &|_| false;
         // A = 1 between equal sets: g = 1 exactly, nothing is provable
         assert_eq!(
@@ -275,5 +321,74 @@ mod tests {
             assert!(ub - p >= e + a * t, "a = {a}, x = {x}, y = {y}");
             assert!(ub <= p * (1.0 + 1e-15), "not overly loose");
         }
+    }
+
+    /// `P = 1`, `A = 2`, `D_p = 1/100`: `image = 0.2`, `own = 0.1`. A stored `rho` with
+    /// positive slack is proved an upper bound; the float sum itself (slack 0) and a value
+    /// below it are not.
+    #[test]
+    fn stored_radius_is_proved_an_upper_bound_only_with_slack() {
+        let (p, a, dp) = (ex(1.0), ex(2.0), ex(0.01));
+        let (image, own) = (0.2, 0.1);
+        let t = image + own;
+        assert!(prove_pred_radius(&p, &a, &dp, t * (1.0 + 1e-9), image, own));
+        assert!(!prove_pred_radius(&p, &a, &dp, t, image, own));
+        assert!(!prove_pred_radius(
+            &p,
+            &a,
+            &dp,
+            t * (1.0 - 1e-12),
+            image,
+            own
+        ));
+        // float terms that understate the norms do not help: the proof is of the matrices
+        assert!(!prove_pred_radius(&p, &a, &dp, 0.25, 0.1, 0.1));
+        assert!(!prove_pred_radius(&p, &a, &dp, f64::NAN, image, own));
+    }
+
+    /// `A = 1.5`, `D = 4`, `a_max = 3`: the norms are `1, 1.5, 2.25`; `2.25` itself
+    /// (equality) is not proved, `2.25 (1 + 1e-9)` is; a contraction has `gamma = 1`
+    /// (`p = 0` exact); `gamma < 1` never.
+    #[test]
+    fn gamma_bound_is_proved_with_slack_and_p_zero_exactly() {
+        let (a, d) = (ex(1.5), ex(4.0));
+        assert!(!prove_gamma(&a, &d, 3, 2.25));
+        assert!(prove_gamma(&a, &d, 3, 2.25 * (1.0 + 1e-9)));
+        assert!(!prove_gamma(&a, &d, 4, 2.25 * (1.0 + 1e-9)), "1.5^3 > 2.25");
+        assert!(prove_gamma(&ex(0.5), &d, 10, 1.0));
+        assert!(!prove_gamma(&ex(0.5), &d, 10, 1.0 - 1e-12));
+        assert!(!prove_gamma(&a, &d, 0, 3.0));
+    }
+
+    /// `D_p = 4.84` against `g^2 D` with `D = 4`, `g = 1.1`: `fl(1.1^2) 4` is not
+    /// proved (equality up to rounding); a slightly smaller `g` is; `g = 1` with
+    /// `D_p = D` holds exactly.
+    #[test]
+    fn dominance_of_d_p_needs_slack_or_exact_equality() {
+        let (dp, d) = (ex(4.84), ex(4.0));
+        assert!(!prove_dominates(&dp, &d, 1.1, false));
+        assert!(prove_dominates(&dp, &d, 1.1 * (1.0 - 1e-9), false));
+        assert!(prove_dominates(&d, &d, 1.0, true));
+        assert!(!prove_dominates(&d, &d, 1.0, false));
+    }
+
+    /// The mean of `0.1, 0.2, 0.4` (none exact in binary): the float mean lies within
+    /// the bound of the exact one, computed in integer arithmetic on the binary values.
+    #[test]
+    fn mean_bound_covers_the_float_mean() {
+        let xs = [0.1f64, 0.2, 0.4];
+        let ms: Vec<Mat> = xs.iter().map(|x| Mat::from_element(1, 1, *x)).collect();
+        let b = mean_error_bound(&ms.iter().collect::<Vec<_>>()).unwrap()[(0, 0)];
+        let fmean = (xs[0] + xs[1] + xs[2]) / 3.0;
+        // exact: each x = m 2^-56 exactly (exponents >= -56 here), so 3 mean = sum m 2^-56
+        let scaled: i128 = xs.iter().map(|x| (x * 2f64.powi(56)) as i128).sum();
+        for x in xs {
+            assert_eq!(((x * 2f64.powi(56)) as i128) as f64, x * 2f64.powi(56));
+        }
+        let three_f = (fmean * 2f64.powi(56) * 3.0) as i128; // exact: fmean 2^56 is an integer times a power of two
+        let err = ((three_f - scaled).abs() as f64) / 3.0 * 2f64.powi(-56);
+        assert!(err <= b, "err {err:e}, bound {b:e}");
+        assert!(b < 1e-15);
+        assert!(mean_error_bound(&[]).is_none());
     }
 }

@@ -26,14 +26,14 @@ use crate::matrix::Mat;
 const U: f64 = f64::EPSILON / 2.0;
 
 /// `gamma_k = k u / (1 - k u)`.
-fn gamma(k: usize) -> f64 {
+pub(super) fn gamma(k: usize) -> f64 {
     let ku = k as f64 * U;
     ku / (1.0 - ku)
 }
 
 /// Safety factor for the rounding of the error bounds themselves (sums of nonnegative
 /// terms, each computed with fewer than `k + 4` roundings).
-fn inflate(k: usize) -> f64 {
+pub(super) fn inflate(k: usize) -> f64 {
     1.0 + 2.0 * gamma(k + 4)
 }
 
