@@ -3,25 +3,25 @@
 //! on the certified predictive margin), with the machinery of §5, "Rigorous certificates".
 //!
 //! The margin `a` of a family needs, for every stored step `k >= 1` and vertex `j`,
-//! `g_{k,j} + a rho_{k-1,j} <= 1` for the **exact** stored numbers, with
-//! `g_{k,j} = ||L_{k-1}'(Phi_j + G_j K_k) W_k^(1/2)||_2` and
-//! `rho_{k-1,j} = ||L_{k-1}' Phi_j D_p^(1/2)||_2 + ||L_{k-1}' D_p^(1/2)||_2`. The floating-point
-//! values of these spectral norms come from an eigensolver without an error bound, so they
-//! only suggest upper bounds: with the float slack `s = 1 - (g + a rho) > 0` the proof
-//! picks `g^ = g + s/4`, `c_1 = ||.||_1 + s/(4a)`, `c_2 = ||.||_2 + s/(4a)` and proves each
-//! as a positive definite matrix built from the stored data ([`super::rigorous`]):
+//! `g_{k,j} + a rho_{k-1,j} <= 1` for the **exact** `g_{k,j} =
+//! ||L_{k-1}'(Phi_j + G_j K_k) W_k^(1/2)||_2` and the **stored** `rho_{k-1,j}` (the number
+//! the controller subtracts; that it bounds the exact
+//! `||L_{k-1}' Phi_j D_p^(1/2)||_2 + ||L_{k-1}' D_p^(1/2)||_2` is the claim `F.pred_radii`,
+//! [`prove_pred_radius`]). The floating-point value of `g` comes from an eigensolver
+//! without an error bound, so it only suggests an upper bound: with the float slack
+//! `s = 1 - (g + a rho) > 0` the proof picks `r_g = 1 - g - s/2` and proves
 //!
-//! - `g < g^`: `g^2 P_k - A_cl' P_{k-1} A_cl > 0`, `A_cl = Phi_j + G_j K_k`
-//!   ([`super::sequence::prove_step`] with the radius `r_g = 1 - g^`, whose own rounding
-//!   it bounds);
-//! - `||L' A D_p^(1/2)|| < c`: `[[c^2 P_{k-1}, P_{k-1} A D_p]; [D_p A' P_{k-1}, D_p]] > 0`
-//!   for `A = Phi_j` and `A = I` (the radius proof of [`super::radii`] with `h = 1`);
-//! - the scalar sum: `a (c_1 + c_2) <= r_g` with the a-priori bound
-//!   `a (c_1 + c_2) <= fl(a fl(c_1 + c_2)) / (1 - u)^2 <= fl(fl(a fl(c_1 + c_2)) (1 + 4u))`.
+//! - `g < 1 - r_g`: `(1 - r_g)^2 P_k - A_cl' P_{k-1} A_cl > 0`, `A_cl = Phi_j + G_j K_k`
+//!   ([`super::sequence::prove_step`], which bounds its own rounding);
+//! - the scalar part: `a rho <= r_g` with the a-priori bound
+//!   `a x <= fl(fl(a x) (1 + 4u))` ([`upper_scaled_sum`]).
 //!
-//! Then `g + a rho < g^ + a (c_1 + c_2) <= 1` exactly. A step that does not prove at the
-//! float margin is retried at up to [`RETRIES`] smaller ages (each adds `rho` of slack);
-//! the family's proved margin is the smallest age proved over all steps and vertices.
+//! A step that does not prove at the float margin is retried at up to [`RETRIES`] smaller
+//! ages (each adds `rho` of slack); the family's proved margin is the smallest age proved
+//! over all steps and vertices. The same machinery proves the other stored numbers of
+//! the bound: each norm of `rho` as `[[c^2 P, P A D_p]; [D_p A' P, D_p]] > 0`
+//! ([`super::radii`] with `h = 1`), `gamma` ([`prove_gamma`]), `D_p >= gamma^2 D`
+//! ([`prove_dominates`]) and the vertex mean ([`mean_error_bound`]).
 use super::radii::prove_radius;
 use super::rigorous::{self, prove_pd, Bounded};
 use super::sequence::prove_step;
