@@ -270,3 +270,23 @@ fn nominal_model_off_by_more_than_the_rounding_of_a_mean_is_marginal() {
     assert_eq!(s, ClaimStatus::Marginal, "{d}");
     assert!(d.contains("NOT within the a-priori rounding bound"), "{d}");
 }
+
+/// What the controller relies on (`DesignArtifact::family_claims_certified`, read from the
+/// stored claims): a design whose radii are stored as plain floats, re-certified and its
+/// claims stored, has `F.pred_radii` marginal, so neither global-model family of the robot
+/// certifies its commands; stored outward as the design does, both do.
+#[test]
+fn marginal_radii_make_the_commands_uncertified() {
+    let st = settings();
+    for (outward, expect) in [(false, false), (true, true)] {
+        let mut a = restored(outward);
+        a.claims = certify(&a, &st).to_claims();
+        for id in [FamilyId::Dd, FamilyId::Iod] {
+            assert_eq!(
+                a.family_claims_certified(id),
+                expect,
+                "{id:?}, outward {outward}"
+            );
+        }
+    }
+}
