@@ -22,7 +22,7 @@
 //! scaled coordinates.
 use super::coords::Scaled;
 use super::eig::{chol, image_gauge_sq, lambda_max, solve_lower, spec_norm_sq};
-use super::prediction_proof::prove_gamma;
+use super::prediction_proof::{prove_gamma, prove_pred_radius};
 use super::rigorous::Bounded;
 use super::sequence::FamilyScaled;
 use crate::matrix::Mat;
@@ -42,13 +42,14 @@ pub fn vertex_mean(vertices: &[Vertex]) -> Option<(Mat, Mat)> {
     Some((a / l, b / l))
 }
 
-/// Relative outward rounding of the stored `rho_{k,j}`: the design stores `(1 + OUTWARD)`
-/// times the floating-point value, so that `verify` can prove with rounding-error bounds
-/// that each stored number is an upper bound of the exact one (`docs/theory.md` §7; a
-/// float value itself is as likely below the exact value as above).
+/// Relative outward rounding of [`pred_radii`] (the design stores the adaptive
+/// [`family_pred_radii`], which starts at this factor): so that `verify` can prove with
+/// rounding-error bounds that each stored number is an upper bound of the exact one
+/// (`docs/theory.md` §7; a float value itself is as likely below the exact value as above).
 pub const OUTWARD: f64 = 1e-9;
 
-/// Relative outward roundings tried for the stored `gamma`, smallest first: the design
+/// Relative outward roundings tried for the stored `gamma` and `rho_{k,j}`, smallest
+/// first (for `rho`: the first that proves, [`family_pred_radii`]): the design
 /// stores `(1 + f)` times the float value for the first `f` at which
 /// [`prove_gamma`] proves the float value times `(1 + f/10)` (the remaining `0.9 f`
 /// is the slack of the proof of `D_p - gamma^2 D >= 0`, `docs/theory.md` §7).
@@ -235,12 +236,36 @@ pub fn predictive_margin(
     }
 }
 
-/// Every `rho_{k,j}` of a family (scaled coordinates, `d_p_hat = S^-1 D_p S^-1`); a set
-/// that is not positive definite gets `NaN`s.
+/// Every stored `rho_{k,j}` of a family (scaled coordinates, `d_p_hat = S^-1 D_p S^-1`):
+/// the float sum of the two norms rounded outward by the first factor of
+/// [`GAMMA_OUTWARD`] at which [`prove_pred_radius`] proves it an upper bound (the last
+/// one when none does; `verify` then reports `F.pred_radii` marginal). A set that is not
+/// positive definite gets `NaN`s.
 pub fn family_pred_radii(fs: &FamilyScaled, sc: &Scaled, d_p_hat: &Mat) -> Vec<Vec<f64>> {
+    let a_b: Vec<Bounded> =
+        sc.a.iter()
+            .map(|a| Bounded::rounded(a.clone(), 2))
+            .collect();
+    let d_b = Bounded::rounded(d_p_hat.clone(), 3);
     fs.l.iter()
-        .map(|l| match l {
-            Some(l) => pred_radii(l, &sc.a, d_p_hat),
+        .zip(&fs.p)
+        .map(|(l, p)| match l {
+            Some(l) => {
+                let p_b = Bounded::rounded(p.clone(), 2);
+                let (images, own) = pred_radius_terms(l, &sc.a, d_p_hat);
+                images
+                    .iter()
+                    .zip(&a_b)
+                    .map(|(&image, a_j)| {
+                        let t = image + own;
+                        GAMMA_OUTWARD
+                            .iter()
+                            .map(|f| t * (1.0 + f))
+                            .find(|&r| prove_pred_radius(&p_b, a_j, &d_b, r, image, own))
+                            .unwrap_or(t * (1.0 + GAMMA_OUTWARD[GAMMA_OUTWARD.len() - 1]))
+                    })
+                    .collect()
+            }
             None => vec![f64::NAN; sc.a.len()],
         })
         .collect()
