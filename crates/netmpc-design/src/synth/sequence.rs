@@ -18,11 +18,20 @@
 //! - **exact** (first try): the frozen coordinates are presolved, `W = W_k + E Delta E'`
 //!   with `E` selecting the free ones, `Delta >= 0`, box rows only on the free ones: the
 //!   same feasible set without the rows that have no interior;
-//! - **relaxed** (retry, with 10x the tightenings): `W >= (1 - nu) W_k`
+//! - **relaxed** (retry): `W >= (1 - nu) W_k`
 //!   ([`NEST_RELAX`]), box `W_ii <= max(b_i, (1 - nu/2) W_k,ii)`; then `s (W_k, Y_k)`,
 //!   `s = 1 - 3 nu / 4`, is strictly feasible for every constraint (the tightened vertex
 //!   LMIs hold strictly for `s < 1`). The solution is lifted to `W + mu W_k >= W_k`,
 //!   `mu <= nu` ([`lift_to_nest`]).
+//!
+//! **Retries** ([`RELAXED_BOOSTS`]): relaxed at the same tightening first, then with 10x
+//! the tightenings. Only the first is strictly feasible by the argument above: `(W_k, Y_k)`
+//! satisfies the vertex LMIs imposed on the previous step with the factor
+//! `(1 - tighten)^2`, and 10x the tightening asks `s <= (1 - 10 tighten)^2 / (1 -
+//! tighten)^2 ~ 1 - 18 tighten` where the previous LMIs are tight, which the nesting
+//! `s >= 1 - nu` (`nu = 1e-7`) excludes. On the robot that made the solver report the
+//! DD step for `T_32` infeasible and stopped growth there; with the ladder it grows to
+//! `T_47`.
 //!
 //! Either way the step is re-checked with the nominal radii and the exact bounds
 //! ([`check_step`]). When every coordinate touches X_op, `W_k` is the only nested ellipsoid
@@ -331,6 +340,13 @@ pub fn nest_strict(steps: usize) -> f64 {
     0.25 * XOP_SHRINK / steps.max(1) as f64
 }
 
+/// Tightening multipliers of the relaxed retries of a failed step, in order (module doc,
+/// "Retries"): `1` keeps the relaxed SDP strictly feasible at `s (W_k, Y_k)`; `10` gives
+/// the re-check room against solver accuracy, but near the invariance limit (the
+/// previous step's vertex LMIs nearly tight) it asks for more contraction than
+/// `s >= 1 - nu` allows and is infeasible.
+pub const RELAXED_BOOSTS: [f64; 2] = [1.0, 10.0];
+
 /// Relative relaxation of the nesting in the step SDP, `W >= (1 - NEST_RELAX) W_k`
 /// (module doc); the lift restores exact nesting.
 pub const NEST_RELAX: f64 = 1e-7;
@@ -463,11 +479,13 @@ pub fn run_sequence(
             continue;
         }
         let mut res = one_step(spec, &wk, &r, step);
-        if let Err((_, rec)) = &res {
-            // One retry with 10x the tightenings (solver-accuracy failures of the re-check)
-            // and the strictly feasible relaxed nesting (no interior near the limit).
+        // Retries (module doc, "Retries"): the strictly feasible relaxed nesting at the
+        // same tightening (no interior near the limit), then with 10x the tightenings
+        // (solver-accuracy failures of the re-check).
+        for boost in RELAXED_BOOSTS {
+            let Err((_, rec)) = &res else { break };
             solves.push(rec.clone());
-            res = one_step_with(spec, &wk, &r, step, 10.0, Nesting::Relaxed);
+            res = one_step_with(spec, &wk, &r, step, boost, Nesting::Relaxed);
         }
         match res {
             Ok((wn, kn, mg, rec)) => {
