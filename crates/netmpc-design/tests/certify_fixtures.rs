@@ -45,7 +45,7 @@ fn fixture_claims_are_substantive_and_copies_are_one_claim() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/designs");
     // (file, substantive, certified, empirical, vacuous) with the default verify settings
     // minus sampling (the sampled claims are counted once per non-repeated step).
-    for (name, dd_copies) in [("robot.json", Some([32, 50])), ("textbook.json", None)] {
+    for (name, dd_copies) in [("robot.json", Some([48, 50])), ("textbook.json", None)] {
         let p = dir.join(name);
         assert!(p.exists(), "fixture {} is missing", p.display());
         let a = DesignArtifact::load(&p).expect("fixture loads");

@@ -21,12 +21,12 @@
 //! step", Correctness), the measured value rounded up in its second digit ([`Expect`]).
 //! Measured with
 //! `cargo test --release -p netmpc-design --test online_socp_vs_clarabel -- --nocapture`
-//! (2026-12-15): 15,500 compared (robot 7,000, textbook 4,000, synthetic box 3,000, ball
-//! 1,500), core fallbacks 0, core `AlmostSolved` 2 (box 1, ball 1); max relative gap of J
-//! against Clarabel `Solved` 4.25e-9 (textbook; robot 1.51e-9, box 2.15e-9, ball 2.37e-9);
-//! Clarabel `AlmostSolved` 41 (textbook 23, box 8, ball 10, robot 0), their gap at most
-//! 1.15e-8; max violation of (27) 0; f32 max relative gap 1.32e-4, f32 `AlmostSolved` 13,
-//! f32 fallbacks 5.
+//! (2026-12-15, robot fixture `6f8af1e4...`): 15,500 compared (robot 7,000, textbook
+//! 4,000, synthetic box 3,000, ball 1,500), core fallbacks 0, core `AlmostSolved` 4 (robot
+//! 2, box 1, ball 1); max relative gap of J against Clarabel `Solved` 4.25e-9 (textbook;
+//! robot 1.80e-9, box 2.15e-9, ball 2.37e-9); Clarabel `AlmostSolved` 44 (textbook 23, box
+//! 8, ball 10, robot 3), their gap at most 1.15e-8; max violation of (27) 0; f32 max
+//! relative gap 1.0e-4 (textbook), f32 `AlmostSolved` 12, f32 fallbacks 5.
 #[path = "support/synthetic_design.rs"]
 mod synthetic_design;
 
@@ -92,18 +92,18 @@ const SYNTHETIC_BALL: Expect = Expect {
     f32_fallback: 1,
     f32_rel_gap_max: 8.3e-5,
 };
-/// `tests/fixtures/designs/robot.json`, 7,000 instances, seed 3: measured 1.51e-9, f32
-/// 1.32e-4.
+/// `tests/fixtures/designs/robot.json`, 7,000 instances, seed 3: measured 1.80e-9,
+/// Clarabel AlmostSolved gap 5.3e-12, f32 6.6e-5.
 const ROBOT: Expect = Expect {
     compared: 7000,
-    core_almost_solved: 0,
+    core_almost_solved: 2,
     core_fallback_at: &[],
-    ref_almost_solved: 0,
-    rel_gap_max: 1.6e-9,
-    almost_rel_gap_max: 0.0,
-    f32_almost_solved: 2,
+    ref_almost_solved: 3,
+    rel_gap_max: 1.8e-9,
+    almost_rel_gap_max: 5.3e-12,
+    f32_almost_solved: 1,
     f32_fallback: 3,
-    f32_rel_gap_max: 1.4e-4,
+    f32_rel_gap_max: 6.6e-5,
 };
 /// `tests/fixtures/designs/textbook.json`, 4,000 instances, seed 4: measured 4.25e-9,
 /// Clarabel AlmostSolved gap 1.15e-8, f32 1.0e-4.
