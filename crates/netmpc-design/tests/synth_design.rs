@@ -82,8 +82,11 @@ fn impossible_network_is_a_model_error() {
 /// solver-free `verify` with sampling) and agrees with the stored record, every
 /// deterministic claim is proved (none marginal), `tau_max = 10` (`docs/results.md`), each
 /// family grows at every step until it stops (then only copies follow, recorded in
-/// `copies`), grows for at least 10 steps, and `T_N^DD` covers at least 0.1 m of path
-/// error `e_x` (docs/results.md: about 0.2 m).
+/// `copies`), grows for at least 45 of the 50 steps (issue 11; DD 47, IOD 50 since the
+/// relaxed retry at the same tightening, docs/theory.md §13), `T_N^DD` covers at least
+/// 0.1 m of path error `e_x` (docs/results.md: about 0.2 m), and the coverage of the
+/// paper's `x0` is the measured 0.240 (DD) / 0.233 (IOD) within 2 % (a regression guard,
+/// not the issue's target 0.6).
 #[test]
 fn robot_full_design() {
     use netmpc_design::artifact::ClaimStatus;
@@ -107,14 +110,19 @@ fn robot_full_design() {
             assert_eq!(c[1], f.sets.len() - 1);
         }
         assert!(
-            first_copy > 10,
-            "grows for at least 10 steps (stops at {first_copy})"
+            first_copy > 45,
+            "grows for at least 45 steps (stops at {first_copy})"
         );
         for i in 1..first_copy {
             // log det W_i > log det W_{i-1}: the set grows at every step.
             let (d0, d1) = (f.sets[i - 1].determinant(), f.sets[i].determinant());
             assert!(d1 < d0 * (1.0 - 1e-9), "step {i}: det P {d1:e} vs {d0:e}");
         }
+    }
+    let x0 = [0.5, 0.3, 0.0, std::f64::consts::FRAC_PI_3, 0.0];
+    let c = netmpc_design::synth::coverage::point_coverage(a, &x0);
+    for (t, want) in c.t.iter().zip([0.2405, 0.2333]) {
+        assert!((t / want - 1.0).abs() < 0.02, "coverage {:?}", c.t);
     }
     let wn = a.dd.sets[50].clone().try_inverse().unwrap();
     assert!(
