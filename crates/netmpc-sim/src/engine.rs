@@ -46,6 +46,7 @@ use crate::disturbance::Disturbance;
 use crate::output::{Summary, SummaryBuilder};
 use crate::plant::Plant;
 use crate::roles::{ActuatorReport, ControllerReport, Tick, Transport};
+use crate::window_check::WindowClaimCheck;
 use netmpc_artifact::matrix::Mat;
 use netmpc_artifact::model::InputSet;
 use std::time::Instant;
@@ -234,14 +235,11 @@ impl Engine {
         let mut newest_cmd: Option<Tick> = None;
         let mut y = vec![0.0; n];
         let mut w = vec![0.0; n];
-        // Window mode: the last h + 1 true states (newest first), the issue time of the
-        // command applied at every sample, the pending claims by slot.
-        let mut z: Vec<f64> = Vec::new();
-        let mut applied: Vec<Option<Tick>> = Vec::new();
-        let mut claims = std::collections::BTreeMap::new();
-        let mut issued = std::collections::HashMap::new();
-        let mut window_checks = 0u64;
-        let mut chain = ChainCache::default();
+        // Window mode: the claims checked on the true window (crate::window_check).
+        let mut window = self
+            .window_escape
+            .as_ref()
+            .map(|(h, sets)| WindowClaimCheck::new(*h, sets.clone()));
         for t in 0..self.cfg.steps {
             if crate::stop::requested() {
                 break; // SIGINT/SIGTERM: run_scheme reports RunError::Interrupted
@@ -283,26 +281,8 @@ impl Engine {
             let tau_sc = newest_meas.map_or(-1, |s| (t - s) as i64);
             let tau_ca = newest_cmd.map_or(-1, |s| (t - s) as i64);
             let data_loss = tau_sc < 0 || tau_sc >= self.cfg.data_loss_age as i64;
-            let escaped = match &self.window_escape {
-                Some((h, sets)) => {
-                    z.splice(0..0, x.iter().copied());
-                    z.truncate(n * (h + 1));
-                    applied.push(a_report.seq);
-                    if let Some(c) = c_report.window {
-                        issued.insert(c.issued, (c.index, c.sample));
-                        if c.certified {
-                            claims.insert(c.slot, c);
-                        }
-                    }
-                    match claims.remove(&t) {
-                        Some(c) if window_claim_applies(&c, &applied, &issued, &mut chain) => {
-                            window_checks += 1;
-                            sets.get(c.index)
-                                .is_none_or(|p| quad_form(p, &z) > 1.0 + 1e-9)
-                        }
-                        _ => false,
-                    }
-                }
+            let escaped = match window.as_mut() {
+                Some(w) => w.step(t, &x, a_report.seq, c_report.window.as_ref()),
                 None => {
                     !self.cfg.escape_sets.is_empty()
                         && self
@@ -343,45 +323,11 @@ impl Engine {
             }
         }
         let mut s = builder.finish();
-        if self.window_escape.is_some() {
-            s.window_claim_checks = Some(window_checks);
+        if let Some(w) = &window {
+            s.window_claim_checks = Some(w.checks());
         }
         s.controller_state_bytes = self.scheme.controller.state_bytes() as u64;
         s.actuator_state_bytes = self.scheme.actuator.state_bytes() as u64;
         s
     }
-}
-
-/// `(anchor, last slot verified)` of the last claim checked.
-type ChainCache = Option<(Tick, Tick)>;
-
-/// Whether a countdown claim's condition held (docs/theory.md §12, "LK window sequences"):
-/// at every slot `s` from its anchor to its slot the applied command (`applied[s]`, its
-/// issue time) had the scheduled gain index `iota(s)` and a sample at most `margin` old
-/// at `s` (`issued`: issue time -> gain index, sample stamp, of every countdown command).
-/// `cache` skips the slots a previous claim of the same anchor already verified.
-fn window_claim_applies(
-    c: &netmpc_roles::roles::WindowClaim,
-    applied: &[Option<Tick>],
-    issued: &std::collections::HashMap<Tick, (usize, Tick)>,
-    cache: &mut ChainCache,
-) -> bool {
-    let Some((anchor, i_a)) = c.anchor else {
-        return false;
-    };
-    let from = match *cache {
-        Some((a, upto)) if a == anchor && upto < c.slot => upto + 1,
-        _ => anchor,
-    };
-    let ok = (from..=c.slot).all(|s| {
-        let iota = i_a.saturating_sub((s - anchor) as usize);
-        applied
-            .get(s as usize)
-            .copied()
-            .flatten()
-            .and_then(|q| issued.get(&q))
-            .is_some_and(|&(j, tx)| j == iota && tx <= s && s - tx <= c.margin)
-    });
-    *cache = ok.then_some((anchor, c.slot));
-    ok
 }

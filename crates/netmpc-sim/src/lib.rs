@@ -10,7 +10,8 @@
 //! - [`channel`]: delay/loss/duplicate models, time windows, trace replay, [`channel::SimChannel`];
 //! - [`scenario`]: the scenario file (`docs/scenario-format.md`);
 //! - [`output`]: `trace.csv` and `summary.json`; [`provenance`]: what ran (schema, version, hashes, seeds);
-//! - [`simple_roles`]: a minimal linear state-feedback scheme (tests, example of roles).
+//! - [`simple_roles`]: a minimal linear state-feedback scheme (tests, example of roles);
+//! - [`window_check`]: the countdown controller's claims checked on the true window (the engine and the UDP merge).
 // The role traits, the NCS-MPC roles and the stop flag live in `netmpc-roles` (the UDP
 // controller node uses them without the simulator); re-exported under their old paths.
 pub use netmpc_roles::{ncs_roles, roles, stop};
@@ -28,3 +29,4 @@ pub mod provenance;
 pub mod run;
 pub mod scenario;
 pub mod simple_roles;
+pub mod window_check;

@@ -7,10 +7,17 @@
 //! the branch [`OFFLINE_BRANCH`], no set, not certified; `tau_sc` keeps counting from
 //! the newest measurement the controller had used. They are counted in
 //! `controller_branches["offline"]` of the summary.
+//!
+//! With [`MergeConfig::window`] (the countdown controller) an escape is what it is in the
+//! simulator: a certified claim failing on the true window, checked by the same
+//! [`netmpc_sim::window_check::WindowClaimCheck`] from the plant's states and applied
+//! commands and the controller's reports; the plant node's outer-set flags are not used.
 use super::log::{ControllerRow, PlantRow};
-use netmpc_roles::roles::{ActuatorReport, ControllerReport};
+use netmpc_artifact::matrix::Mat;
+use netmpc_roles::roles::{ActuatorReport, ControllerReport, WindowClaim};
 use netmpc_sim::engine::StepRecord;
 use netmpc_sim::output::{Summary, SummaryBuilder, TraceWriter};
+use netmpc_sim::window_check::WindowClaimCheck;
 use std::collections::{BTreeMap, HashMap};
 
 /// Controller branch written for samples without a controller.
@@ -26,6 +33,8 @@ pub struct MergeConfig {
     pub data_loss_age: u32,
     pub n: usize,
     pub m: usize,
+    /// The window sequence `(h, M_0..M_N)` when the controller ran the countdown.
+    pub window: Option<(usize, Vec<Mat>)>,
 }
 
 /// Interns branch/family/reason names (the report types hold `&'static str`). The set of
@@ -58,6 +67,10 @@ pub fn merge(
     let mut names = Interner::default();
     let mut b = SummaryBuilder::new(&cfg.scheme, cfg.seed, cfg.sampling_time, cfg.n, cfg.m);
     let mut newest_meas: Option<i64> = None;
+    let mut window = cfg
+        .window
+        .as_ref()
+        .map(|(h, sets)| WindowClaimCheck::new(*h, sets.clone()));
     for p in plant {
         let c = by_t.get(&p.t);
         let (report, tau_sc, controller_ns, tx_bits) = match c {
@@ -73,7 +86,7 @@ pub fn merge(
                     solve_ns: c.solve_ns,
                     infeasible: c.infeasible,
                     rejected: c.rejected.iter().map(|(r, k)| (names.get(r), *k)).collect(),
-                    window: None,
+                    window: c.window.map(WindowClaim::from),
                 };
                 (rep, c.tau_sc, c.step_ns, c.tx_bits)
             }
@@ -94,6 +107,10 @@ pub fn merge(
             rejected: p.rejected.iter().map(|(r, k)| (names.get(r), *k)).collect(),
         };
         let data_loss = tau_sc < 0 || tau_sc >= cfg.data_loss_age as i64;
+        let escaped = match window.as_mut() {
+            Some(w) => w.step(p.t, &p.x, p.applied, report.window.as_ref()),
+            None => p.escaped,
+        };
         let rec = StepRecord {
             t: p.t,
             time: p.t as f64 * cfg.sampling_time,
@@ -108,7 +125,7 @@ pub fn merge(
             controller_ns,
             tx_bits,
             sc_bits: p.sc_bits,
-            escaped: p.escaped,
+            escaped,
             input_ratio: p.input_ratio,
             pldi_valid: p.pldi_valid,
         };
@@ -120,7 +137,11 @@ pub fn merge(
     if let Some(w) = trace {
         w.flush()?;
     }
-    Ok(b.finish())
+    let mut s = b.finish();
+    if let Some(w) = &window {
+        s.window_claim_checks = Some(w.checks());
+    }
+    Ok(s)
 }
 
 #[cfg(test)]
@@ -141,6 +162,7 @@ mod tests {
             pldi_valid: None,
             sc_bits: 96,
             jitter_ns: 0,
+            applied: Some(t),
         }
     }
 
@@ -157,6 +179,7 @@ mod tests {
             infeasible: false,
             tx_bits: 160,
             rejected: vec![],
+            window: None,
         }
     }
 
@@ -169,6 +192,7 @@ mod tests {
             data_loss_age: 5,
             n: 2,
             m: 1,
+            window: None,
         };
         let plant: Vec<_> = (0..10).map(prow).collect();
         // Controller up at 0..=2, down 3..=8, back at 9.
@@ -186,5 +210,53 @@ mod tests {
             assert!((s.iae - 0.1).abs() < 1e-12);
             buf.push(s);
         }
+    }
+
+    /// With the window sequence given, escapes are the countdown's claims on the true
+    /// window (netmpc_sim::window_check), not the plant's outer-set flags.
+    #[test]
+    fn window_claims_replace_the_outer_set_escapes() {
+        let cfg = MergeConfig {
+            scheme: "ncs-mpc".into(),
+            seed: 1,
+            sampling_time: 0.01,
+            data_loss_age: 5,
+            n: 2,
+            m: 1,
+            // h = 0, M_i = I / 4: |x| <= 2 holds the claims.
+            window: Some((0, vec![Mat::identity(2, 2) * 0.25; 4])),
+        };
+        let mut plant: Vec<_> = (0..3).map(prow).collect();
+        plant.iter_mut().for_each(|p| p.escaped = true);
+        plant[2].x = vec![3.0, 0.0];
+        let claim = |t: u64| super::super::log::WindowRow {
+            slot: t,
+            issued: t,
+            index: 3 - t as usize,
+            sample: t,
+            anchor: Some((0, 3)),
+            margin: 0,
+            certified: true,
+        };
+        let ctrl: Vec<_> = (0..3)
+            .map(|t| ControllerRow {
+                window: Some(claim(t)),
+                ..crow(t, 0)
+            })
+            .collect();
+        let s = merge(&cfg, &plant, &ctrl, None).unwrap();
+        assert_eq!(s.window_claim_checks, Some(3));
+        assert_eq!(s.escapes, 1, "only the claim at t = 2 fails (|x| = 3)");
+        let s = merge(
+            &MergeConfig {
+                window: None,
+                ..cfg
+            },
+            &plant,
+            &ctrl,
+            None,
+        )
+        .unwrap();
+        assert_eq!((s.escapes, s.window_claim_checks), (3, None));
     }
 }

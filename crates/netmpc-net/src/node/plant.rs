@@ -177,6 +177,7 @@ impl PlantNode {
             u.iter_mut().for_each(|v| *v = 0.0);
             let rep = self.actuator.step(t, &arrived, &mut u);
             self.sensor.note_applied(rep.seq);
+            let mut applied = rep.seq;
             let mut branch = rep.branch.to_string();
             let silent = match last_cmd_tick {
                 Some(l) => t - l,
@@ -184,6 +185,7 @@ impl PlantNode {
             };
             if last_cmd_tick.is_some() && silent > self.cfg.hold_limit {
                 self.sensor.note_applied(None);
+                applied = None;
                 u.iter_mut().for_each(|v| *v = 0.0);
                 branch = "fallback.zero".into();
                 counters_extra.add("fallback_ticks", 1);
@@ -214,6 +216,7 @@ impl PlantNode {
                 pldi_valid: self.plant.pldi_valid(),
                 sc_bits,
                 jitter_ns,
+                applied,
             };
             if let Some(l) = log.as_mut() {
                 l.write(&row)?;

@@ -29,8 +29,8 @@ pub fn record_udp_run(
     summary.schema = Some(netmpc_sim::provenance::SUMMARY_SCHEMA.into());
     summary.schema_version = Some(netmpc_sim::provenance::SCHEMA_VERSION);
     if ncs.compensation == netmpc_core::predict::Compensation::Window {
-        // The countdown controller (the plant node counts escapes on the outer sets: the
-        // claim check on the true window is the simulator's).
+        // The countdown controller (`netmpc run` counts its claims failing on the true
+        // window, as the simulator does; the plant node alone, the outer sets).
         summary.scheme = netmpc_sim::ncs_roles::WINDOW_SCHEME.into();
     }
     summary.provenance = Some(crate::provenance::provenance(

@@ -139,6 +139,9 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
         data_loss_age: net.mati.saturating_sub(net.tau_c_max),
         n,
         m,
+        // The plant alone has no controller reports: escapes on the outer sets (`netmpc
+        // run` checks the countdown's claims when it merges both logs).
+        window: None,
     };
     let mut w = TraceWriter::create(&a.out.join("trace.csv"), n, m, design.model.sampling_time)?;
     let mut summary = merge(&cfg, &run.rows, &[], Some(&mut w))?;

@@ -450,6 +450,13 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         data_loss_age: net.mati.saturating_sub(net.tau_c_max),
         n,
         m,
+        // The countdown: escapes are its claims failing on the true window, as in the
+        // simulator (netmpc_sim::window_check).
+        window: (a.comp.resolve_over(scenario_ncs(&sc)).compensation
+            == netmpc_core::predict::Compensation::Window)
+            .then_some(design.dd.window.as_ref())
+            .flatten()
+            .map(|w| (w.h as usize, w.sets.clone())),
     };
     let mut w = TraceWriter::create(&dir.join("trace.csv"), n, m, tc)?;
     let mut summary = merge(&cfg, &plant_rows, &ctrl_rows, Some(&mut w))?;
