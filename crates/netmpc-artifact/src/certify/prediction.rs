@@ -65,12 +65,22 @@ pub fn gamma(a: &Mat, d: &Mat, a_max: u32) -> Option<f64> {
         Bounded::rounded(a.clone(), 2),
         Bounded::rounded(d.clone(), 3),
     );
-    let f = GAMMA_OUTWARD
+    Some(gamma_outward(&ab, &db, a_max, g).0)
+}
+
+/// The outward rounding of a float `gamma` `g` ([`gamma`]; `ab`, `db` the bounded
+/// `A_nom_hat`, `D_hat`): `(g (1 + f), Some(g (1 + f/10)))` for the first `f` of
+/// [`GAMMA_OUTWARD`] at which [`prove_gamma`] proves `g (1 + f/10)`, or `(g (1 + f_last),
+/// None)` when none does. `verify` reuses the proved bound (one ladder of proofs).
+pub fn gamma_outward(ab: &Bounded, db: &Bounded, a_max: u32, g: f64) -> (f64, Option<f64>) {
+    GAMMA_OUTWARD
         .iter()
-        .copied()
-        .find(|f| prove_gamma(&ab, &db, a_max, g * (1.0 + f / 10.0)))
-        .unwrap_or(GAMMA_OUTWARD[GAMMA_OUTWARD.len() - 1]);
-    Some(g * (1.0 + f))
+        .map(|f| (g * (1.0 + f), g * (1.0 + f / 10.0)))
+        .find(|&(_, c)| prove_gamma(ab, db, a_max, c))
+        .map_or(
+            (g * (1.0 + GAMMA_OUTWARD[GAMMA_OUTWARD.len() - 1]), None),
+            |(stored, c)| (stored, Some(c)),
+        )
 }
 
 /// `gamma = max_{p < a_max} ||D^(-1/2) A^p D^(1/2)||_2` (`>= 1`: `p = 0` is included) in

@@ -12,8 +12,8 @@ use super::containment::prove_zonotopes_in_ellipsoid;
 use super::coords::Scaled;
 use super::eig::{chol, psd_margin, rel_diff, sym};
 use super::prediction::{
-    family_pred_radii, gamma, gamma_float, pred_radius_terms, predictive_margin, step_gauges,
-    vertex_mean, GAMMA_OUTWARD,
+    family_pred_radii, gamma_float, gamma_outward, pred_radius_terms, predictive_margin,
+    step_gauges, vertex_mean,
 };
 use super::prediction_proof::{
     mean_error_bound, prove_dominates, prove_gamma, prove_pred_radius, prove_predictive_margin,
@@ -144,26 +144,24 @@ fn check_gamma(
     rtol: f64,
 ) -> (Option<f64>, Check) {
     let g = gamma_float(a_nom_hat, d_hat, a_max).unwrap_or(f64::NAN);
-    // the design stores the outward-rounded value; a float value is consistent too
-    let g_out = gamma(a_nom_hat, d_hat, a_max).unwrap_or(f64::NAN);
-    let rel = |x: f64| (pr.gamma - x).abs() / g.abs().max(f64::MIN_POSITIVE);
-    let dg = rel(g).min(rel(g_out));
     let (ab, db) = (
         Bounded::rounded(a_nom_hat.clone(), 2),
         Bounded::rounded(d_hat.clone(), 3),
     );
-    // the candidates of the design's outward rounding, then the stored value itself
-    let tried: Vec<f64> = GAMMA_OUTWARD
-        .iter()
-        .map(|f| g * (1.0 + f / 10.0))
-        .filter(|c| *c <= pr.gamma)
-        .chain([pr.gamma])
-        .filter(|c| c.is_finite())
-        .collect();
-    let found = tried
-        .iter()
-        .copied()
-        .find(|&c| prove_gamma(&ab, &db, a_max, c));
+    // the design's outward rounding (the stored value and the bound it proved); a float
+    // value is consistent too
+    let (g_out, design_bound) = if g.is_finite() {
+        gamma_outward(&ab, &db, a_max, g)
+    } else {
+        (f64::NAN, None)
+    };
+    let rel = |x: f64| (pr.gamma - x).abs() / g.abs().max(f64::MIN_POSITIVE);
+    let dg = rel(g).min(rel(g_out));
+    // the design's proved bound when it does not exceed the stored gamma (the smaller
+    // candidates of the ladder did not prove), else the stored value itself
+    let found = design_bound.filter(|c| *c <= pr.gamma).or_else(|| {
+        (pr.gamma.is_finite() && prove_gamma(&ab, &db, a_max, pr.gamma)).then_some(pr.gamma)
+    });
     let proved = found.is_some();
     let g_c = found.unwrap_or(pr.gamma);
     let consistent = pr.gamma >= 1.0 - rtol;

@@ -154,6 +154,21 @@ pub fn check_radii(
     out
 }
 
+/// The increment maps `(A_hat_j - I, B_hat_j)` of every vertex with their formation errors
+/// (`A_hat` two roundings, `B_hat` one), for the rigorous containment proofs of
+/// `increment.contains`.
+fn bounded_increment_maps(sc: &Scaled) -> Vec<(Bounded, Bounded)> {
+    let id = Bounded::identity(sc.n);
+    (0..sc.a.len())
+        .map(|j| {
+            (
+                Bounded::rounded(sc.a[j].clone(), 2).sub(&id),
+                Bounded::rounded(sc.b[j].clone(), 1),
+            )
+        })
+        .collect()
+}
+
 /// `r >= h ||L_k' A D^(1/2)||_2` proved as `[[c P_k, P_k A D]; [D A' P_k, D]] > 0` with
 /// `c = (r / h)^2` (global `D`, Schur complement and the congruence by `P_k`), or, for the
 /// free model `D = Z W_k Z'` (`Z = A - I`), as `[[c P_k, P_k A Z]; [Z'A' P_k, P_k]] > 0`.
@@ -231,18 +246,9 @@ fn increment_containment(
             // rigorous: D - v v' > 0 at every vertex v, with the formation errors
             // (scaled D: two roundings and the symmetrisation; A_hat two, B_hat one)
             let proved = m > 0.0 && {
-                let id = Bounded::identity(n);
-                let bmaps: Vec<(Bounded, Bounded)> = (0..sc.a.len())
-                    .map(|j| {
-                        (
-                            Bounded::rounded(sc.a[j].clone(), 2).sub(&id),
-                            Bounded::rounded(sc.b[j].clone(), 1),
-                        )
-                    })
-                    .collect();
                 prove_zonotopes_in_ellipsoid(
                     &Bounded::rounded(d.clone(), 3),
-                    &bmaps,
+                    &bounded_increment_maps(sc),
                     &sc.xbar,
                     u_max,
                 )
@@ -269,19 +275,10 @@ fn increment_containment(
             // and the sum bounded (`prove_ball_triangle`); marginal when only the float bound
             // holds within the tolerance
             let proved = 1.0 - bound > 0.0 && {
-                let id = Bounded::identity(n);
-                let bmaps: Vec<(Bounded, Bounded)> = (0..sc.a.len())
-                    .map(|j| {
-                        (
-                            Bounded::rounded(sc.a[j].clone(), 2).sub(&id),
-                            Bounded::rounded(sc.b[j].clone(), 1),
-                        )
-                    })
-                    .collect();
                 prove_ball_triangle(
                     &Bounded::rounded(d.clone(), 3),
                     &ld,
-                    &bmaps,
+                    &bounded_increment_maps(sc),
                     &sc.xbar,
                     *u_radius,
                 )
