@@ -189,6 +189,28 @@ pub struct Model {
     /// Names and units of the states and inputs (`[[state]]`, `[[input]]`); labels only.
     #[serde(default, skip_serializing_if = "crate::signals::Signals::is_empty")]
     pub signals: crate::signals::Signals,
+    /// The continuous-time vertices `(A_j, B_j)` and the method that produced `vertices`,
+    /// when the file gave the continuous form; `None` for discrete vertices and for the
+    /// `[robot]` generator (whose source is `robot`). Lets a failed design re-discretise
+    /// at another `T_c` (docs/tuning.md, "Delays and T_c").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub continuous: Option<ContinuousSource>,
+}
+
+/// One continuous-time vertex `x' = A_j x + B_j u`, as read from the model file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContinuousVertex {
+    #[serde(with = "crate::matrix::rows")]
+    pub a: Mat,
+    #[serde(with = "crate::matrix::rows")]
+    pub b: Mat,
+}
+
+/// The continuous source of a model's discrete vertices.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContinuousSource {
+    pub vertices: Vec<ContinuousVertex>,
+    pub discretization: crate::model_file::Discretization,
 }
 
 impl Model {

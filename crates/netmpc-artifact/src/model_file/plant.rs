@@ -5,7 +5,7 @@ use super::discretize::Discretization;
 use super::error::{At, ModelError};
 use super::reader::TableReader;
 use crate::matrix::{from_rows, Mat};
-use crate::model::Vertex;
+use crate::model::{ContinuousSource, ContinuousVertex, Vertex};
 use crate::robot::{pldi_vertices, RobotParams};
 
 /// Keys of one `[[vertex]]` entry.
@@ -26,6 +26,8 @@ const ROBOT_KEYS: &[&str] = &[
 pub(crate) struct Plant {
     pub vertices: Vec<Vertex>,
     pub robot: Option<RobotParams>,
+    /// The continuous vertices, when the file gave `a`, `b`.
+    pub continuous: Option<ContinuousSource>,
     /// Where the state dimension comes from, for dimension messages (`vertex[0].phi`).
     pub n_source: &'static str,
 }
@@ -99,6 +101,7 @@ fn read_robot(root: &TableReader<'_>, tc: f64, x_max: &[f64]) -> Result<Plant, M
     Ok(Plant {
         vertices,
         robot: Some(params),
+        continuous: None,
         n_source: "robot",
     })
 }
@@ -238,6 +241,7 @@ fn read_vertices(root: &TableReader<'_>, tc: f64) -> Result<Plant, ModelError> {
         raw.push((s, u));
     }
     let form = first_form.unwrap_or(Form::Discrete);
+    let mut continuous = None;
     let vertices = match form {
         Form::Discrete => {
             if root.has("discretization") {
@@ -258,12 +262,23 @@ fn read_vertices(root: &TableReader<'_>, tc: f64) -> Result<Plant, ModelError> {
                     )
                 })?,
             };
+            continuous = Some(ContinuousSource {
+                vertices: raw
+                    .iter()
+                    .map(|(a, b)| ContinuousVertex {
+                        a: a.clone(),
+                        b: b.clone(),
+                    })
+                    .collect(),
+                discretization: method,
+            });
             discretize_all(at, raw, method, tc)?
         }
     };
     Ok(Plant {
         vertices,
         robot: None,
+        continuous,
         n_source: match form {
             Form::Discrete => "vertex[0].phi",
             Form::Continuous => "vertex[0].a",

@@ -84,6 +84,7 @@ pub fn parse_model(text: &str, origin: &str) -> Result<Model, ModelError> {
         options,
         robot: plant.robot,
         signals,
+        continuous: plant.continuous,
     })
 }
 

@@ -17,6 +17,8 @@
 //! - [`stabilisable`]: the PBH precondition of every design (docs/tuning.md, "Read the error first");
 //! - [`prediction`]: the prediction-error bound of the delay-compensated mode and the
 //!   certified predictive margins (`docs/theory.md` §8, "Delay compensation");
+//! - [`tc_probe`]: on a failed terminal law, the same test at `T_c / 2` and `2 T_c`
+//!   (docs/tuning.md, "Delays and T_c");
 //! - [`pipeline`], [`settings`], [`summary`]: `design(model, settings, progress)`.
 pub mod conditions;
 pub mod coverage;
@@ -35,6 +37,7 @@ pub mod stabilisable;
 pub mod summary;
 pub mod svec;
 pub mod tau_max;
+pub mod tc_probe;
 pub mod terminal;
 pub mod terminal_dd;
 pub mod terminal_iod;

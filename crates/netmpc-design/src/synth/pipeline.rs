@@ -18,6 +18,11 @@
 //! (IOD). With `delay_budget = Some(h)` exactly `h` is charged and a failure is an error
 //! naming the largest budget that works; with `None` the largest `h_d <= budget` that
 //! completes all N steps is used and the shortfall is reported.
+//!
+//! **Failed terminal laws.** The errors of the IOD law at `mati - 1`, the DD law at a
+//! given `tau_max` and the `tau_max` search end with the sampling-period probe
+//! ([`super::tc_probe`], docs/theory.md §15, "The sampling-period probe"): the same test at
+//! `T_c / 2` and `2 T_c`, run only on failure.
 use super::conditions::{cond21_margin, t_sup};
 use super::increment::global_increment;
 use super::linalg::{cond_spd, inv_spd, logdet_spd};
@@ -32,6 +37,7 @@ use super::summary::{
     stage_stats, ConditionSummary, DesignSummary, FamilySummary, PredictionSummary,
 };
 use super::tau_max::{best_over_eps, search};
+use super::tc_probe::FailedLaw;
 use super::terminal::{from_dd, from_razumikhin, Terminal};
 use super::terminal_dd::DdSpec;
 use super::terminal_iod::razumikhin;
@@ -75,6 +81,15 @@ impl Ctx<'_> {
     }
     fn stage(&self, s: &str) {
         (self.progress)(Progress::Stage { name: s.into() });
+    }
+    /// The sampling-period hint of a failed terminal law ([`super::tc_probe`]), empty when
+    /// the probe is off.
+    fn tc_hint(&self, law: FailedLaw) -> String {
+        if !self.settings.tc_probe {
+            return String::new();
+        }
+        self.stage("T_c probe: the failed terminal law at T_c/2 and 2 T_c");
+        super::tc_probe::hint(self.model, self.settings, law)
     }
     fn dd_spec(&self, h: u32, label: &'static str) -> DdSpec<'_> {
         DdSpec {
@@ -542,7 +557,8 @@ fn dd_terminal(ctx: &Ctx) -> Result<(Terminal, u32, &'static str), DesignError> 
                     return Err(DesignError::Step {
                         step: format!("dd terminal synthesis at h={h}"),
                         reason: format!(
-                            "the descriptor LK synthesis is infeasible for every eps in {grid:?}"
+                            "the descriptor LK synthesis is infeasible for every eps in {grid:?}{}",
+                            ctx.tc_hint(FailedLaw::DdGiven)
                         ),
                         largest: r.best.map(|b| b.h).filter(|x| *x < h),
                     });
@@ -575,8 +591,8 @@ fn dd_terminal(ctx: &Ctx) -> Result<(Terminal, u32, &'static str), DesignError> 
                     return Err(DesignError::Step {
                         step: format!("tau_max search (dd terminal synthesis for h in [{lo}, {hi}])"),
                         reason: format!(
-                            "the descriptor LK synthesis is infeasible for every h in [{lo}, {hi}] (the tau_max allowed by (23) tau_max >= tau_c_max = {}, tau_max >= 1, and (24) 2 tau_max <= mati = {}) and every eps in {grid:?}",
-                            net.tau_c_max, net.mati
+                            "the descriptor LK synthesis is infeasible for every h in [{lo}, {hi}] (the tau_max allowed by (23) tau_max >= tau_c_max = {}, tau_max >= 1, and (24) 2 tau_max <= mati = {}) and every eps in {grid:?}{}",
+                            net.tau_c_max, net.mati, ctx.tc_hint(FailedLaw::TauMaxSearch)
                         ),
                         largest: below,
                     });
@@ -641,8 +657,9 @@ fn iod_terminal(ctx: &Ctx) -> Result<Terminal, DesignError> {
         return Err(DesignError::Step {
             step: format!("iod terminal synthesis (dd-descriptor-lk at h=mati-1={h})"),
             reason: format!(
-                "the descriptor LK synthesis is infeasible for every eps in {:?}, and the classical Razumikhin condition does not apply{advice}",
-                ctx.settings.eps_grid
+                "the descriptor LK synthesis is infeasible for every eps in {:?}, and the classical Razumikhin condition does not apply{advice}{}",
+                ctx.settings.eps_grid,
+                ctx.tc_hint(FailedLaw::Iod)
             ),
             largest: None,
         });

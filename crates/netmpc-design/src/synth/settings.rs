@@ -23,6 +23,10 @@ pub struct DesignSettings {
     /// its zero-input images `A_j T_0` fit in X_op and condition (22) can hold.
     /// Default `0.9`.
     pub terminal_xop_fraction: f64,
+    /// When a terminal law is infeasible, re-run its test at `T_c / 2` and `2 T_c` and
+    /// say in the error whether a shorter or longer sampling period would help
+    /// ([`super::tc_probe`]; only on failure). Default `true`.
+    pub tc_probe: bool,
 }
 
 impl Default for DesignSettings {
@@ -34,6 +38,7 @@ impl Default for DesignSettings {
             seq_tighten: 1e-5,
             certify: true,
             terminal_xop_fraction: 0.9,
+            tc_probe: true,
         }
     }
 }
@@ -57,6 +62,10 @@ impl DesignSettings {
     }
     pub fn terminal_xop_fraction(mut self, f: f64) -> Self {
         self.terminal_xop_fraction = f;
+        self
+    }
+    pub fn tc_probe(mut self, on: bool) -> Self {
+        self.tc_probe = on;
         self
     }
     pub fn certify(mut self, on: bool) -> Self {

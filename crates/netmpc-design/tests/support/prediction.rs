@@ -49,6 +49,7 @@ pub fn model_of(a: &DesignArtifact) -> Model {
         },
         robot: None,
         signals: a.model.signals.clone(),
+        continuous: None,
     }
 }
 

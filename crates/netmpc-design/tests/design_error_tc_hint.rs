@@ -1,0 +1,294 @@
+//! The sampling-period hint of a failed terminal law (docs/tuning.md, "Read the error
+//! first"; `synth::tc_probe`): the error re-runs the failed test at `T_c / 2` and `2 T_c`
+//! (the network bounds kept in seconds) and says whether a shorter or longer period helps.
+use netmpc_design::model_file::parse_model;
+use netmpc_design::synth::tc_probe::{probe, FailedLaw, Outcome, Period};
+use netmpc_design::synth::{design, DesignError, DesignSettings};
+use std::path::PathBuf;
+
+fn settings() -> DesignSettings {
+    DesignSettings::default().certify(false)
+}
+
+/// The failing step and its reason.
+fn step_error(text: &str) -> (String, String) {
+    let m = parse_model(text, "m.toml").unwrap();
+    match design(&m, &settings(), &|_| {}) {
+        Err(DesignError::Step { step, reason, .. }) => (step, reason),
+        other => panic!("expected a step error, got {other:?}"),
+    }
+}
+
+/// The step of the design's error, if it fails.
+fn failing_step(text: &str) -> Option<String> {
+    let m = parse_model(text, "m.toml").unwrap();
+    match design(&m, &settings(), &|_| {}) {
+        Ok(_) => None,
+        Err(DesignError::Step { step, .. }) => Some(step),
+        Err(e) => Some(e.to_string()),
+    }
+}
+
+/// A stiff stable scalar plant `x' = a x + b u` discretised by Euler at `T_c = 0.1`:
+/// `Phi = 1 + 0.1 a = -2`, unstable, and no gain stabilises it under one sample of delay
+/// (`Phi <= -1` needs `k > 0` without delay and `k < 0` with it). At `T_c / 2`,
+/// `Phi = -0.5`.
+const STIFF_EULER: &str = r#"
+name = "stiff-euler"
+sampling_time = 0.1
+discretization = "euler"
+u_max = [1.0]
+x_max = [1.0]
+[[vertex]]
+a = [[-30.0]]
+b = [[10.0]]
+[[vertex]]
+a = [[-32.0]]
+b = [[8.0]]
+[network]
+mati = 4
+tau_c_max = 1
+[design]
+horizon = 2
+"#;
+
+/// The tau_max search fails at T_c; the probe finds the law at T_c/2 with the bounds
+/// doubled in samples, and a design at that period gets past the terminal laws.
+#[test]
+fn shorter_period_helps_the_tau_max_search_and_the_message_says_so() {
+    let t0 = std::time::Instant::now();
+    let (step, reason) = step_error(STIFF_EULER);
+    assert!(step.starts_with("tau_max search"), "{step}");
+    // The existing advice is kept, the probe is appended.
+    assert!(
+        reason.contains("infeasible for every h in [1, 2]"),
+        "{reason}"
+    );
+    assert!(
+        reason.contains(
+            "; T_c probe: at T_c/2 = 0.05 s (re-discretised (euler); the same bounds in seconds: mati = 8, tau_c_max = 2) a DD terminal law (tau_max) exists"
+        ),
+        "{reason}"
+    );
+    assert!(
+        reason.contains("at 2 T_c = 0.2 s (re-discretised (euler); the same bounds in seconds: mati = 2, tau_c_max = 1) it is infeasible too"),
+        "{reason}"
+    );
+    assert!(
+        reason.ends_with(": a shorter sampling period would help"),
+        "{reason}"
+    );
+    eprintln!(
+        "stiff-euler error with probe: {:.2} s",
+        t0.elapsed().as_secs_f64()
+    );
+    // The advice holds: at 0.05 s with the same bounds in seconds the terminal laws exist.
+    let shorter = STIFF_EULER
+        .replace("sampling_time = 0.1", "sampling_time = 0.05")
+        .replace("mati = 4\ntau_c_max = 1", "mati = 8\ntau_c_max = 2");
+    let s = failing_step(&shorter);
+    eprintln!("design at 0.05 s: {s:?}");
+    assert!(
+        !s.as_deref()
+            .is_some_and(|s| s.contains("terminal") || s.starts_with("tau_max search")),
+        "{s:?}"
+    );
+}
+
+/// The same plant with `tau_max = 1` given: the DD law at the given bound fails, and
+/// the probe converts `tau_max` too (2 samples at T_c/2).
+#[test]
+fn given_tau_max_is_converted_and_probed() {
+    let text = STIFF_EULER.replace("tau_c_max = 1\n", "tau_c_max = 1\ntau_max = 1\n");
+    let (step, reason) = step_error(&text);
+    assert!(step.starts_with("dd terminal synthesis at h=1"), "{step}");
+    assert!(
+        reason.contains("at T_c/2 = 0.05 s (re-discretised (euler); the same bounds in seconds: mati = 8, tau_c_max = 2, tau_max = 2) the DD terminal law at tau_max exists"),
+        "{reason}"
+    );
+    assert!(
+        reason.ends_with("a shorter sampling period would help"),
+        "{reason}"
+    );
+}
+
+/// An unstable scalar plant given in continuous form (ZOH): the IOD law at
+/// `h = mati - 1 = 5` fails at 0.1 s and at 0.05 s (h = 11), and exists at 0.2 s
+/// (mati = 3, h = 2); the design at 0.2 s gets past the IOD terminal law.
+const UNSTABLE_ZOH: &str = r#"
+name = "unstable-zoh"
+sampling_time = 0.1
+u_max = [1.0]
+x_max = [1.0]
+[[vertex]]
+a = [[1.0]]
+b = [[10.0]]
+[[vertex]]
+a = [[1.2]]
+b = [[8.0]]
+[network]
+mati = 6
+tau_c_max = 1
+tau_max = 1
+[design]
+horizon = 2
+"#;
+
+#[test]
+fn longer_period_helps_the_iod_terminal_law() {
+    let (step, reason) = step_error(UNSTABLE_ZOH);
+    assert!(step.starts_with("iod terminal synthesis"), "{step}");
+    assert!(reason.contains("set network.mati <= "), "{reason}");
+    assert!(
+        reason.contains("; T_c probe: at T_c/2 = 0.05 s (re-discretised (zoh); the same bounds in seconds: mati = 12, tau_c_max = 2, tau_max = 2) the IOD terminal law is infeasible as well; at 2 T_c = 0.2 s (re-discretised (zoh); the same bounds in seconds: mati = 3, tau_c_max = 1, tau_max = 1) it exists: a longer sampling period would help"),
+        "{reason}"
+    );
+    let longer = UNSTABLE_ZOH
+        .replace("sampling_time = 0.1", "sampling_time = 0.2")
+        .replace("mati = 6", "mati = 3");
+    let s = failing_step(&longer);
+    eprintln!("design at 0.2 s: {s:?}");
+    assert!(
+        !s.as_deref().is_some_and(|s| s.starts_with("iod terminal")),
+        "{s:?}"
+    );
+}
+
+/// A faster unstable mode: neither period helps, and the message says so.
+#[test]
+fn neither_period_helps() {
+    let text = UNSTABLE_ZOH
+        .replace("a = [[1.0]]", "a = [[3.0]]")
+        .replace("a = [[1.2]]", "a = [[3.2]]");
+    let (step, reason) = step_error(&text);
+    assert!(step.starts_with("iod terminal synthesis"), "{step}");
+    assert!(
+        reason.ends_with(": neither T_c/2 nor 2 T_c helps"),
+        "{reason}"
+    );
+    assert_eq!(reason.matches("infeasible").count(), 3, "{reason}");
+}
+
+/// Discrete vertices: T_c/2 is reported untestable; 2 T_c is tested on the two-sample
+/// hold polytope (l^2 = 4 vertices) with mati = ceil(12 / 2) = 6.
+#[test]
+fn discrete_only_model_says_the_shorter_period_cannot_be_tested() {
+    let text = r#"
+name = "unstable-scalar"
+sampling_time = 0.1
+u_max = [1.0]
+x_max = [1.0]
+[[vertex]]
+phi = [[1.3]]
+g = [[0.5]]
+[[vertex]]
+phi = [[1.35]]
+g = [[0.4]]
+[network]
+mati = 12
+tau_c_max = 1
+tau_max = 1
+[design]
+horizon = 3
+"#;
+    let (step, reason) = step_error(text);
+    assert!(step.starts_with("iod terminal synthesis"), "{step}");
+    assert!(
+        reason.contains("; T_c probe: T_c/2 = 0.05 s not tested (the model is discrete-only, and a shorter period cannot be derived from discrete vertices)"),
+        "{reason}"
+    );
+    assert!(
+        reason.contains("at 2 T_c = 0.2 s (two-sample hold of the discrete vertices, 4 vertices; the same bounds in seconds: mati = 6, tau_c_max = 1, tau_max = 1) the IOD terminal law is infeasible as well"),
+        "{reason}"
+    );
+    assert!(
+        reason.ends_with(": a longer sampling period does not help (T_c/2 not tested)"),
+        "{reason}"
+    );
+    // Off: no probe, the message ends with the old advice.
+    let m = parse_model(text, "m.toml").unwrap();
+    match design(&m, &settings().tc_probe(false), &|_| {}) {
+        Err(DesignError::Step { reason, .. }) => {
+            assert!(!reason.contains("T_c probe"), "{reason}");
+            assert!(reason.ends_with("or shorten the delays"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// Vertices edited after loading no longer match their continuous source: the probe
+/// treats the model as discrete-only instead of re-discretising stale data.
+#[test]
+fn edited_vertices_are_not_re_discretised() {
+    let mut m = parse_model(STIFF_EULER, "m.toml").unwrap();
+    assert!(m.continuous.is_some());
+    m.vertices[0].phi[(0, 0)] = -1.9;
+    let c = probe(&m, &settings(), FailedLaw::TauMaxSearch);
+    assert_eq!(c[0].period, Period::Half);
+    match &c[0].outcome {
+        Outcome::NotTested(why) => assert!(why.contains("changed after loading"), "{why}"),
+        o => panic!("{o:?}"),
+    }
+    assert!(c[1].source.starts_with("two-sample hold"), "{:?}", c[1]);
+}
+
+/// A large discrete model is not probed (l' n^6 above `PROBE_MAX_COST`): the robot's 16
+/// vertices without their generator lift to 256 at 2 T_c, 256 x 5^6 = 4e6; no SDP is run.
+#[test]
+fn large_models_are_skipped_with_a_note() {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/robot/robot.toml");
+    let mut m = netmpc_design::model_file::load_model(&p).unwrap();
+    m.robot = None;
+    let t0 = std::time::Instant::now();
+    let c = probe(&m, &settings(), FailedLaw::Iod);
+    assert!(t0.elapsed().as_secs_f64() < 2.0);
+    match &c[1].outcome {
+        Outcome::NotTested(why) => {
+            assert!(
+                why.starts_with("skipped, too large to probe: 256 vertices x n^6 = 4.00e6 > 4e5"),
+                "{why}"
+            )
+        }
+        o => panic!("{o:?}"),
+    }
+    let msg = netmpc_design::synth::tc_probe::describe(FailedLaw::Iod, &c);
+    assert!(
+        msg.ends_with(": no sampling period could be tested"),
+        "{msg}"
+    );
+}
+
+/// The shipped Kothare two-mass benchmark (discrete vertices) fails the tau_max search at
+/// 0.1 s; the probe finds the DD law at 2 T_c on the two-sample hold polytope, and a
+/// design of that polytope at 0.2 s (mati = 2, tau_c_max = 1) gets past the search.
+#[test]
+fn discrete_benchmark_longer_period_helps() {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/benchmarks/kothare_two_mass.toml");
+    let m = netmpc_design::model_file::load_model(&p).unwrap();
+    let reason = match design(&m, &settings(), &|_| {}) {
+        Err(DesignError::Step { step, reason, .. }) => {
+            assert!(step.starts_with("tau_max search"), "{step}");
+            reason
+        }
+        other => panic!("expected a step error, got {other:?}"),
+    };
+    assert!(
+        reason.ends_with("; T_c probe: T_c/2 = 0.05 s not tested (the model is discrete-only, and a shorter period cannot be derived from discrete vertices); at 2 T_c = 0.2 s (two-sample hold of the discrete vertices, 4 vertices; the same bounds in seconds: mati = 2, tau_c_max = 1) a DD terminal law (tau_max) exists: a longer sampling period would help"),
+        "{reason}"
+    );
+    let mut m2 = m.clone();
+    m2.vertices = netmpc_design::synth::tc_probe::two_sample_vertices(&m.vertices);
+    m2.sampling_time = 0.2;
+    m2.network.mati = 2;
+    let r = design(&m2, &settings(), &|_| {});
+    eprintln!(
+        "kothare two-mass at 0.2 s: {:?}",
+        r.as_ref().err().map(|e| e.to_string())
+    );
+    assert!(
+        !matches!(&r, Err(DesignError::Step { step, .. }) if step.starts_with("tau_max search")),
+        "{:?}",
+        r.err()
+    );
+}
