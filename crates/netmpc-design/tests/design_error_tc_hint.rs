@@ -66,23 +66,24 @@ fn shorter_period_helps_the_tau_max_search_and_the_message_says_so() {
     );
     assert!(
         reason.contains(
-            "; T_c probe: at T_c/2 = 0.05 s (re-discretised (euler); the same bounds in seconds: mati = 8, tau_c_max = 2) a DD terminal law (tau_max) exists"
+            "; T_c probe: at T_c/2 = 0.05 s (re-discretised (euler); the bounds in samples: mati = 8, tau_c_max = 2) a DD terminal law (tau_max) exists"
         ),
         "{reason}"
     );
     assert!(
-        reason.contains("at 2 T_c = 0.2 s (re-discretised (euler); the same bounds in seconds: mati = 2, tau_c_max = 1) it is infeasible too"),
+        reason.contains("at 2 T_c = 0.2 s (re-discretised (euler); the bounds in samples: mati = 2, tau_c_max = 1 (0.2 s for 0.1 s)) it is infeasible too"),
         "{reason}"
     );
     assert!(
-        reason.ends_with(": a shorter sampling period would help"),
+        reason.ends_with(": a shorter sampling period would help the terminal law (the later design steps were not run at that period)"),
         "{reason}"
     );
     eprintln!(
         "stiff-euler error with probe: {:.2} s",
         t0.elapsed().as_secs_f64()
     );
-    // The advice holds: at 0.05 s with the same bounds in seconds the terminal laws exist.
+    // The advice holds: at 0.05 s with the bounds doubled in samples (the same in seconds)
+    // the terminal laws exist.
     let shorter = STIFF_EULER
         .replace("sampling_time = 0.1", "sampling_time = 0.05")
         .replace("mati = 4\ntau_c_max = 1", "mati = 8\ntau_c_max = 2");
@@ -103,11 +104,11 @@ fn given_tau_max_is_converted_and_probed() {
     let (step, reason) = step_error(&text);
     assert!(step.starts_with("dd terminal synthesis at h=1"), "{step}");
     assert!(
-        reason.contains("at T_c/2 = 0.05 s (re-discretised (euler); the same bounds in seconds: mati = 8, tau_c_max = 2, tau_max = 2) the DD terminal law at tau_max exists"),
+        reason.contains("at T_c/2 = 0.05 s (re-discretised (euler); the bounds in samples: mati = 8, tau_c_max = 2, tau_max = 2) the DD terminal law at tau_max exists"),
         "{reason}"
     );
     assert!(
-        reason.ends_with("a shorter sampling period would help"),
+        reason.ends_with("a shorter sampling period would help the terminal law (the later design steps were not run at that period)"),
         "{reason}"
     );
 }
@@ -140,7 +141,7 @@ fn longer_period_helps_the_iod_terminal_law() {
     assert!(step.starts_with("iod terminal synthesis"), "{step}");
     assert!(reason.contains("set network.mati <= "), "{reason}");
     assert!(
-        reason.contains("; T_c probe: at T_c/2 = 0.05 s (re-discretised (zoh); the same bounds in seconds: mati = 12, tau_c_max = 2, tau_max = 2) the IOD terminal law is infeasible as well; at 2 T_c = 0.2 s (re-discretised (zoh); the same bounds in seconds: mati = 3, tau_c_max = 1, tau_max = 1) it exists: a longer sampling period would help"),
+        reason.contains("; T_c probe: at T_c/2 = 0.05 s (re-discretised (zoh); the bounds in samples: mati = 12, tau_c_max = 2, tau_max = 2) the IOD terminal law is infeasible as well; at 2 T_c = 0.2 s (re-discretised (zoh); the bounds in samples: mati = 3, tau_c_max = 1 (0.2 s for 0.1 s), tau_max = 1 (0.2 s for 0.1 s)) it exists: a longer sampling period would help the terminal law (the later design steps were not run at that period)"),
         "{reason}"
     );
     let longer = UNSTABLE_ZOH
@@ -163,10 +164,15 @@ fn neither_period_helps() {
     let (step, reason) = step_error(&text);
     assert!(step.starts_with("iod terminal synthesis"), "{step}");
     assert!(
-        reason.ends_with(": neither T_c/2 nor 2 T_c helps"),
+        reason.ends_with(": neither T_c/2 nor 2 T_c helps; at 2 T_c the rounding to whole samples lengthened the bounds, and that alone may be what fails"),
         "{reason}"
     );
-    assert_eq!(reason.matches("infeasible").count(), 3, "{reason}");
+    // Both periods were tested and found infeasible.
+    assert!(
+        reason.contains("the IOD terminal law is infeasible as well"),
+        "{reason}"
+    );
+    assert!(reason.contains(") it is infeasible too"), "{reason}");
 }
 
 /// Discrete vertices: T_c/2 is reported untestable; 2 T_c is tested on the two-sample
@@ -198,11 +204,11 @@ horizon = 3
         "{reason}"
     );
     assert!(
-        reason.contains("at 2 T_c = 0.2 s (two-sample hold of the discrete vertices, 4 vertices; the same bounds in seconds: mati = 6, tau_c_max = 1, tau_max = 1) the IOD terminal law is infeasible as well"),
+        reason.contains("at 2 T_c = 0.2 s (two-sample hold of the discrete vertices, 4 vertices; the bounds in samples: mati = 6, tau_c_max = 1 (0.2 s for 0.1 s), tau_max = 1 (0.2 s for 0.1 s)) the IOD terminal law is infeasible as well"),
         "{reason}"
     );
     assert!(
-        reason.ends_with(": a longer sampling period does not help (T_c/2 not tested)"),
+        reason.ends_with(": a longer sampling period does not help (T_c/2 not tested); at 2 T_c the rounding to whole samples lengthened the bounds, and that alone may be what fails"),
         "{reason}"
     );
     // Off: no probe, the message ends with the old advice.
@@ -239,19 +245,19 @@ fn large_models_are_skipped_with_a_note() {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/robot/robot.toml");
     let mut m = netmpc_design::model_file::load_model(&p).unwrap();
     m.robot = None;
-    let t0 = std::time::Instant::now();
     let c = probe(&m, &settings(), FailedLaw::Iod);
-    assert!(t0.elapsed().as_secs_f64() < 2.0);
     match &c[1].outcome {
         Outcome::NotTested(why) => {
             assert!(
-                why.starts_with("skipped, too large to probe: 256 vertices x n^6 = 4.00e6 > 4e5"),
+                why.starts_with("skipped, too large to probe: 256 vertices (limit 256), vertices x n^6 = 4.00e6 (limit 4e5)"),
                 "{why}"
             )
         }
         o => panic!("{o:?}"),
     }
-    let msg = netmpc_design::synth::tc_probe::describe(FailedLaw::Iod, &c);
+    // Skipped before the 256 pair products are built: no source description.
+    assert!(c[1].source.is_empty(), "{:?}", c[1]);
+    let msg = netmpc_design::synth::tc_probe::describe(&m, FailedLaw::Iod, &c);
     assert!(
         msg.ends_with(": no sampling period could be tested"),
         "{msg}"
@@ -274,7 +280,7 @@ fn discrete_benchmark_longer_period_helps() {
         other => panic!("expected a step error, got {other:?}"),
     };
     assert!(
-        reason.ends_with("; T_c probe: T_c/2 = 0.05 s not tested (the model is discrete-only, and a shorter period cannot be derived from discrete vertices); at 2 T_c = 0.2 s (two-sample hold of the discrete vertices, 4 vertices; the same bounds in seconds: mati = 2, tau_c_max = 1) a DD terminal law (tau_max) exists: a longer sampling period would help"),
+        reason.ends_with("; T_c probe: T_c/2 = 0.05 s not tested (the model is discrete-only, and a shorter period cannot be derived from discrete vertices); at 2 T_c = 0.2 s (two-sample hold of the discrete vertices, 4 vertices; the bounds in samples: mati = 2 (0.4 s for 0.3 s), tau_c_max = 1 (0.2 s for 0.1 s)) a DD terminal law (tau_max) exists: a longer sampling period would help the terminal law (the later design steps were not run at that period)"),
         "{reason}"
     );
     let mut m2 = m.clone();

@@ -39,7 +39,16 @@
 //! **Cost.** A descriptor LK solve costs about `l n^6` per interior-point iteration
 //! (the "Growth with the state dimension" figures in BENCHMARKS.md); a period whose model has
 //! `l' n^6 > PROBE_MAX_COST` is skipped with a note (the robot, `16 x 5^6 = 2.5e5`, is
-//! probed; an 8-state plant with 4 vertices, `1.05e6`, is not).
+//! probed; an 8-state plant with 4 vertices, `1.05e6`, is not), and so is one with more
+//! than `PROBE_MAX_VERTICES` vertices. Both are checked on the vertex count before the
+//! vertices are built (`l^2` for the two-sample hold, whose pairs are deduplicated by a
+//! quadratic search).
+//!
+//! **The message.** The converted bounds are whole samples; when rounding up lengthened
+//! one in seconds, the message gives both (`mati = 2 (0.4 s for 0.3 s)`), and a negative
+//! verdict is qualified, since the longer bounds alone may be what fails. A positive
+//! verdict is about the failed terminal law only: the later steps of the design (the
+//! other family, the sequences) were not run at that period.
 use super::scaling::Scaled;
 use super::settings::DesignSettings;
 use super::tau_max::best_over_eps;
@@ -52,6 +61,9 @@ use crate::robot::RobotParams;
 /// Largest `l' n^6` (vertices at the new period times the state dimension to the sixth)
 /// for which a period is probed (module doc, "Cost").
 pub const PROBE_MAX_COST: f64 = 4.0e5;
+
+/// Largest number of vertices at the new period for which a period is probed.
+pub const PROBE_MAX_VERTICES: usize = 256;
 
 /// The terminal-law test that failed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -292,6 +304,19 @@ fn candidate(
         }
     };
     c.network = Some(net.clone());
+    // The vertex count at the new period, known before building them (module doc, "Cost").
+    let l = model.vertices.len();
+    let count = match (src, p) {
+        (Source::Discrete(_), Period::Double) => l.saturating_mul(l),
+        _ => l,
+    };
+    let cost = count as f64 * (model.n() as f64).powi(6);
+    if count > PROBE_MAX_VERTICES || cost > PROBE_MAX_COST {
+        c.outcome = Outcome::NotTested(format!(
+            "skipped, too large to probe: {count} vertices (limit {PROBE_MAX_VERTICES}), vertices x n^6 = {cost:.2e} (limit {PROBE_MAX_COST:.0e})"
+        ));
+        return c;
+    }
     let (vertices, how) = match vertices_at(model, src, p) {
         Ok(v) => v,
         Err(why) => {
@@ -300,14 +325,6 @@ fn candidate(
         }
     };
     c.source = how;
-    let cost = vertices.len() as f64 * (model.n() as f64).powi(6);
-    if cost > PROBE_MAX_COST {
-        c.outcome = Outcome::NotTested(format!(
-            "skipped, too large to probe: {} vertices x n^6 = {cost:.2e} > {PROBE_MAX_COST:.0e}",
-            vertices.len()
-        ));
-        return c;
-    }
     let mut m2 = model.clone();
     m2.sampling_time = tc;
     m2.vertices = vertices;
@@ -361,41 +378,67 @@ fn passes(m: &Model, settings: &DesignSettings, law: FailedLaw) -> bool {
     best_over_eps(&spec, &settings.eps_grid).0.is_some()
 }
 
-fn bounds(n: &Network) -> String {
-    let mut s = format!("mati = {}, tau_c_max = {}", n.mati, n.tau_c_max);
-    if let Some(t) = n.tau_max {
-        s.push_str(&format!(", tau_max = {t}"));
+/// `mati = 2 (0.4 s for 0.3 s), tau_c_max = 1`: each converted bound, with its length in
+/// seconds beside the original when rounding up lengthened it; and whether any did.
+fn bounds(orig: &Network, tc: f64, n: &Network, tc_new: f64) -> (String, bool) {
+    let mut longer = false;
+    let mut one = |name: &str, b: u32, b_new: u32| {
+        let (s0, s1) = (f64::from(b) * tc, f64::from(b_new) * tc_new);
+        if s1 > s0 * (1.0 + 1e-9) {
+            longer = true;
+            format!("{name} = {b_new} ({} s for {} s)", fmt_s(s1), fmt_s(s0))
+        } else {
+            format!("{name} = {b_new}")
+        }
+    };
+    let mut s = format!(
+        "{}, {}",
+        one("mati", orig.mati, n.mati),
+        one("tau_c_max", orig.tau_c_max, n.tau_c_max)
+    );
+    if let (Some(t), Some(t_new)) = (orig.tau_max, n.tau_max) {
+        s.push_str(&format!(", {}", one("tau_max", t, t_new)));
     }
-    s
+    (s, longer)
+}
+
+/// Seconds without float noise (`0.30000000000000004` -> `0.3`).
+fn fmt_s(x: f64) -> String {
+    let r = format!("{x:.9}");
+    r.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 /// The message suffix (docs/tuning.md, "Read the error first", lists every verdict):
-/// `; T_c probe: at T_c/2 = 0.05 s (re-discretised (zoh); the same bounds in seconds:
-/// mati = 8, tau_c_max = 2) the IOD terminal law exists; at 2 T_c = 0.2 s (...) it is
-/// infeasible too: a shorter sampling period would help`.
-pub fn describe(law: FailedLaw, cands: &[Candidate]) -> String {
+/// `; T_c probe: at T_c/2 = 0.05 s (re-discretised (zoh); the bounds in samples: mati = 8,
+/// tau_c_max = 2) the IOD terminal law exists; at 2 T_c = 0.2 s (...) it is infeasible
+/// too: a shorter sampling period would help the terminal law (the later design steps
+/// were not run at that period)`.
+pub fn describe(model: &Model, law: FailedLaw, cands: &[Candidate]) -> String {
     let mut parts = Vec::new();
     let mut named = false;
+    // Whether a period found infeasible had a bound lengthened by the rounding.
+    let mut lengthened = Vec::new();
     for c in cands {
-        let at = format!("{} = {} s", c.period.label(), c.tc);
+        let at = format!("{} = {} s", c.period.label(), fmt_s(c.tc));
         let what = if named { "it" } else { law.name() };
-        let ctx = || {
-            format!(
-                "({}; the same bounds in seconds: {})",
-                c.source,
-                c.network.as_ref().map(bounds).unwrap_or_default()
-            )
-        };
+        let (b, longer) = c
+            .network
+            .as_ref()
+            .map(|n| bounds(&model.network, model.sampling_time, n, c.tc))
+            .unwrap_or_default();
+        let ctx = format!("({}; the bounds in samples: {b})", c.source);
         parts.push(match &c.outcome {
             Outcome::Exists => {
                 named = true;
-                format!("at {at} {} {what} exists", ctx())
+                format!("at {at} {ctx} {what} exists")
             }
             Outcome::Infeasible => {
                 named = true;
+                if longer {
+                    lengthened.push(c.period.label());
+                }
                 format!(
-                    "at {at} {} {what} is infeasible{}",
-                    ctx(),
+                    "at {at} {ctx} {what} is infeasible{}",
                     if what == "it" { " too" } else { " as well" }
                 )
             }
@@ -410,12 +453,13 @@ pub fn describe(law: FailedLaw, cands: &[Candidate]) -> String {
             .cloned()
             .unwrap_or(Outcome::NotTested(String::new()))
     };
-    let verdict = match (found(Period::Half), found(Period::Double)) {
+    const LATER: &str = " the terminal law (the later design steps were not run at that period)";
+    let mut verdict = match (found(Period::Half), found(Period::Double)) {
         (Outcome::Exists, Outcome::Exists) => {
-            "a shorter or a longer sampling period would help".to_string()
+            format!("a shorter or a longer sampling period would help{LATER}")
         }
-        (Outcome::Exists, _) => "a shorter sampling period would help".into(),
-        (_, Outcome::Exists) => "a longer sampling period would help".into(),
+        (Outcome::Exists, _) => format!("a shorter sampling period would help{LATER}"),
+        (_, Outcome::Exists) => format!("a longer sampling period would help{LATER}"),
         (Outcome::Infeasible, Outcome::Infeasible) => "neither T_c/2 nor 2 T_c helps".into(),
         (Outcome::Infeasible, Outcome::NotTested(_)) => {
             "a shorter sampling period does not help (2 T_c not tested)".into()
@@ -427,12 +471,18 @@ pub fn describe(law: FailedLaw, cands: &[Candidate]) -> String {
             "no sampling period could be tested".into()
         }
     };
+    if !lengthened.is_empty() && !verdict.contains("would help") {
+        verdict.push_str(&format!(
+            "; at {} the rounding to whole samples lengthened the bounds, and that alone may be what fails",
+            lengthened.join(" and ")
+        ));
+    }
     format!("; T_c probe: {}: {verdict}", parts.join("; "))
 }
 
 /// [`probe`] then [`describe`]: the text appended to a failed terminal law's reason.
 pub fn hint(model: &Model, settings: &DesignSettings, law: FailedLaw) -> String {
-    describe(law, &probe(model, settings, law))
+    describe(model, law, &probe(model, settings, law))
 }
 
 #[cfg(test)]
