@@ -298,3 +298,37 @@ fn discrete_benchmark_longer_period_helps() {
         r.err()
     );
 }
+
+/// When both terminal laws fail (the stiff plant: the `tau_max` search and the IOD law
+/// at `mati - 1` both fail at 0.1 s), only the reported error runs the probe: one probe
+/// stage, one `T_c probe` in the message.
+#[test]
+fn one_probe_when_both_terminal_laws_fail() {
+    use netmpc_design::synth::Progress;
+    use std::sync::Mutex;
+    // The IOD law at h = mati - 1 = 3 fails as well: no gain stabilises Phi <= -1 under
+    // one sample of delay (the plant's comment), so both branches of the parallel stage
+    // end in a terminal-law error, and before the probe was deferred both ran it.
+    let m = parse_model(STIFF_EULER, "m.toml").unwrap();
+    let stages = Mutex::new(Vec::new());
+    let r = design(&m, &settings(), &|p| {
+        if let Progress::Stage { name } = p {
+            stages.lock().unwrap().push(name);
+        }
+    });
+    let reason = match r {
+        Err(DesignError::Step { step, reason, .. }) => {
+            assert!(step.starts_with("tau_max search"), "{step}");
+            reason
+        }
+        other => panic!("expected a step error, got {other:?}"),
+    };
+    assert_eq!(reason.matches("T_c probe").count(), 1, "{reason}");
+    let probes = stages
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|s| s.starts_with("T_c probe"))
+        .count();
+    assert_eq!(probes, 1, "{:?}", stages.lock().unwrap());
+}

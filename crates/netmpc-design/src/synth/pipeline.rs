@@ -66,6 +66,10 @@ struct Ctx<'a> {
     solves: Mutex<Vec<SolveRecord>>,
     notes: Mutex<Vec<String>>,
     d_global: Option<Mat>,
+    /// Terminal laws that failed, by the `step` of their error: the sampling-period probe
+    /// runs for the one error the design reports ([`Ctx::with_hint`]), not for both when
+    /// the two laws fail in parallel.
+    failed_laws: Mutex<Vec<(String, FailedLaw)>>,
 }
 
 impl Ctx<'_> {
@@ -82,14 +86,31 @@ impl Ctx<'_> {
     fn stage(&self, s: &str) {
         (self.progress)(Progress::Stage { name: s.into() });
     }
-    /// The sampling-period hint of a failed terminal law ([`super::tc_probe`]), empty when
-    /// the probe is off.
-    fn tc_hint(&self, law: FailedLaw) -> String {
-        if !self.settings.tc_probe {
-            return String::new();
+    /// Records that the terminal law of the error named `step` failed (its probe runs
+    /// later, in [`Ctx::with_hint`], if that error is the one reported).
+    fn defer_hint(&self, step: &str, law: FailedLaw) {
+        self.failed_laws
+            .lock()
+            .unwrap()
+            .push((step.to_string(), law));
+    }
+    /// Appends the sampling-period hint ([`super::tc_probe`]) to a failed terminal law's
+    /// error; other errors, and every error when the probe is off, pass unchanged.
+    fn with_hint(&self, mut e: DesignError) -> DesignError {
+        if let DesignError::Step { step, reason, .. } = &mut e {
+            let law = self
+                .failed_laws
+                .lock()
+                .unwrap()
+                .iter()
+                .find(|(s, _)| s == step)
+                .map(|(_, l)| *l);
+            if let (Some(law), true) = (law, self.settings.tc_probe) {
+                self.stage("T_c probe: the failed terminal law at T_c/2 and 2 T_c");
+                reason.push_str(&super::tc_probe::hint(self.model, self.settings, law));
+            }
         }
-        self.stage("T_c probe: the failed terminal law at T_c/2 and 2 T_c");
-        super::tc_probe::hint(self.model, self.settings, law)
+        e
     }
     fn dd_spec(&self, h: u32, label: &'static str) -> DdSpec<'_> {
         DdSpec {
@@ -193,6 +214,7 @@ fn design_inner(
         solves: Mutex::new(Vec::new()),
         notes: Mutex::new(Vec::new()),
         d_global: None,
+        failed_laws: Mutex::new(Vec::new()),
     };
     // 1. Increment model.
     if model.options.dd.increment_model == IncrementModel::Global
@@ -228,8 +250,9 @@ fn design_inner(
             Ok::<_, DesignError>((t, s, h))
         },
     );
-    let (mut dd_term, tau_max, tau_src) = dd_term?;
-    let (iod_term, iod_seq, iod_h) = iod?;
+    // The DD error first, as before; only the reported error runs its probe.
+    let (mut dd_term, tau_max, tau_src) = dd_term.map_err(|e| ctx.with_hint(e))?;
+    let (iod_term, iod_seq, iod_h) = iod.map_err(|e| ctx.with_hint(e))?;
     // 3. (21) and the DD half of (22): T_0^DD inside T_N^IOD and A_j T_0^DD inside T_N^IOD.
     ctx.stage("DD terminal law against T_N^IOD (conditions (21)-(22))");
     let wn_iod = iod_seq.w.last().unwrap().clone();
@@ -554,11 +577,12 @@ fn dd_terminal(ctx: &Ctx) -> Result<(Terminal, u32, &'static str), DesignError> 
                 None => {
                     let r = search(&base, grid, 1, h.saturating_sub(1).max(1), &|_, _| {});
                     ctx.record(r.solves);
+                    let step = format!("dd terminal synthesis at h={h}");
+                    ctx.defer_hint(&step, FailedLaw::DdGiven);
                     return Err(DesignError::Step {
-                        step: format!("dd terminal synthesis at h={h}"),
+                        step,
                         reason: format!(
-                            "the descriptor LK synthesis is infeasible for every eps in {grid:?}{}",
-                            ctx.tc_hint(FailedLaw::DdGiven)
+                            "the descriptor LK synthesis is infeasible for every eps in {grid:?}"
                         ),
                         largest: r.best.map(|b| b.h).filter(|x| *x < h),
                     });
@@ -588,11 +612,14 @@ fn dd_terminal(ctx: &Ctx) -> Result<(Terminal, u32, &'static str), DesignError> 
                     } else {
                         None
                     };
+                    let step =
+                        format!("tau_max search (dd terminal synthesis for h in [{lo}, {hi}])");
+                    ctx.defer_hint(&step, FailedLaw::TauMaxSearch);
                     return Err(DesignError::Step {
-                        step: format!("tau_max search (dd terminal synthesis for h in [{lo}, {hi}])"),
+                        step,
                         reason: format!(
-                            "the descriptor LK synthesis is infeasible for every h in [{lo}, {hi}] (the tau_max allowed by (23) tau_max >= tau_c_max = {}, tau_max >= 1, and (24) 2 tau_max <= mati = {}) and every eps in {grid:?}{}",
-                            net.tau_c_max, net.mati, ctx.tc_hint(FailedLaw::TauMaxSearch)
+                            "the descriptor LK synthesis is infeasible for every h in [{lo}, {hi}] (the tau_max allowed by (23) tau_max >= tau_c_max = {}, tau_max >= 1, and (24) 2 tau_max <= mati = {}) and every eps in {grid:?}",
+                            net.tau_c_max, net.mati
                         ),
                         largest: below,
                     });
@@ -654,12 +681,13 @@ fn iod_terminal(ctx: &Ctx) -> Result<Terminal, DesignError> {
             ),
             None => "; it is infeasible for every h >= 1 too: the plant is not robustly stabilisable with one sample of delay under these input bounds (widen u_max, change T_c or the weights, docs/tuning.md)".into(),
         };
+        let step = format!("iod terminal synthesis (dd-descriptor-lk at h=mati-1={h})");
+        ctx.defer_hint(&step, FailedLaw::Iod);
         return Err(DesignError::Step {
-            step: format!("iod terminal synthesis (dd-descriptor-lk at h=mati-1={h})"),
+            step,
             reason: format!(
-                "the descriptor LK synthesis is infeasible for every eps in {:?}, and the classical Razumikhin condition does not apply{advice}{}",
-                ctx.settings.eps_grid,
-                ctx.tc_hint(FailedLaw::Iod)
+                "the descriptor LK synthesis is infeasible for every eps in {:?}, and the classical Razumikhin condition does not apply{advice}",
+                ctx.settings.eps_grid
             ),
             largest: None,
         });
