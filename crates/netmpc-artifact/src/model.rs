@@ -213,6 +213,33 @@ pub struct ContinuousSource {
     pub discretization: crate::model_file::Discretization,
 }
 
+impl ContinuousSource {
+    /// The discrete vertices at the sampling period `tc` by [`Self::discretization`]
+    /// (docs/model-format.md, "Discretisation of the continuous form"): the model file's
+    /// vertices at `T_c`, and the sampling-period probe's at another period. `Err((j,
+    /// why))` names the first vertex whose discretisation fails or is not finite.
+    pub fn discretize(&self, tc: f64) -> Result<Vec<Vertex>, (usize, String)> {
+        self.vertices
+            .iter()
+            .enumerate()
+            .map(|(j, v)| {
+                let (phi, g) = self
+                    .discretization
+                    .apply(&v.a, &v.b, tc)
+                    .map_err(|e| (j, e))?;
+                if phi.iter().chain(g.iter()).any(|x| !x.is_finite()) {
+                    return Err((
+                        j,
+                        "the discretised vertex is not finite (A * sampling_time too large)"
+                            .to_string(),
+                    ));
+                }
+                Ok(Vertex { phi, g })
+            })
+            .collect()
+    }
+}
+
 impl Model {
     /// State dimension n.
     pub fn n(&self) -> usize {

@@ -2,9 +2,9 @@
 //! continuous `a`, `b` with `discretization`) or the `[robot]` generator (paper (1)-(3),
 //! section 5; docs/theory.md §1, "Conventions", and §10, "The robot example").
 use super::discretize::Discretization;
-use super::error::{At, ModelError};
+use super::error::ModelError;
 use super::reader::TableReader;
-use crate::matrix::{from_rows, Mat};
+use crate::matrix::from_rows;
 use crate::model::{ContinuousSource, ContinuousVertex, Vertex};
 use crate::robot::{pldi_vertices, RobotParams};
 
@@ -262,17 +262,18 @@ fn read_vertices(root: &TableReader<'_>, tc: f64) -> Result<Plant, ModelError> {
                     )
                 })?,
             };
-            continuous = Some(ContinuousSource {
+            let src = ContinuousSource {
                 vertices: raw
-                    .iter()
-                    .map(|(a, b)| ContinuousVertex {
-                        a: a.clone(),
-                        b: b.clone(),
-                    })
+                    .into_iter()
+                    .map(|(a, b)| ContinuousVertex { a, b })
                     .collect(),
                 discretization: method,
-            });
-            discretize_all(at, raw, method, tc)?
+            };
+            let v = src
+                .discretize(tc)
+                .map_err(|(i, why)| at.non_finite(format!("vertex[{i}].a"), why))?;
+            continuous = Some(src);
+            v
         }
     };
     Ok(Plant {
@@ -284,29 +285,6 @@ fn read_vertices(root: &TableReader<'_>, tc: f64) -> Result<Plant, ModelError> {
             Form::Continuous => "vertex[0].a",
         },
     })
-}
-
-fn discretize_all(
-    at: At<'_>,
-    raw: Vec<(Mat, Mat)>,
-    method: Discretization,
-    tc: f64,
-) -> Result<Vec<Vertex>, ModelError> {
-    raw.into_iter()
-        .enumerate()
-        .map(|(i, (a, b))| {
-            let (phi, g) = method
-                .apply(&a, &b, tc)
-                .map_err(|e| at.non_finite(format!("vertex[{i}].a"), e))?;
-            if phi.iter().chain(g.iter()).any(|x| !x.is_finite()) {
-                return Err(at.non_finite(
-                    format!("vertex[{i}].a"),
-                    "the discretised vertex is not finite (A * sampling_time too large)",
-                ));
-            }
-            Ok(Vertex { phi, g })
-        })
-        .collect()
 }
 
 #[cfg(test)]

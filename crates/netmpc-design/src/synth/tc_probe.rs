@@ -211,24 +211,11 @@ fn close(a: &[Vertex], b: &[Vertex]) -> bool {
             .all(|(u, v)| near(&u.phi, &v.phi) && near(&u.g, &v.g))
 }
 
-fn continuous_at(c: &ContinuousSource, tc: f64) -> Result<Vec<Vertex>, String> {
-    c.vertices
-        .iter()
-        .map(|v| {
-            let (phi, g) = c.discretization.apply(&v.a, &v.b, tc)?;
-            if phi.iter().chain(g.iter()).any(|x| !x.is_finite()) {
-                return Err("the discretised vertex is not finite".into());
-            }
-            Ok(Vertex { phi, g })
-        })
-        .collect()
-}
-
 fn source_of(model: &Model) -> Source<'_> {
     const CHANGED: &str =
         "the vertices differ from their source at T_c (changed after loading): discrete-only";
     if let Some(c) = &model.continuous {
-        return match continuous_at(c, model.sampling_time) {
+        return match c.discretize(model.sampling_time) {
             Ok(v) if close(&v, &model.vertices) => Source::Continuous(c),
             _ => Source::Discrete(Some(CHANGED)),
         };
@@ -251,7 +238,9 @@ fn vertices_at(model: &Model, src: &Source, p: Period) -> Result<(Vec<Vertex>, S
                 crate::model_file::Discretization::Zoh => "re-discretised (zoh)",
                 crate::model_file::Discretization::Euler => "re-discretised (euler)",
             };
-            continuous_at(c, tc).map(|v| (v, how.to_string()))
+            c.discretize(tc)
+                .map(|v| (v, how.to_string()))
+                .map_err(|(j, why)| format!("vertex {j}: {why}"))
         }
         Source::Robot(r) => crate::robot::pldi_vertices(r, &model.x_max, tc)
             .map(|v| (v, "the robot PLDI at this period (euler)".to_string())),
