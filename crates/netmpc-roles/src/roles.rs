@@ -42,7 +42,10 @@ pub struct ControllerReport {
 /// command has the gain index `iota(s) = max(0, anchor_index - (s - anchor))` and a sample
 /// at most `margin` old at `s`, the true window at `slot` satisfies
 /// `V_index(z(slot)) <= 1`. The simulator checks it on the true states.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+///
+/// Serialisable: the UDP controller node logs it as is (`netmpc_net::node::log`), and the
+/// merge of a run checks it like the simulator.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct WindowClaim {
     /// Application slot of the command.
     pub slot: Tick,

@@ -229,7 +229,7 @@ impl ControllerNode {
                     .iter()
                     .map(|(r, k)| (r.to_string(), *k))
                     .collect(),
-                window: rep.window.map(Into::into),
+                window: rep.window,
             };
             if let Some(l) = log.as_mut() {
                 l.write(&row)?;

@@ -55,47 +55,7 @@ pub struct ControllerRow {
     pub rejected: Vec<(String, u32)>,
     /// The countdown controller's report of this sample (`--compensation window`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub window: Option<WindowRow>,
-}
-
-/// [`netmpc_roles::roles::WindowClaim`] as logged (the same fields).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct WindowRow {
-    pub slot: u64,
-    pub issued: u64,
-    pub index: usize,
-    pub sample: u64,
-    pub anchor: Option<(u64, usize)>,
-    pub margin: u64,
-    pub certified: bool,
-}
-
-impl From<netmpc_roles::roles::WindowClaim> for WindowRow {
-    fn from(c: netmpc_roles::roles::WindowClaim) -> Self {
-        Self {
-            slot: c.slot,
-            issued: c.issued,
-            index: c.index,
-            sample: c.sample,
-            anchor: c.anchor,
-            margin: c.margin,
-            certified: c.certified,
-        }
-    }
-}
-
-impl From<WindowRow> for netmpc_roles::roles::WindowClaim {
-    fn from(c: WindowRow) -> Self {
-        Self {
-            slot: c.slot,
-            issued: c.issued,
-            index: c.index,
-            sample: c.sample,
-            anchor: c.anchor,
-            margin: c.margin,
-            certified: c.certified,
-        }
-    }
+    pub window: Option<netmpc_roles::roles::WindowClaim>,
 }
 
 /// The plant node flushes its log at every row (durable against `kill -9` per sample).

@@ -14,7 +14,7 @@
 //! commands and the controller's reports; the plant node's outer-set flags are not used.
 use super::log::{ControllerRow, PlantRow};
 use netmpc_artifact::matrix::Mat;
-use netmpc_roles::roles::{ActuatorReport, ControllerReport, WindowClaim};
+use netmpc_roles::roles::{ActuatorReport, ControllerReport};
 use netmpc_sim::engine::StepRecord;
 use netmpc_sim::output::{Summary, SummaryBuilder, TraceWriter};
 use netmpc_sim::window_check::WindowClaimCheck;
@@ -86,7 +86,7 @@ pub fn merge(
                     solve_ns: c.solve_ns,
                     infeasible: c.infeasible,
                     rejected: c.rejected.iter().map(|(r, k)| (names.get(r), *k)).collect(),
-                    window: c.window.map(WindowClaim::from),
+                    window: c.window,
                 };
                 (rep, c.tau_sc, c.step_ns, c.tx_bits)
             }
@@ -147,6 +147,7 @@ pub fn merge(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use netmpc_roles::roles::WindowClaim;
 
     fn prow(t: u64) -> PlantRow {
         PlantRow {
@@ -229,7 +230,7 @@ mod tests {
         let mut plant: Vec<_> = (0..3).map(prow).collect();
         plant.iter_mut().for_each(|p| p.escaped = true);
         plant[2].x = vec![3.0, 0.0];
-        let claim = |t: u64| super::super::log::WindowRow {
+        let claim = |t: u64| WindowClaim {
             slot: t,
             issued: t,
             index: 3 - t as usize,

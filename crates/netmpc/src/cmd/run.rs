@@ -170,6 +170,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         record: design_check,
     } = super::load_design(&a.design, a.unverified)?;
     let sc = netmpc_sim::scenario::load_scenario(&a.scenario)?;
+    // The NCS options of the run: the scenario's, overridden by the command line.
+    let ncs = a.comp.resolve_over(scenario_ncs(&sc));
     let tc = design.model.sampling_time;
     let duration = a.duration.unwrap_or(sc.duration).min(sc.duration);
     let steps = (duration / tc).round() as u64;
@@ -300,7 +302,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         if let Some(h) = a.hold_limit {
             plant_args.extend([s(&"--hold-limit"), s(&h)]);
         }
-        let comp = CompensationArgs::flags(&a.comp.resolve_over(scenario_ncs(&sc)));
+        let comp = CompensationArgs::flags(&ncs);
         plant_args.extend(comp.iter().cloned());
         plant_args.extend(auth_args.iter().cloned());
         if a.unverified {
@@ -452,21 +454,14 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         m,
         // The countdown: escapes are its claims failing on the true window, as in the
         // simulator (netmpc_sim::window_check).
-        window: (a.comp.resolve_over(scenario_ncs(&sc)).compensation
-            == netmpc_core::predict::Compensation::Window)
+        window: (ncs.compensation == netmpc_core::predict::Compensation::Window)
             .then_some(design.dd.window.as_ref())
             .flatten()
             .map(|w| (w.h as usize, w.sets.clone())),
     };
     let mut w = TraceWriter::create(&dir.join("trace.csv"), n, m, tc)?;
     let mut summary = merge(&cfg, &plant_rows, &ctrl_rows, Some(&mut w))?;
-    super::record_udp_run(
-        &mut summary,
-        &a.comp.resolve_over(scenario_ncs(&sc)),
-        design_check,
-        &sc,
-        &design,
-    )?;
+    super::record_udp_run(&mut summary, &ncs, design_check, &sc, &design)?;
     w.commit()?;
     // Split the command bits as `netmpc simulate` does (the header part here includes
     // the 16-byte tag).
