@@ -175,28 +175,14 @@ fn neither_period_helps() {
     assert!(reason.contains(") it is infeasible too"), "{reason}");
 }
 
-/// Discrete vertices: T_c/2 is reported untestable; 2 T_c is tested on the two-sample
+/// Discrete vertices (`examples/benchmarks/unstable_scalar.toml`, the shipped benchmark
+/// plant): T_c/2 is reported untestable; 2 T_c is tested on the two-sample
 /// hold polytope (l^2 = 4 vertices) with mati = ceil(12 / 2) = 6.
 #[test]
 fn discrete_only_model_says_the_shorter_period_cannot_be_tested() {
-    let text = r#"
-name = "unstable-scalar"
-sampling_time = 0.1
-u_max = [1.0]
-x_max = [1.0]
-[[vertex]]
-phi = [[1.3]]
-g = [[0.5]]
-[[vertex]]
-phi = [[1.35]]
-g = [[0.4]]
-[network]
-mati = 12
-tau_c_max = 1
-tau_max = 1
-[design]
-horizon = 3
-"#;
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/benchmarks/unstable_scalar.toml");
+    let text = &std::fs::read_to_string(p).unwrap();
     let (step, reason) = step_error(text);
     assert!(step.starts_with("iod terminal synthesis"), "{step}");
     assert!(

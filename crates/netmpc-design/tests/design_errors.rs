@@ -80,30 +80,14 @@ horizon = 1
     );
 }
 
-const UNSTABLE: &str = r#"
-name = "unstable-scalar"
-sampling_time = 0.1
-u_max = [1.0]
-x_max = [1.0]
-[[vertex]]
-phi = [[1.3]]
-g = [[0.5]]
-[[vertex]]
-phi = [[1.35]]
-g = [[0.4]]
-[network]
-mati = 12
-tau_c_max = 1
-tau_max = 1
-[design]
-horizon = 3
-"#;
-
 /// When the IOD terminal law at `h = mati - 1` is infeasible, the error names the
 /// largest MATI for which it exists, and a design with that MATI succeeds.
 #[test]
 fn infeasible_iod_terminal_names_the_largest_mati_that_works() {
-    let m = parse_model(UNSTABLE, "unstable.toml").unwrap();
+    // examples/benchmarks/unstable_scalar.toml: an unstable scalar plant, mati = 12.
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/benchmarks/unstable_scalar.toml");
+    let m = netmpc_design::model_file::load_model(&p).unwrap();
     let reason = match design(&m, &settings(), &|_| {}) {
         Err(DesignError::Step { step, reason, .. }) => {
             assert!(step.starts_with("iod terminal synthesis"), "{step}");
