@@ -215,7 +215,7 @@ pub struct ContinuousSource {
 
 impl ContinuousSource {
     /// The discrete vertices at the sampling period `tc` by [`Self::discretization`]
-    /// (docs/model-format.md, "Discretisation of the continuous form"): the model file's
+    /// (docs/model-format.md, the continuous form of `[[vertex]]`): the model file's
     /// vertices at `T_c`, and the sampling-period probe's at another period. `Err((j,
     /// why))` names the first vertex whose discretisation fails or is not finite.
     pub fn discretize(&self, tc: f64) -> Result<Vec<Vertex>, (usize, String)> {
