@@ -23,7 +23,10 @@ pub struct WindowSequenceRecord {
     /// Decrease level `lambda < 1` the steps were synthesised for (the sound rounding:
     /// `1 - lambda` absorbs the solver's error).
     pub lambda: f64,
-    /// Input and X_op rows were imposed at this fraction of their bounds (`< 1`).
+    /// Input and X_op rows of the window terminal were imposed at this fraction of their
+    /// bounds (`< 1`); step `i` at `1 - (1 - shrink) (N + 1 - i) / (N + 1)`, the room ladder
+    /// of docs/theory.md §12, "LK window sequences" (informative: the certificate checks
+    /// the bounds themselves).
     pub shrink: f64,
     /// Number of LK steps requested (`[design] lk_steps`); `sets.len() - 1` were built.
     pub requested_steps: usize,

@@ -250,14 +250,27 @@ fn large_models_are_skipped_with_a_note() {
     );
 }
 
-/// The shipped Kothare two-mass benchmark (discrete vertices) fails the tau_max search at
-/// 0.1 s; the probe finds the DD law at 2 T_c on the two-sample hold polytope, and a
-/// design of that polytope at 0.2 s (mati = 2, tau_c_max = 1) gets past the search.
+/// The Kothare two-mass benchmark (discrete vertices) with the stiff vertex at K = 20
+/// instead of 10 fails the tau_max search at 0.1 s; the probe finds the DD law at 2 T_c on
+/// the two-sample hold polytope, and a design of that polytope at 0.2 s (mati = 2,
+/// tau_c_max = 1) gets past the search. (The shipped K = 10 benchmark is borderline: on an
+/// AMD EPYC machine, 2026-12-22, the search finds the DD law at 0.1 s with either KKT
+/// factorisation, where the Intel machine of the earlier record reported it infeasible
+/// for every h; it then fails at the IOD sequence's step 1, with the contraction factor
+/// of its terminal set.)
 #[test]
 fn discrete_benchmark_longer_period_helps() {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../examples/benchmarks/kothare_two_mass.toml");
-    let m = netmpc_design::model_file::load_model(&p).unwrap();
+    let text = std::fs::read_to_string(&p).unwrap();
+    let stiff = text
+        .replace("[-1.0, 1.0, 1.0, 0.0]", "[-2.0, 2.0, 1.0, 0.0]")
+        .replace("[1.0, -1.0, 0.0, 1.0]", "[2.0, -2.0, 0.0, 1.0]");
+    assert_ne!(
+        stiff, text,
+        "the K = 10 vertex rows are where the test expects them"
+    );
+    let m = parse_model(&stiff, "kothare_k20.toml").unwrap();
     let reason = match design(&m, &settings(), &|_| {}) {
         Err(DesignError::Step { step, reason, .. }) => {
             assert!(step.starts_with("tau_max search"), "{step}");

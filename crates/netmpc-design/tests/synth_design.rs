@@ -83,7 +83,8 @@ fn impossible_network_is_a_model_error() {
 /// deterministic claim is proved (none marginal), `tau_max = 10` (`docs/results.md`), each
 /// family grows at every step until it stops (then only copies follow, recorded in
 /// `copies`), grows for at least 45 of the 50 steps (issue 11; DD 47, IOD 50 since the
-/// relaxed retry at the same tightening, docs/theory.md §13), `T_N^DD` covers at least
+/// relaxed retry at the same tightening and the blend of a failed step, docs/theory.md
+/// §13; on an AMD EPYC machine DD stopped at 31 before the blend), `T_N^DD` covers at least
 /// 0.1 m of path error `e_x` (docs/results.md: about 0.2 m), and the coverage of the
 /// paper's `x0` is the measured 0.240 (DD) / 0.233 (IOD) within 2 % (a regression guard,
 /// not the issue's target 0.6).

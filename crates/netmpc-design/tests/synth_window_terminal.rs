@@ -12,6 +12,7 @@ use netmpc_design::matrix::Mat;
 use netmpc_design::model::SolverTolerances;
 use netmpc_design::model_file::load_model;
 use netmpc_design::synth::scaling::Scaled;
+use netmpc_design::synth::sdp::Kkt;
 use netmpc_design::synth::sequence_lk::{run_lk_sequence, LkSequenceSpec};
 use netmpc_design::synth::terminal_window::{solve_window_terminal, WindowTerminalSpec};
 use netmpc_design::synth::{design, DesignSettings};
@@ -179,6 +180,7 @@ fn lk_sequence_of(model_file: &str, steps: usize) -> (usize, usize, f64, f64) {
         tol: &tol,
         nesting: Some(0.0),
         accept_iterate: false,
+        kkt: Kkt::Auto,
     };
     eprintln!("{model_file}: window terminal {:?}", term.records);
     let (seq, fail) = run_lk_sequence(&spec, &term.m);

@@ -20,9 +20,11 @@
 //! - [`tc_probe`]: on a failed terminal law, the same test at `T_c / 2` and `2 T_c`
 //!   (docs/tuning.md, "Delays and T_c");
 //! - [`pipeline`], [`settings`], [`summary`]: `design(model, settings, progress)`.
+pub mod blend;
 pub mod conditions;
 pub mod coverage;
 pub mod increment;
+pub mod invariance;
 pub mod linalg;
 pub mod lmi;
 pub mod logdet;

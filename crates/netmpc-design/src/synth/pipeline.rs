@@ -783,7 +783,11 @@ fn family_sequence(
             Err(f0) => {
                 return Err(DesignError::Step {
                     step: format!("{} sequence step {}", fid.as_str(), f0.step()),
-                    reason: format!("{} (even with no delay budget)", f0.reason(0)),
+                    reason: format!(
+                        "{} (even with no delay budget){}",
+                        f0.reason(0),
+                        step1_hint(ctx, fid, t, 0, &f0)
+                    ),
                     largest: None,
                 })
             }
@@ -794,7 +798,11 @@ fn family_sequence(
     let Some((_, _)) = best.as_ref() else {
         return Err(DesignError::Step {
             step: format!("{} sequence step {}", fid.as_str(), first.step()),
-            reason: first.reason(req),
+            reason: format!(
+                "{}{}",
+                first.reason(req),
+                step1_hint(ctx, fid, t, req, &first)
+            ),
             largest: None,
         });
     };
@@ -822,6 +830,29 @@ fn family_sequence(
         fid.as_str()
     ));
     Ok((r, h))
+}
+
+/// For a step SDP that failed at step 1: whether `T_0` is one-step controlled-invariant at
+/// all ([`super::invariance::contraction`]; docs/theory.md §13, "Growth and saturated
+/// directions", paragraph "Why step 1 can fail").
+fn step1_hint(ctx: &Ctx, fid: FamilyId, t: &Terminal, h: u32, f: &SequenceFailure) -> String {
+    if !matches!(f, SequenceFailure::Solver { step: 1, .. }) {
+        return String::new();
+    }
+    let spec = seq_spec(ctx, fid, t, h);
+    let r = target_radii(&spec, &spec.w0);
+    match super::invariance::contraction(spec.sc, spec.input, &spec.w0, &r, spec.tol) {
+        Some((rho, _)) if rho > 1.0 => format!(
+            "; T_0 is not one-step controlled-invariant: the best gain the contraction SDP finds maps T_0 to {:.4} times itself at the worst vertex (a nested T_1 needs at most 1), so no T_1 containing T_0 exists (docs/theory.md §13, \"Growth and saturated directions\", paragraph \"Why step 1 can fail\"); the terminal law is delay-dependent (h = {}), and a smaller delay bound for it (mati for IOD, tau_max for DD) or a wider u_max may give a terminal set that is",
+            rho.sqrt(),
+            t.h
+        ),
+        Some((rho, _)) => format!(
+            "; T_0 is one-step controlled-invariant (the contraction SDP finds the factor {:.4} <= 1), so the step SDP failed numerically",
+            rho.sqrt()
+        ),
+        None => String::new(),
+    }
 }
 
 fn family_record(

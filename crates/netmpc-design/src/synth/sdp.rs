@@ -476,6 +476,11 @@ impl Problem {
 
     /// Assemble and solve with Clarabel (`verbose = false`), tolerances from `tol`.
     pub fn solve(&self, tol: &SolverTolerances) -> Solution {
+        self.solve_with(tol, Kkt::Auto)
+    }
+
+    /// [`Problem::solve`] with a choice of the KKT factorisation.
+    pub fn solve_with(&self, tol: &SolverTolerances, kkt: Kkt) -> Solution {
         let n = self.nvars;
         let mut ii = Vec::new();
         let mut jj = Vec::new();
@@ -512,6 +517,7 @@ impl Problem {
             .tol_gap_abs(tol.tol_gap_abs)
             .tol_gap_rel(tol.tol_gap_rel)
             .tol_feas(tol.tol_feas)
+            .direct_solve_method(kkt.method().to_string())
             .build()
             .expect("valid Clarabel settings");
         let t0 = std::time::Instant::now();
@@ -535,6 +541,29 @@ impl Problem {
             objective: s.obj_val,
             iterations: s.iterations,
             seconds: t0.elapsed().as_secs_f64(),
+        }
+    }
+}
+
+/// The sparse LDL factorisation of Clarabel's KKT systems.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Kkt {
+    /// Clarabel's choice (default): QDLDL when the factor is sparse (flops per nonzero of
+    /// the factor below 40), else faer's supernodal LDL.
+    #[default]
+    Auto,
+    /// QDLDL (simplicial).
+    Qdldl,
+    /// faer (supernodal).
+    Faer,
+}
+
+impl Kkt {
+    fn method(self) -> &'static str {
+        match self {
+            Kkt::Auto => "auto",
+            Kkt::Qdldl => "qdldl",
+            Kkt::Faer => "faer",
         }
     }
 }

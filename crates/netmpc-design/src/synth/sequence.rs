@@ -33,9 +33,14 @@
 //! DD step for `T_32` infeasible and stopped growth there; with the ladder it grows to
 //! `T_47`.
 //!
+//! **Blend** ([`super::blend`]): when every attempt fails, the largest convex combination
+//! of the previous step `(W_k, Y_k)` and an attempt's iterate that passes the re-check, if
+//! it grows the set; else the step repeats `T_k`.
+//!
 //! Either way the step is re-checked with the nominal radii and the exact bounds
 //! ([`check_step`]). When every coordinate touches X_op, `W_k` is the only nested ellipsoid
 //! in the box and growth has ended there (no SDP).
+use super::blend::best_blend;
 use super::increment::{free_shapes, radii};
 use super::linalg::{inv_spd, logdet_spd};
 use super::linalg::{max_eig, min_eig};
@@ -96,6 +101,10 @@ pub enum StepKind {
     BoxSaturated,
     /// The step SDP failed; `T_{k-1}` and its gain are repeated.
     Repeated(SolveStatus),
+    /// The step SDP failed (this status) at an iterate that narrowly failed the re-check;
+    /// `T_k` is the largest blend of `T_{k-1}` toward it that passes
+    /// ([`super::blend::blend_step`]).
+    Blended(SolveStatus),
 }
 
 /// Growth of one step `T_{k-1} -> T_k`.
@@ -107,6 +116,9 @@ pub struct StepGrowth {
     /// Coordinates of `T_{k-1}` frozen by the X_op box (see the module doc).
     pub frozen: usize,
 }
+
+/// Smallest re-check margin ([`check_step`]) with which a step is accepted.
+pub const ACCEPT_MARGIN: f64 = 1e-10;
 
 /// A step whose log-volume gain is below this counts as "no growth".
 pub const GROWTH_TOL: f64 = 1e-6;
@@ -180,8 +192,28 @@ pub fn one_step(
     wk: &Mat,
     r: &[f64],
     step: usize,
-) -> Result<(Mat, Mat, f64, SolveRecord), (SolveStatus, SolveRecord)> {
+) -> Result<(Mat, Mat, f64, SolveRecord), StepFail> {
     one_step_with(spec, wk, r, step, 1.0, Nesting::Exact)
+}
+
+/// A failed step SDP: its status and record, and the solver's iterate `(W, K)` (lifted to
+/// exact nesting) when it was finite but failed the re-check with the nominal radii: a
+/// candidate for [`super::blend::blend_step`].
+#[derive(Clone, Debug)]
+pub struct StepFail {
+    pub status: SolveStatus,
+    pub record: SolveRecord,
+    pub candidate: Option<Box<(Mat, Mat)>>,
+}
+
+impl StepFail {
+    fn new(status: SolveStatus, record: SolveRecord) -> Self {
+        Self {
+            status,
+            record,
+            candidate: None,
+        }
+    }
 }
 
 /// How the step SDP imposes nesting (module doc).
@@ -202,7 +234,7 @@ pub fn one_step_with(
     step: usize,
     boost: f64,
     nesting: Nesting,
-) -> Result<(Mat, Mat, f64, SolveRecord), (SolveStatus, SolveRecord)> {
+) -> Result<(Mat, Mat, f64, SolveRecord), StepFail> {
     let xop_shrink = XOP_SHRINK * boost;
     let sc = spec.sc;
     let (n, m) = (sc.n(), sc.m());
@@ -284,19 +316,19 @@ pub fn one_step_with(
                 | SolveStatus::NumericalError
         ) && s.x.iter().all(|v| v.is_finite()));
     if !candidate {
-        return Err((s.status, rec));
+        return Err(StepFail::new(s.status, rec));
     }
     let wv = s.mat(&w);
     let ws = (&wv + wv.transpose()) * 0.5;
     let yv = s.mat(&y);
     let Some(wi) = inv_spd(&ws) else {
-        return Err((SolveStatus::NumericalError, rec));
+        return Err(StepFail::new(SolveStatus::NumericalError, rec));
     };
     // The gain of the solved W; then exact nesting by the lift W + mu W_k (module doc).
     let kv = yv * wi;
     let dv = s.mat(&delta);
     let Some(dv) = lift_to_nest(&((&dv + dv.transpose()) * 0.5), &wff) else {
-        return Err((SolveStatus::NumericalError, rec));
+        return Err(StepFail::new(SolveStatus::NumericalError, rec));
     };
     let mut wv = wk.clone();
     for (a, &i) in free.iter().enumerate() {
@@ -312,17 +344,18 @@ pub fn one_step_with(
     // Certify, don't trust: re-check the step with the nominal radii; a step whose
     // re-check fails is a failed step.
     let margin = check_step(spec, wk, &wv, &kv, r);
-    if margin.is_nan() || margin < 1e-10 {
+    if margin.is_nan() || margin < ACCEPT_MARGIN {
         let mut rec = rec;
         rec.status = format!("{} (re-check margin {margin:.2e})", rec.status);
-        return Err((
-            if s.status.is_ok() {
+        return Err(StepFail {
+            status: if s.status.is_ok() {
                 SolveStatus::NumericalError
             } else {
                 s.status
             },
-            rec,
-        ));
+            record: rec,
+            candidate: margin.is_finite().then(|| Box::new((wv, kv))),
+        });
     }
     let mut rec = rec;
     if !s.status.is_ok() {
@@ -377,45 +410,81 @@ pub const XOP_SHRINK: f64 = 1e-6;
 
 /// Solver-independent re-check of one step (relative margins, `> 0` means it holds):
 /// `(A_j + B_j K) E(W) ⊆ (1 - r_j) E(W_k)` for every `j`, `K E(W) ⊆ U`, `E(W) ⊆ X_op`
-/// and `W >= W_k` (checked as `>= 0`; exact after the lift above).
+/// and `W >= W_k` (checked as `>= 0`; exact after the lift above). The smallest of
+/// [`step_margins`].
 pub fn check_step(spec: &SequenceSpec, wk: &Mat, w: &Mat, k: &Mat, r: &[f64]) -> f64 {
+    step_margins(spec, wk, w, k, r).min()
+}
+
+/// The margins of [`check_step`] by kind of constraint.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepMargins {
+    /// `min_j 1 - lambda_max(...) / c_j^2` over the vertex conditions.
+    pub vertex: f64,
+    /// The input rows `K E(W) ⊆ U`.
+    pub input: f64,
+    /// The X_op rows `W_ii <= xbar_i^2`.
+    pub xop: f64,
+    /// `lambda_min(W - W_k) / ||W||` when below `-1e-12` (round-off of frozen rows is not
+    /// a failure), else `+inf`.
+    pub nest: f64,
+}
+
+impl StepMargins {
+    pub fn min(&self) -> f64 {
+        self.vertex.min(self.input).min(self.xop).min(self.nest)
+    }
+    const FAILED: StepMargins = StepMargins {
+        vertex: f64::NEG_INFINITY,
+        input: f64::NEG_INFINITY,
+        xop: f64::NEG_INFINITY,
+        nest: f64::NEG_INFINITY,
+    };
+}
+
+/// [`check_step`] by kind of constraint.
+pub fn step_margins(spec: &SequenceSpec, wk: &Mat, w: &Mat, k: &Mat, r: &[f64]) -> StepMargins {
     let sc = spec.sc;
     let n = sc.n();
     let Some(lk) = ((wk + wk.transpose()) * 0.5).cholesky() else {
-        return f64::NEG_INFINITY;
+        return StepMargins::FAILED;
     };
     let li = match lk.l().try_inverse() {
         Some(x) => x,
-        None => return f64::NEG_INFINITY,
+        None => return StepMargins::FAILED,
     };
-    let mut margin = f64::INFINITY;
+    let mut vertex = f64::INFINITY;
     for (j, rj) in r.iter().enumerate().take(sc.l()) {
         let g = &sc.a[j] + &sc.b[j] * k;
         let mm = &li * &g * w * g.transpose() * li.transpose();
         let c = 1.0 - rj;
-        margin = margin.min(1.0 - max_eig(&mm) / (c * c));
+        vertex = vertex.min(1.0 - max_eig(&mm) / (c * c));
     }
     let kwk = k * w * k.transpose();
+    let mut input = f64::INFINITY;
     match spec.input {
         crate::model::InputSet::Box { u_max } => {
             for (l, ub) in u_max.iter().enumerate() {
-                margin = margin.min(1.0 - kwk[(l, l)] / (ub * ub));
+                input = input.min(1.0 - kwk[(l, l)] / (ub * ub));
             }
         }
         crate::model::InputSet::Ball { u_radius } => {
-            margin = margin.min(1.0 - max_eig(&kwk) / (u_radius * u_radius));
+            input = input.min(1.0 - max_eig(&kwk) / (u_radius * u_radius));
         }
     }
+    let mut xop = f64::INFINITY;
     for i in 0..n {
-        margin = margin.min(1.0 - w[(i, i)] / (sc.xbar[i] * sc.xbar[i]));
+        xop = xop.min(1.0 - w[(i, i)] / (sc.xbar[i] * sc.xbar[i]));
     }
     // Frozen rows of `W - W_k` are exactly zero, so round-off of order 1e-16 is not a
     // failure (verify allows 1e-9).
     let nest = min_eig(&(w - wk)) / w.norm();
-    if nest < -1e-12 {
-        margin = margin.min(nest);
+    StepMargins {
+        vertex,
+        input,
+        xop,
+        nest: if nest < -1e-12 { nest } else { f64::INFINITY },
     }
-    margin
 }
 
 /// Run the whole sequence; `on_step(k)` is called after set `k` is built.
@@ -482,13 +551,24 @@ pub fn run_sequence(
         // Retries (module doc, "Retries"): the strictly feasible relaxed nesting at the
         // same tightening (no interior near the limit), then with 10x the tightenings
         // (solver-accuracy failures of the re-check).
+        let mut candidates = Vec::new();
         for boost in RELAXED_BOOSTS {
-            let Err((_, rec)) = &res else { break };
-            solves.push(rec.clone());
+            let Err(f) = &res else { break };
+            solves.push(f.record.clone());
+            candidates.extend(f.candidate.as_deref().cloned());
             res = one_step_with(spec, &wk, &r, step, boost, Nesting::Relaxed);
         }
-        match res {
-            Ok((wn, kn, mg, rec)) => {
+        // Blend (module doc): every attempt failed; the largest blend of the previous
+        // step toward an iterate that narrowly failed the re-check, if it grows the set.
+        let blend = match (&res, k.last()) {
+            (Err(f), Some(kk)) => {
+                candidates.extend(f.candidate.as_deref().cloned());
+                best_blend(spec, &wk, kk, &candidates, &r).map(|b| (b, f.status))
+            }
+            _ => None,
+        };
+        match (res, blend) {
+            (Ok((wn, kn, mg, rec)), _) => {
                 solves.push(rec);
                 growth.push(StepGrowth {
                     kind: StepKind::Solved,
@@ -500,8 +580,29 @@ pub fn run_sequence(
                 margins.push(mg);
                 all_r.push(r);
             }
-            Err((status, rec)) => {
+            (Err(f), Some((b, status))) => {
+                let mut rec = f.record;
+                rec.status = format!(
+                    "{} (blended toward T_{}: theta = {:.3e}, re-check margin {:.2e})",
+                    rec.status,
+                    step - 1,
+                    b.theta,
+                    b.margin
+                );
                 solves.push(rec);
+                growth.push(StepGrowth {
+                    kind: StepKind::Blended(status),
+                    log_volume_gain: b.log_volume_gain,
+                    frozen: nfrozen,
+                });
+                w.push(b.w);
+                k.push(b.k);
+                margins.push(b.margin);
+                all_r.push(r);
+            }
+            (Err(f), None) => {
+                let status = f.status;
+                solves.push(f.record);
                 if can_repeat && spec.model == IncrementModel::Global {
                     stalled.get_or_insert((step, status));
                     let kk = k.last().unwrap().clone();
@@ -561,7 +662,9 @@ impl GrowthEnd {
         let step = last_growing + 1;
         Some(match g.kind {
             StepKind::BoxSaturated => GrowthEnd::Box { step },
-            StepKind::Repeated(status) => GrowthEnd::Numerics { step, status },
+            StepKind::Repeated(status) | StepKind::Blended(status) => {
+                GrowthEnd::Numerics { step, status }
+            }
             StepKind::Solved => GrowthEnd::Invariance {
                 step,
                 frozen: g.frozen,

@@ -13,7 +13,7 @@
 //! Library only: not yet reachable from `netmpc design`.
 use super::lmi::input_rows;
 use super::scaling::Scaled;
-use super::sdp::{Affine, MatExpr, Problem, SolveStatus};
+use super::sdp::{Affine, Kkt, MatExpr, Problem, SolveStatus};
 use crate::artifact::SolveRecord;
 use crate::certify::window::{selector, window_map};
 use crate::matrix::Mat;
@@ -49,6 +49,8 @@ pub struct LkSequenceSpec<'a> {
     /// must re-check without a solver (what certifies a step is the re-check, never the
     /// solver's status).
     pub accept_iterate: bool,
+    /// The KKT factorisation of the step SDPs (a retry may switch it).
+    pub kkt: Kkt,
 }
 
 /// One step: `M_i`, `K_i`, `C_i = 1'M_i 1` (scaled).
@@ -76,6 +78,17 @@ pub fn const_history_expr(m: &MatExpr, n: usize, h: usize) -> MatExpr {
     c
 }
 
+/// `1'M 1`: the sum of the `n x n` blocks of an `n(h+1)` window matrix.
+pub fn const_history(m: &Mat, n: usize, h: usize) -> Mat {
+    let mut c = Mat::zeros(n, n);
+    for a in 0..=h {
+        for b in 0..=h {
+            c += m.view((a * n, b * n), (n, n));
+        }
+    }
+    c
+}
+
 /// `trace(Ci X)` for a constant `Ci`.
 fn trace_with(ci: &Mat, x: &MatExpr) -> Affine {
     let mut o = Affine::default();
@@ -98,15 +111,7 @@ pub fn lk_step(spec: &LkSequenceSpec, m_prev: &Mat) -> Result<LkStep, (SolveStat
     ))?;
     let lpt = lp.transpose();
     let fail = |s| (s, SolveRecord::not_solved("lk step"));
-    let mut c_ref = {
-        let mut c = Mat::zeros(n, n);
-        for a in 0..=h {
-            for b in 0..=h {
-                c += m_prev.view((a * n, b * n), (n, n));
-            }
-        }
-        c
-    };
+    let mut c_ref = const_history(m_prev, n, h);
     let mut records = Vec::new();
     let mut best: Option<(Mat, Mat, Mat, SolveStatus)> = None;
     for it in 0..spec.iterations.max(1) {
@@ -174,7 +179,7 @@ pub fn lk_step(spec: &LkSequenceSpec, m_prev: &Mat) -> Result<LkStep, (SolveStat
             break;
         };
         p.minimize(&trace_with(&ci, &c));
-        let s = p.solve(spec.tol);
+        let s = p.solve_with(spec.tol, spec.kkt);
         let rec = s.record(format!("lk step, h={h}, linearisation {it}"));
         records.push(rec.clone());
         let usable = spec.accept_iterate && s.x.iter().all(|v| v.is_finite());

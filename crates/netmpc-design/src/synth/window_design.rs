@@ -13,7 +13,8 @@
 //! ([`crate::certify::window_sequence`]), not this module.
 use super::linalg::inv_spd;
 use super::scaling::Scaled;
-use super::sequence_lk::{lk_step, LkSequenceSpec};
+use super::sdp::Kkt;
+use super::sequence_lk::{lk_step, LkSequenceSpec, LkStep};
 use super::terminal_window::{solve_window_terminal, WindowTerminalSpec};
 use crate::artifact::SolveRecord;
 use crate::matrix::Mat;
@@ -26,8 +27,9 @@ use crate::window_record::WindowSequenceRecord;
 /// window terminal infeasible at `h = 1`), and a strictness below the solver's error
 /// (about `1e-6` there) returns a matrix that fails the check.
 pub const WT_DELTAS: [f64; 4] = [2e-3, 1e-4, 2e-5, 5e-6];
-/// Decrease level `lambda = 1 - LK_SLACK` of every step, input and X_op rows at
-/// `1 - LK_SLACK` (the sound rounding, docs/theory.md §12 "LK window sequences").
+/// Decrease level `lambda = 1 - LK_SLACK` of every step; input and X_op rows at
+/// `1 - LK_SLACK` for the terminal and at `1 - LK_SLACK (N + 1 - i) / (N + 1)` for step
+/// `i` (the sound rounding and its room ladder, docs/theory.md §12 "LK window sequences").
 pub const LK_SLACK: f64 = 1e-4;
 
 /// Relaxation of the nesting `M_i <= (1 + NESTING_RELAX) M_{i-1}`. Measured on the
@@ -141,6 +143,7 @@ pub fn build(
         tol,
         nesting: Some(NESTING_RELAX),
         accept_iterate: true,
+        kkt: Kkt::Auto,
     };
     let mut sets = vec![term.m.clone()];
     let mut gains = vec![k0_hat.clone()];
@@ -148,32 +151,89 @@ pub fn build(
     for i in 1..=steps {
         let ts = std::time::Instant::now();
         let prev = sets.last().unwrap().clone();
-        let st = match lk_step(&spec, &prev) {
-            Ok(s) => s,
-            Err((status, rec)) => {
-                solves.push(rec);
-                stopped = Some(format!("step {i}: the step SDP ended with status {status}"));
-                break;
-            }
+        let gauges = |m: &Mat, k: &Mat| {
+            crate::certify::window::lk_step_gauges(&prev, m, k, &sc.a, &sc.b, &csc, h)
         };
-        solves.extend(st.records.clone());
-        let g = crate::certify::window::lk_step_gauges(&prev, &st.m, &st.k, &sc.a, &sc.b, &csc, h);
-        let Some((dec, inp, xop, _)) = g.filter(|g| g.0 < 1.0 && g.1 <= 1.0 && g.2 <= 1.0) else {
+        let pass = |g: &(f64, f64, f64, f64)| g.0 < 1.0 && g.1 <= 1.0 && g.2 <= 1.0;
+        // The step SDP with Clarabel's KKT choice, then with each factorisation forced
+        // (the same SDP; near the limit one may solve where the other stalls), then the
+        // blend of a failed iterate toward the previous step (docs/theory.md §13, "Growth
+        // and saturated directions", paragraph "Blend"): every gauge is convex in (M, K).
+        let mut failed: Vec<LkStep> = Vec::new();
+        let mut last = String::new();
+        let mut chosen = None;
+        for kkt in [Kkt::Auto, Kkt::Faer, Kkt::Qdldl] {
+            // Room ladder: step i imposes the input and box rows at `1 - LK_SLACK (N + 1 -
+            // i) / (N + 1)` of their bounds, so `M_{i-1}` (built with more room) is
+            // strictly inside them; with one level for every step the rows `M_{i-1}`
+            // touches have no interior under the nesting (docs/theory.md §12, "LK window
+            // sequences", "Sound rounding").
+            let room = LK_SLACK * (steps + 1 - i) as f64 / (steps + 1) as f64;
+            let sp = LkSequenceSpec {
+                kkt,
+                shrink: 1.0 - room,
+                xop_fraction: 1.0 - room,
+                ..spec.clone()
+            };
+            match lk_step(&sp, &prev) {
+                Ok(st) => {
+                    solves.extend(st.records.clone());
+                    let g = gauges(&st.m, &st.k);
+                    if g.as_ref().is_some_and(pass) {
+                        chosen = Some((st, kkt, None));
+                        break;
+                    }
+                    last = format!("the solver's step fails the solver-free gauges {g:?} (decrease < 1, input <= 1, X_op <= 1)");
+                    failed.push(st);
+                }
+                Err((status, rec)) => {
+                    solves.push(rec);
+                    last = format!("the step SDP ended with status {status}");
+                }
+            }
+        }
+        if chosen.is_none() {
+            let k_prev = gains.last().unwrap();
+            chosen = failed
+                .into_iter()
+                .filter_map(|mut st| {
+                    let (m, k, theta) = blend_window(&gauges, &prev, k_prev, &st.m, &st.k)?;
+                    st.c = super::sequence_lk::const_history(&m, sc.n(), h);
+                    st.m = m;
+                    st.k = k;
+                    Some((st, Kkt::Auto, Some(theta)))
+                })
+                .min_by(|a, b| a.0.c.determinant().total_cmp(&b.0.c.determinant()));
+        }
+        let Some((st, kkt, blended)) = chosen else {
             stopped = Some(format!(
-                "step {i}: the solver's step fails the solver-free gauges {g:?} (decrease < 1, input <= 1, X_op <= 1)"
+                "step {i}: {last} with every KKT factorisation, and no blend with the previous step grows the set"
             ));
             break;
         };
-        let status = if st.status.is_ok() {
+        let Some((dec, inp, xop, _)) = gauges(&st.m, &st.k).filter(pass) else {
+            stopped = Some(format!("step {i}: the blended step fails the gauges"));
+            break;
+        };
+        let retry = if kkt == Kkt::Auto {
             String::new()
         } else {
-            format!(
+            format!(" (KKT factorisation {kkt:?} forced)")
+        };
+        let status = match (blended, st.status.is_ok()) {
+            (Some(theta), _) => format!(
+                " (solver status {}: its last iterate failed the gauges; blended toward M_{}: theta = {theta:.3e})",
+                st.status,
+                i - 1
+            ),
+            (None, true) => String::new(),
+            (None, false) => format!(
                 " (solver status {}: its last iterate passed the gauges)",
                 st.status
-            )
+            ),
         };
         note(format!(
-            "lk window step {i}/{steps}{status}: {:.1} s, decrease gauge {dec:.6}, input gauge^2 {inp:.6}, X_op gauge^2 {xop:.6}, log-volume of E(1'M_{i} 1) {:.4}",
+            "lk window step {i}/{steps}{status}{retry}: {:.1} s, decrease gauge {dec:.6}, input gauge^2 {inp:.6}, X_op gauge^2 {xop:.6}, log-volume of E(1'M_{i} 1) {:.4}",
             ts.elapsed().as_secs_f64(),
             logvol(&st.c)
         ));
@@ -195,6 +255,46 @@ pub fn build(
         seconds: t0.elapsed().as_secs_f64(),
     };
     Ok((record, solves))
+}
+
+/// Blend of a failed LK window step (docs/theory.md §13, "Growth and saturated
+/// directions", paragraph "Blend"): the largest `theta` with
+/// `(M, K) = (M_prev, K_prev) + theta ((M*, K*) - (M_prev, K_prev))` inside the gauges. Each
+/// gauge is convex in `(M, K)` (Schur complements of LMIs affine in `(M, K)` for the fixed
+/// `M_{i-1}`), so the passing `theta` form an interval from 0. Each gauge keeps the room
+/// `LK_SLACK` of a solved step, or half the previous step's where that is less. `None`
+/// when the previous step does not pass or the blend does not grow `E(1'M 1)`.
+fn blend_window(
+    gauges: &dyn Fn(&Mat, &Mat) -> Option<(f64, f64, f64, f64)>,
+    m_prev: &Mat,
+    k_prev: &Mat,
+    m_star: &Mat,
+    k_star: &Mat,
+) -> Option<(Mat, Mat, f64)> {
+    let at = |t: f64| {
+        let m = m_prev + (m_star - m_prev) * t;
+        ((&m + m.transpose()) * 0.5, k_prev + (k_star - k_prev) * t)
+    };
+    let g0 = gauges(m_prev, k_prev)?;
+    let room = |g: f64| (1.0 - g).min(2.0 * LK_SLACK) * 0.5;
+    let (rd, ri, rx) = (room(g0.0), room(g0.1), room(g0.2));
+    if rd <= 0.0 || ri < 0.0 || rx < 0.0 {
+        return None;
+    }
+    let ok = |t: f64| {
+        let (m, k) = at(t);
+        gauges(&m, &k).is_some_and(|g| g.0 <= 1.0 - rd && g.1 <= 1.0 - ri && g.2 <= 1.0 - rx)
+    };
+    let theta = super::blend::largest_theta(ok);
+    if theta == 0.0 {
+        return None;
+    }
+    let (m, k) = at(theta);
+    // Growth of the constant-history set: det(1'M 1) smaller than before.
+    let n = k.ncols();
+    let h = m.nrows() / n - 1;
+    let c = |m: &Mat| super::sequence_lk::const_history(m, n, h).determinant();
+    (c(&m) < c(m_prev) * (1.0 - 1e-9)).then_some((m, k, theta))
 }
 
 /// `C_start = inv(W_0)` of a terminal (scaled): the starting point of the volume
