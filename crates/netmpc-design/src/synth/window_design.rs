@@ -154,7 +154,7 @@ pub fn build(
         let gauges = |m: &Mat, k: &Mat| {
             crate::certify::window::lk_step_gauges(&prev, m, k, &sc.a, &sc.b, &csc, h)
         };
-        let pass = |g: &(f64, f64, f64, f64)| g.0 < 1.0 && g.1 <= 1.0 && g.2 <= 1.0;
+        let pass = |g: &StepGauges| g.0 < 1.0 && g.1 <= 1.0 && g.2 <= 1.0;
         // The step SDP with Clarabel's KKT choice, then with each factorisation forced
         // (the same SDP; near the limit one may solve where the other stalls), then the
         // blend of a failed iterate toward the previous step (docs/theory.md §13, "Growth
@@ -257,6 +257,9 @@ pub fn build(
     Ok((record, solves))
 }
 
+/// `(decrease, input, X_op, nesting)` of [`crate::certify::window::lk_step_gauges`].
+type StepGauges = (f64, f64, f64, f64);
+
 /// Blend of a failed LK window step (docs/theory.md §13, "Growth and saturated
 /// directions", paragraph "Blend"): the largest `theta` with
 /// `(M, K) = (M_prev, K_prev) + theta ((M*, K*) - (M_prev, K_prev))` inside the gauges. Each
@@ -265,7 +268,7 @@ pub fn build(
 /// `LK_SLACK` of a solved step, or half the previous step's where that is less. `None`
 /// when the previous step does not pass or the blend does not grow `E(1'M 1)`.
 fn blend_window(
-    gauges: &dyn Fn(&Mat, &Mat) -> Option<(f64, f64, f64, f64)>,
+    gauges: &dyn Fn(&Mat, &Mat) -> Option<StepGauges>,
     m_prev: &Mat,
     k_prev: &Mat,
     m_star: &Mat,
