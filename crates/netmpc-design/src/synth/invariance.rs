@@ -8,10 +8,11 @@
 //! (the descriptor LK synthesis) need not be. [`contraction`] computes the best factor
 //! `rho` with `(A_j + B_j K) W_0 (.)' <= rho c_j^2 W_0` for every `j` and `K E(W_0)` in U;
 //! `rho > 1` means step 1 has no solution at all, whatever the solver.
-use super::linalg::{inv_spd, max_eig};
+use super::linalg::inv_spd;
 use super::lmi::input_rows;
 use super::scaling::Scaled;
 use super::sdp::{Affine, MatExpr, Problem};
+use super::sequence::vertex_ratio;
 use crate::matrix::Mat;
 use crate::model::{InputSet, SolverTolerances};
 
@@ -52,21 +53,8 @@ pub fn contraction(
     Some((factor(sc, w0, &k, r), k))
 }
 
-/// `max_j lambda_max(L^-1 (A_j + B_j K) W_0 (.)' L^-T) / c_j^2`, `W_0 = L L'` (solver-free).
+/// `max_j lambda_max(L^-1 (A_j + B_j K) W_0 (.)' L^-T) / c_j^2`, `W_0 = L L'` (solver-free):
+/// [`vertex_ratio`] with `W = W_k = W_0`; `+inf` when `W_0` has no Cholesky factor.
 pub fn factor(sc: &Scaled, w0: &Mat, k: &Mat, r: &[f64]) -> f64 {
-    let Some(l) = ((w0 + w0.transpose()) * 0.5).cholesky() else {
-        return f64::INFINITY;
-    };
-    let Some(li) = l.l().try_inverse() else {
-        return f64::INFINITY;
-    };
-    r.iter()
-        .enumerate()
-        .take(sc.l())
-        .map(|(j, rj)| {
-            let g = &sc.a[j] + &sc.b[j] * k;
-            let c = 1.0 - rj;
-            max_eig(&(&li * &g * w0 * g.transpose() * li.transpose())) / (c * c)
-        })
-        .fold(0.0, f64::max)
+    vertex_ratio(sc, w0, w0, k, r).map_or(f64::INFINITY, |v| v.max(0.0))
 }

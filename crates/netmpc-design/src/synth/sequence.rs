@@ -442,24 +442,30 @@ impl StepMargins {
     };
 }
 
-/// [`check_step`] by kind of constraint.
-pub fn step_margins(spec: &SequenceSpec, wk: &Mat, w: &Mat, k: &Mat, r: &[f64]) -> StepMargins {
-    let sc = spec.sc;
-    let n = sc.n();
-    let Some(lk) = ((wk + wk.transpose()) * 0.5).cholesky() else {
-        return StepMargins::FAILED;
-    };
-    let li = match lk.l().try_inverse() {
-        Some(x) => x,
-        None => return StepMargins::FAILED,
-    };
-    let mut vertex = f64::INFINITY;
+/// `max_j lambda_max(L^-1 (A_j + B_j K) W (.)' L^-T) / c_j^2` with `W_k = L L'` and
+/// `c_j = 1 - r_j`: the vertex conditions `(A_j + B_j K) E(W) ⊆ c_j E(W_k)` hold iff it is
+/// `<= 1` (solver-free). `None` when `W_k` has no Cholesky factor; `-inf` without vertices.
+pub fn vertex_ratio(sc: &Scaled, wk: &Mat, w: &Mat, k: &Mat, r: &[f64]) -> Option<f64> {
+    let lk = ((wk + wk.transpose()) * 0.5).cholesky()?;
+    let li = lk.l().try_inverse()?;
+    let mut ratio = f64::NEG_INFINITY;
     for (j, rj) in r.iter().enumerate().take(sc.l()) {
         let g = &sc.a[j] + &sc.b[j] * k;
         let mm = &li * &g * w * g.transpose() * li.transpose();
         let c = 1.0 - rj;
-        vertex = vertex.min(1.0 - max_eig(&mm) / (c * c));
+        ratio = ratio.max(max_eig(&mm) / (c * c));
     }
+    Some(ratio)
+}
+
+/// [`check_step`] by kind of constraint.
+pub fn step_margins(spec: &SequenceSpec, wk: &Mat, w: &Mat, k: &Mat, r: &[f64]) -> StepMargins {
+    let sc = spec.sc;
+    let n = sc.n();
+    let Some(ratio) = vertex_ratio(sc, wk, w, k, r) else {
+        return StepMargins::FAILED;
+    };
+    let vertex = 1.0 - ratio;
     let kwk = k * w * k.transpose();
     let mut input = f64::INFINITY;
     match spec.input {

@@ -162,13 +162,12 @@ pub fn build(
         let mut failed: Vec<LkStep> = Vec::new();
         let mut last = String::new();
         let mut chosen = None;
+        // Room ladder: step i imposes the input and box rows at `1 - LK_SLACK (N + 1 - i) /
+        // (N + 1)` of their bounds, so `M_{i-1}` (built with more room) is strictly inside
+        // them; with one level for every step the rows `M_{i-1}` touches have no interior
+        // under the nesting (docs/theory.md §12, "LK window sequences", "Sound rounding").
+        let room = LK_SLACK * (steps + 1 - i) as f64 / (steps + 1) as f64;
         for kkt in [Kkt::Auto, Kkt::Faer, Kkt::Qdldl] {
-            // Room ladder: step i imposes the input and box rows at `1 - LK_SLACK (N + 1 -
-            // i) / (N + 1)` of their bounds, so `M_{i-1}` (built with more room) is
-            // strictly inside them; with one level for every step the rows `M_{i-1}`
-            // touches have no interior under the nesting (docs/theory.md §12, "LK window
-            // sequences", "Sound rounding").
-            let room = LK_SLACK * (steps + 1 - i) as f64 / (steps + 1) as f64;
             let sp = LkSequenceSpec {
                 kkt,
                 shrink: 1.0 - room,
