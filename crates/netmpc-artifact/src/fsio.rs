@@ -125,6 +125,18 @@ impl AtomicFile {
     }
 }
 
+impl AtomicFile {
+    /// Flush and rename over the destination, without `fsync`: a reader (or a process
+    /// that kills this one) sees the old or the new file whole, but a power loss may lose
+    /// both. For snapshots taken inside a real-time loop, where an `fsync` can stall for
+    /// several milliseconds.
+    pub fn commit_unsynced(mut self) -> io::Result<()> {
+        let out = self.out.take().expect("not committed yet");
+        drop(out.into_inner().map_err(|e| e.into_error())?);
+        std::fs::rename(&self.tmp, &self.dest)
+    }
+}
+
 impl Write for AtomicFile {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
         self.out.as_mut().expect("open").write(buf)
@@ -184,6 +196,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     let mut f = AtomicFile::create(path)?;
     f.write_all(bytes)?;
     f.commit()
+}
+
+/// [`write_atomic`] without `fsync` ([`AtomicFile::commit_unsynced`]).
+pub fn write_atomic_unsynced(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    let mut f = AtomicFile::create(path)?;
+    f.write_all(bytes)?;
+    f.commit_unsynced()
 }
 
 /// Shortest round-trip decimal of `v`, in scientific notation when `|v|` is tiny or huge

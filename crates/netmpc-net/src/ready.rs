@@ -33,8 +33,20 @@ pub fn announce(
     Ok(())
 }
 
+/// The value written to `path` (by [`write_atomic`], so never half-written), parsed
+/// after trimming; `None` while the file does not exist or does not parse.
+pub fn read_value<T: std::str::FromStr>(path: &Path) -> Option<T> {
+    std::fs::read_to_string(path).ok()?.trim().parse().ok()
+}
+
 /// Write a file atomically (`netmpc_artifact::fsio::write_atomic`: exclusive temporary file
 /// under a random name, fsync, rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     netmpc_artifact::fsio::write_atomic(path, bytes)
+}
+
+/// [`write_atomic`] without `fsync` (`netmpc_artifact::fsio::write_atomic_unsynced`): for
+/// snapshots inside a real-time loop.
+pub fn write_atomic_unsynced(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    netmpc_artifact::fsio::write_atomic_unsynced(path, bytes)
 }

@@ -90,6 +90,21 @@ fn run_matches_simulator_and_reports_nodes() {
     let h_sim = std::fs::read_to_string(sim.join("trace.csv")).unwrap();
     assert_eq!(h_udp.lines().next(), h_sim.lines().next());
     assert_eq!(h_udp.lines().count(), 601);
+    // Tick 0 is fixed only once every process is up (nodes/epoch), so the controller's
+    // clock sync is done before it: the first samples have controller rows, not
+    // `offline` ones (before, a slow start-up could leave the first 30 samples offline).
+    let epoch: i64 = std::fs::read_to_string(udp.join("nodes").join("epoch"))
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    assert_eq!(nj["epoch_unix_ns"].as_i64(), Some(epoch));
+    let rows = trace(&udp.join("trace.csv"));
+    let first_offline = rows.iter().position(|r| r["branch"] == "offline");
+    assert!(
+        first_offline.is_none_or(|k| k >= 10),
+        "sample {first_offline:?} offline at the start"
+    );
     // The key file was generated with mode 0600.
     #[cfg(unix)]
     {

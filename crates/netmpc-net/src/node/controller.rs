@@ -148,7 +148,7 @@ impl ControllerNode {
         let mut rows = Vec::new();
         let Some((est, base)) = self.sync(end, stop) else {
             counters_extra.add("sync_failed", 1);
-            let counters = self.save_counters(&counters_extra, 0, None);
+            let counters = self.save_counters(&counters_extra, 0, None, true);
             return Ok(ControllerRun {
                 rows,
                 counters,
@@ -238,13 +238,15 @@ impl ControllerNode {
             t += 1;
             if rows.len() >= next_save {
                 next_save += 100;
-                self.save_counters(&counters_extra, rows.len(), Some(est));
+                // Not fsynced: an fsync inside the loop stalled the node for several
+                // ticks on a virtual disk (samples logged `offline`).
+                self.save_counters(&counters_extra, rows.len(), Some(est), false);
             }
         }
         if let Some(l) = log.as_mut() {
             l.flush()?;
         }
-        let counters = self.save_counters(&counters_extra, rows.len(), Some(est));
+        let counters = self.save_counters(&counters_extra, rows.len(), Some(est), true);
         Ok(ControllerRun {
             rows,
             counters,
@@ -252,12 +254,14 @@ impl ControllerNode {
         })
     }
 
-    /// The node's counters; written to `cfg.counters` when set (best effort).
+    /// The node's counters; written to `cfg.counters` when set (best effort), with
+    /// `fsync` when `durable` (the final snapshot), else only renamed into place.
     fn save_counters(
         &self,
         extra: &Counters,
         steps: usize,
         sync: Option<SyncEstimate>,
+        durable: bool,
     ) -> Counters {
         let mut counters = self.io.counters.clone();
         for (k, v) in &extra.extra {
@@ -270,7 +274,11 @@ impl ControllerNode {
                     o.insert("clock".into(), serde_json::to_value(s).unwrap_or_default());
                 }
                 let text = serde_json::to_string_pretty(&v).unwrap_or_default() + "\n";
-                let _ = crate::ready::write_atomic(p, text.as_bytes());
+                let _ = if durable {
+                    crate::ready::write_atomic(p, text.as_bytes())
+                } else {
+                    crate::ready::write_atomic_unsynced(p, text.as_bytes())
+                };
             }
         }
         counters

@@ -50,6 +50,9 @@ pub struct RelayOptions {
     /// Destination read from this file (an address, written later by `netmpc run`);
     /// datagrams received before it exists are dropped and counted `no_destination`.
     pub to_file: Option<std::path::PathBuf>,
+    /// `epoch_ns` read from this file (UNIX ns, written by `netmpc run` once every node
+    /// is up); until it exists the relay forwards unimpaired, as before an epoch.
+    pub epoch_file: Option<std::path::PathBuf>,
 }
 
 impl RelayOptions {
@@ -66,6 +69,7 @@ impl RelayOptions {
             duration: None,
             channel: None,
             to_file: None,
+            epoch_file: None,
         }
     }
 }
@@ -113,7 +117,10 @@ impl Relay {
     pub fn run(self, stop: &dyn Fn() -> bool) -> std::io::Result<Counters> {
         let Relay { sock, opts, clock } = self;
         let start = clock.now_ns();
-        let epoch = opts.epoch_ns.unwrap_or(start);
+        let mut epoch = match opts.epoch_file {
+            Some(_) => None,
+            None => Some(opts.epoch_ns.unwrap_or(start)),
+        };
         let end = opts
             .duration
             .map(|d| start + (d * 1e9) as i64)
@@ -140,12 +147,13 @@ impl Relay {
             if stop() || now >= end {
                 break;
             }
-            if to.is_none() && now >= next_to_check {
+            if (to.is_none() || epoch.is_none()) && now >= next_to_check {
                 next_to_check = now + 10_000_000;
-                if let Some(p) = &opts.to_file {
-                    to = std::fs::read_to_string(p)
-                        .ok()
-                        .and_then(|s| s.trim().parse().ok());
+                if let (None, Some(p)) = (to, &opts.to_file) {
+                    to = crate::ready::read_value(p);
+                }
+                if let (None, Some(p)) = (epoch, &opts.epoch_file) {
+                    epoch = crate::ready::read_value(p);
                 }
             }
             while let Some(d) = q.pop_due(now) {
@@ -180,7 +188,8 @@ impl Relay {
                 continue;
             }
             let now = clock.now_ns();
-            let t_plant = (now - epoch) as f64 * 1e-9 * speed;
+            // Before the epoch is known, plant time is negative: forward unimpaired.
+            let t_plant = epoch.map_or(-1.0, |e| (now - e) as f64 * 1e-9 * speed);
             let fate = match chan.as_mut() {
                 None => imp.decide(t_plant),
                 Some(_) if t_plant < 0.0 => Fate::Forward {
@@ -274,5 +283,49 @@ mod tests {
         assert_eq!(c.received, 2);
         assert_eq!(c.sent, 1);
         assert_eq!(c.extra.get("outage"), Some(&1));
+    }
+
+    /// With an epoch file, plant time starts only when the file appears: before it the
+    /// relay forwards unimpaired (an outage from plant time 0 does not apply yet), after
+    /// it the outage drops.
+    #[test]
+    fn epoch_file_starts_plant_time() {
+        let dir = std::env::temp_dir().join(format!("netmpc-relay-epoch-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let epoch_file = dir.join("epoch");
+        let _ = std::fs::remove_file(&epoch_file);
+        let sink = UdpSocket::bind(lo()).unwrap();
+        sink.set_read_timeout(Some(Duration::from_millis(500)))
+            .unwrap();
+        let mut o = RelayOptions::new(lo(), sink.local_addr().unwrap());
+        o.impairments.outages = vec![Outage {
+            start: 0.0,
+            end: 1e9,
+        }];
+        o.epoch_file = Some(epoch_file.clone());
+        let relay = Relay::bind(o).unwrap();
+        let addr = relay.local_addr().unwrap();
+        let stop = Arc::new(AtomicBool::new(false));
+        let s2 = stop.clone();
+        let h = std::thread::spawn(move || relay.run(&|| s2.load(Ordering::SeqCst)).unwrap());
+        let src = UdpSocket::bind(lo()).unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+        src.send_to(b"before", addr).unwrap();
+        let mut b = [0u8; 16];
+        let (n, _) = sink.recv_from(&mut b).unwrap();
+        assert_eq!(&b[..n], b"before");
+        let now = crate::clock::NodeClock::new().now_ns();
+        crate::ready::write_atomic(&epoch_file, now.to_string().as_bytes()).unwrap();
+        // The relay reads the file at most every 10 ms.
+        std::thread::sleep(Duration::from_millis(60));
+        src.send_to(b"after", addr).unwrap();
+        sink.set_read_timeout(Some(Duration::from_millis(150)))
+            .unwrap();
+        assert!(sink.recv_from(&mut b).is_err(), "dropped by the outage");
+        stop.store(true, Ordering::SeqCst);
+        let c = h.join().unwrap();
+        assert_eq!((c.received, c.sent), (2, 1));
+        assert_eq!(c.extra.get("outage"), Some(&1));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

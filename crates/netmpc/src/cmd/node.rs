@@ -50,8 +50,12 @@ pub struct PlantArgs {
     #[arg(long)]
     pub duration: Option<f64>,
     /// UNIX time (ns) of tick 0; default now + --preroll.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "epoch_file")]
     pub epoch_unix_ns: Option<i64>,
+    /// Wait, once bound and announced, for the epoch (UNIX ns) in this file (`netmpc run`
+    /// writes it when every node is up, so that start-up does not eat the preroll).
+    #[arg(long)]
+    pub epoch_file: Option<PathBuf>,
     /// Wall seconds before tick 0 (for the controller's clock sync).
     #[arg(long, default_value_t = 1.0)]
     pub preroll: f64,
@@ -88,6 +92,31 @@ fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {
         .with_context(|| format!("writing {}", path.display()))
 }
 
+/// How long the plant waits for its `--epoch-file`.
+const EPOCH_WAIT: std::time::Duration = std::time::Duration::from_secs(60);
+
+/// The epoch written to `f` (polled every millisecond, at most [`EPOCH_WAIT`]).
+fn wait_epoch(f: &Path) -> anyhow::Result<i64> {
+    let t0 = std::time::Instant::now();
+    loop {
+        if let Some(v) = ready::read_value::<i64>(f) {
+            return Ok(v);
+        }
+        anyhow::ensure!(
+            !shutdown::requested(),
+            "stopped while waiting for the epoch in {}",
+            f.display()
+        );
+        anyhow::ensure!(
+            t0.elapsed() < EPOCH_WAIT,
+            "no epoch (UNIX ns) in {} after {} s",
+            f.display(),
+            EPOCH_WAIT.as_secs()
+        );
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+}
+
 fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
     let auth = a.auth.mode()?;
     let (design, design_check) = load_design(&a.design, a.unverified)?;
@@ -115,15 +144,22 @@ fn plant(a: PlantArgs) -> anyhow::Result<ExitCode> {
         node.cfg.steps,
         netmpc_sim::limits::MAX_STEPS
     );
-    let base = node.time_base();
     let addr = node.io.local_addr()?;
+    // With an epoch file the epoch is not known yet: `time_base` would fix it.
+    let epoch = match &a.epoch_file {
+        Some(_) => None,
+        None => Some(node.time_base().epoch_ns),
+    };
     ready::announce(
         "plant",
         addr,
-        serde_json::json!({"epoch_unix_ns": base.epoch_ns, "tick_ns": base.tick_ns,
+        serde_json::json!({"epoch_unix_ns": epoch, "tick_ns": node.cfg.tick_ns,
                            "steps": node.cfg.steps}),
         a.ready_file.as_deref(),
     )?;
+    if let Some(f) = &a.epoch_file {
+        node.cfg.epoch_ns = Some(wait_epoch(f)?);
+    }
     let run = node.run(&shutdown::requested)?;
     write_json(
         &a.out.join("counters-plant.json"),

@@ -62,8 +62,12 @@ pub struct Args {
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
     /// UNIX time (ns) of plant time 0; before it traffic passes unimpaired.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "epoch_file")]
     pub epoch_unix_ns: Option<i64>,
+    /// Read the epoch (UNIX ns) from this file once it exists (`netmpc run` writes it
+    /// when every node is up); until then traffic passes unimpaired.
+    #[arg(long)]
+    pub epoch_file: Option<PathBuf>,
     /// Bound on queued datagrams (excess is dropped and counted).
     #[arg(long, default_value_t = 10_000)]
     pub max_pending: usize,
@@ -136,6 +140,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     o.seed = a.seed;
     o.speed = a.speed;
     o.epoch_ns = a.epoch_unix_ns;
+    o.epoch_file = a.epoch_file.clone();
     o.max_pending = a.max_pending;
     o.duration = a.duration;
     let relay = Relay::bind(o).with_context(|| format!("relay on {}", a.from))?;

@@ -5,8 +5,10 @@
 //! Start-up: the relays start first on ephemeral ports (their destinations are filled in
 //! later through a file), then the nodes; each child reports its bound address in a ready
 //! file, and `DIR/nodes.json` is written as soon as all four are up. The plant is the
-//! time master; tick 0 is `--preroll` wall seconds after the start, which leaves time for
-//! the controller's clock sync (the relays pass traffic unimpaired before tick 0).
+//! time master; tick 0 is `--preroll` wall seconds after all four are up (`netmpc run`
+//! then writes it to `DIR/nodes/epoch`, which the relays and the plant wait for), which
+//! leaves time for the controller's clock sync (the relays pass traffic unimpaired before
+//! tick 0).
 //!
 //! Outputs in `DIR`: `nodes.json`, `key` (unless `--insecure-no-auth`), `trace.csv` and
 //! `summary.json` in the simulator's format (`summary.json` adds `nodes` with every
@@ -50,7 +52,7 @@ pub struct Args {
     /// Run without packet authentication.
     #[arg(long)]
     pub insecure_no_auth: bool,
-    /// Wall seconds between start and tick 0 (clock sync).
+    /// Wall seconds between the moment every process is up and tick 0 (clock sync).
     #[arg(long, default_value_t = 2.0)]
     pub preroll: f64,
     /// Kill the controller (SIGKILL) at START and restart it at END (plant seconds).
@@ -216,14 +218,15 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let exe = std::env::current_exe().context("locating the netmpc executable")?;
     let clock = NodeClock::new();
     let tick_ns = netmpc_net::clock::TimeBase::tick_ns_for(tc, a.speed);
-    let epoch = clock.now_ns() + (a.preroll.max(0.2) * 1e9) as i64;
     let s = |v: &dyn ToString| v.to_string();
     let design_s = a.design.display().to_string();
     let scen_s = a.scenario.display().to_string();
     let nodes_dir = dir.join("nodes");
     let to_sc = nodes_dir.join("relay-sc.to");
     let to_ca = nodes_dir.join("relay-ca.to");
-    for f in [&to_sc, &to_ca] {
+    // Tick 0, written once every process is up (relays and plant read it from here).
+    let epoch_file = nodes_dir.join("epoch");
+    for f in [&to_sc, &to_ca, &epoch_file] {
         let _ = std::fs::remove_file(f);
     }
     let relay_args = |link: &str, to: &Path, outages: &[String]| {
@@ -243,8 +246,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             s(&seed),
             s(&"--speed"),
             s(&a.speed),
-            s(&"--epoch-unix-ns"),
-            s(&epoch),
+            s(&"--epoch-file"),
+            epoch_file.display().to_string(),
             s(&"--counters"),
             nodes_dir
                 .join(format!("counters-relay-{link}.json"))
@@ -261,7 +264,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         v
     };
     let mut procs: Vec<Proc> = Vec::new();
-    let result = (|| -> anyhow::Result<(Value, Vec<Proc>)> {
+    let result = (|| -> anyhow::Result<(Value, i64, Vec<Proc>)> {
         let mut rsc = spawn(
             &exe,
             dir,
@@ -292,8 +295,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             s(&a.speed),
             s(&"--duration"),
             s(&duration),
-            s(&"--epoch-unix-ns"),
-            s(&epoch),
+            s(&"--epoch-file"),
+            epoch_file.display().to_string(),
             s(&"--seed"),
             s(&seed),
             s(&"--out"),
@@ -338,6 +341,11 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         let vc = wait_ready(&mut ctrl, t)?;
         ready::write_atomic(&to_sc, addr_of(&vc).as_bytes())?;
         ready::write_atomic(&to_ca, addr_of(&vp).as_bytes())?;
+        // The preroll counts from here: loading the design in four processes (about a
+        // second each on a slow 2-core machine) no longer delays the controller's clock
+        // sync past tick 0.
+        let epoch = clock.now_ns() + (a.preroll.max(0.2) * 1e9) as i64;
+        ready::write_atomic(&epoch_file, epoch.to_string().as_bytes())?;
         let nodes = json!({
             "plant": {"addr": addr_of(&vp), "pid": vp["pid"], "sends_to": addr_of(&vsc)},
             "controller": {"addr": addr_of(&vc), "pid": vc["pid"], "sends_to": addr_of(&vca)},
@@ -353,9 +361,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             &dir.join("nodes.json"),
             (serde_json::to_string_pretty(&nodes)? + "\n").as_bytes(),
         )?;
-        Ok((nodes, vec![rsc, rca, plant, ctrl]))
+        Ok((nodes, epoch, vec![rsc, rca, plant, ctrl]))
     })();
-    let (mut nodes, started) = match result {
+    let (mut nodes, epoch, started) = match result {
         Ok(v) => v,
         Err(e) => {
             for p in procs.iter_mut() {
