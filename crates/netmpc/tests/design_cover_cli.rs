@@ -55,6 +55,11 @@ fn cover_reports_the_closed_form_scale_per_family() {
         let t = 1.0 / quad(sets.last().unwrap(), &x).sqrt();
         let got = c["t"][k].as_f64().unwrap();
         assert!((got - t).abs() <= 1e-9 * t, "{fam}: {got} vs {t}");
+        // The terminal set's coverage, and the nesting: T_0 inside T_N.
+        let t0 = 1.0 / quad(sets.first().unwrap(), &x).sqrt();
+        let got0 = c["t_terminal"][k].as_f64().unwrap();
+        assert!((got0 - t0).abs() <= 1e-9 * t0, "{fam}: {got0} vs {t0}");
+        assert!(got0 <= got * (1.0 + 1e-12), "{fam}: T_0 {got0} > T_N {got}");
     }
     // The growth report is there too.
     assert!(stdout.contains("growing steps"), "{stdout}");

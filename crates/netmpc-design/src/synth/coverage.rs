@@ -15,6 +15,10 @@ pub struct PointCoverage {
     pub point: Vec<f64>,
     /// Largest `t` with `t x` in `T_N^DD`, `T_N^IOD`.
     pub t: [f64; 2],
+    /// The same for the terminal sets `T_0^DD`, `T_0^IOD`: `t / t_terminal` is what the
+    /// one-step sequence adds (summaries written before this field read 0).
+    #[serde(default)]
+    pub t_terminal: [f64; 2],
     /// Smallest index `i` with `x` in `T_i`, per family (`None`: outside `T_N`).
     pub index: [Option<usize>; 2],
 }
@@ -59,9 +63,11 @@ pub fn family_coverage(f: &FamilyRecord, x: &[f64]) -> (f64, Option<usize>) {
 pub fn point_coverage(a: &DesignArtifact, x: &[f64]) -> PointCoverage {
     let (td, id) = family_coverage(&a.dd, x);
     let (ti, ii) = family_coverage(&a.iod, x);
+    let t0 = |f: &FamilyRecord| f.sets.first().map(|p| scale_into(p, x)).unwrap_or(0.0);
     PointCoverage {
         point: x.to_vec(),
         t: [td, ti],
+        t_terminal: [t0(&a.dd), t0(&a.iod)],
         index: [id, ii],
     }
 }

@@ -309,16 +309,18 @@ impl DesignSummary {
         if !self.coverage.is_empty() {
             let _ = writeln!(
                 s,
-                "\ncoverage (largest t with t x in T_N; t >= 1: x is in the certified region):"
+                "\ncoverage (largest t with t x in T_N, and in the terminal set T_0; t >= 1: x is in the certified region):"
             );
             for c in &self.coverage {
                 let pt: Vec<String> = c.point.iter().map(|v| format!("{v}")).collect();
                 let _ = writeln!(
                     s,
-                    "  x = [{}]   DD t = {:.4}   IOD t = {:.4}",
+                    "  x = [{}]   DD t = {:.4} (T_0 {:.4})   IOD t = {:.4} (T_0 {:.4})",
                     pt.join(", "),
                     c.t[0],
-                    c.t[1]
+                    c.t_terminal[0],
+                    c.t[1],
+                    c.t_terminal[1]
                 );
             }
         }
