@@ -193,8 +193,11 @@ fn damage<T: num_traits::Float + std::fmt::Debug, A: Authenticator>(
         decode::<T, NX, NU, A>(&long, &ex, auth),
         Err(DecodeError::TrailingBytes)
     );
-    // A single-byte corruption is rejected, or (unauthenticated, in a value field)
-    // decodes to a different valid packet whose encoding is exactly the corrupted buffer.
+    // A single-byte corruption is rejected, or (unauthenticated) decodes to a different
+    // valid packet whose encoding is exactly the corrupted buffer. That includes the flags
+    // byte: f32 with a sequence number and f64 without one have the same length, so
+    // flipping bits 0 and 3 re-reads the same bytes as another valid layout (found by
+    // this test on 2026-12-22; only a tag protects the header).
     let pos = pos % buf.len();
     let mut bad = buf.clone();
     bad[pos] ^= xor;
@@ -202,16 +205,30 @@ fn damage<T: num_traits::Float + std::fmt::Debug, A: Authenticator>(
         Err(_) => {}
         Ok((h, p)) => {
             prop_assert!(!keyed, "keyed tag accepted a corruption at byte {}", pos);
-            prop_assert!(pos >= BASE_HEADER_LEN, "fixed header corruption accepted");
+            prop_assert!(
+                pos >= BASE_HEADER_LEN || pos == 2,
+                "fixed header corruption accepted at byte {}",
+                pos
+            );
             let opts = EncodeOptions::default()
                 .width(h.width)
                 .key_id(h.key_id)
                 .seq(h.seq);
             let mut re = vec![0u8; 128];
-            let len = encode(&p, &opts, auth, &mut re).unwrap();
+            let len = if h.width == s.opts.width {
+                encode(&p, &opts, auth, &mut re).unwrap()
+            } else {
+                // The flags now say another width; decoded into a narrower `T` the values
+                // lose bits, so the canonical encoding is checked from f64.
+                let (_, p64) = decode_full::<f64, NX, NU, A>(&bad, &ex, auth).unwrap();
+                encode(&p64, &opts, auth, &mut re).unwrap()
+            };
             prop_assert_eq!(&re[..len], &bad[..]);
             prop_assert!(
-                !bits_eq(&p, &packet::<T>(s)) || h.key_id != s.opts.key_id || h.seq != s.opts.seq
+                !bits_eq(&p, &packet::<T>(s))
+                    || h.key_id != s.opts.key_id
+                    || h.seq != s.opts.seq
+                    || h.width != s.opts.width
             );
         }
     }
