@@ -66,44 +66,51 @@ struct Expect {
     f32_rel_gap_max: f64,
 }
 
+// The counts below are those of the working-set solve (`socp/working_set.rs`, since
+// 2026-12-22). The f64 gaps against Clarabel's `Solved` results are those of the full
+// solve before it (2.2e-9, 2.4e-9, 1.8e-9, 4.3e-9). f32: the fallbacks are 4 over the
+// four designs (5 before); the largest f32 gap rose on the synthetic box design from
+// 9.5e-5 to 2.0e-4, an `AlmostSolved` f32 result (relaxed tolerance `stall_tol_rel`,
+// 1.2e-3 in f32).
+
 /// Synthetic box design (seed 7), 3,000 instances, seed 1: measured max gap 2.15e-9,
-/// Clarabel AlmostSolved gap 4.9e-11, f32 gap 9.5e-5.
+/// Clarabel AlmostSolved gap 2.1e-11, f32 gap 2.0e-4.
 const SYNTHETIC_BOX: Expect = Expect {
     compared: 3000,
-    core_almost_solved: 1,
+    core_almost_solved: 3,
     core_fallback_at: &[],
     ref_almost_solved: 8,
     rel_gap_max: 2.2e-9,
     almost_rel_gap_max: 5e-11,
-    f32_almost_solved: 5,
-    f32_fallback: 0,
-    f32_rel_gap_max: 9.6e-5,
+    f32_almost_solved: 9,
+    f32_fallback: 1,
+    f32_rel_gap_max: 2.1e-4,
 };
-/// Synthetic ball design (seed 11), 1,500 instances, seed 2: measured 2.37e-9, 1.6e-11,
+/// Synthetic ball design (seed 11), 1,500 instances, seed 2: measured 2.37e-9, 6.4e-11,
 /// f32 8.2e-5.
 const SYNTHETIC_BALL: Expect = Expect {
     compared: 1500,
-    core_almost_solved: 1,
+    core_almost_solved: 0,
     core_fallback_at: &[],
     ref_almost_solved: 10,
     rel_gap_max: 2.4e-9,
-    almost_rel_gap_max: 1.6e-11,
-    f32_almost_solved: 5,
+    almost_rel_gap_max: 6.5e-11,
+    f32_almost_solved: 2,
     f32_fallback: 1,
     f32_rel_gap_max: 8.3e-5,
 };
 /// `tests/fixtures/designs/robot.json`, 7,000 instances, seed 3: measured 1.80e-9,
-/// Clarabel AlmostSolved gap 5.3e-12, f32 6.6e-5.
+/// Clarabel AlmostSolved gap 4.4e-12, f32 1.09e-4.
 const ROBOT: Expect = Expect {
     compared: 7000,
-    core_almost_solved: 2,
+    core_almost_solved: 4,
     core_fallback_at: &[],
     ref_almost_solved: 3,
     rel_gap_max: 1.8e-9,
     almost_rel_gap_max: 5.3e-12,
-    f32_almost_solved: 1,
-    f32_fallback: 3,
-    f32_rel_gap_max: 6.6e-5,
+    f32_almost_solved: 6,
+    f32_fallback: 1,
+    f32_rel_gap_max: 1.1e-4,
 };
 /// `tests/fixtures/designs/textbook.json`, 4,000 instances, seed 4: measured 4.25e-9,
 /// Clarabel AlmostSolved gap 1.15e-8, f32 1.0e-4.

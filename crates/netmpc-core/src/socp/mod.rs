@@ -29,7 +29,19 @@
 //! feasible (curvature of `q_j` therefore cannot stall the step). It stops when the
 //! surrogate gap `eta = -f'lambda <= max(tol_abs, tol_rel sigma)` and the dual residual is
 //! below `tol_feas`. If it fails within half the iteration budget, the plain primal-dual
-//! iteration with a residual-norm line search (monotone, slower) runs with the rest.
+//! iteration with a residual-norm line search (monotone, slower) runs with the rest, on
+//! every vertex.
+//!
+//! # Working set
+//!
+//! The Mehrotra iteration runs on a working set of vertices (`working_set.rs`): first the
+//! one vertex of largest `q_j` at the start point, then, round by round, every vertex whose
+//! `q_j` exceeds the restricted optimum `sigma_W` (beyond round-off) or reaches `c_j^2` at
+//! the restricted minimiser. The restricted problem is a relaxation, so once no vertex
+//! violates, its optimum is that of the full problem (the other rows' multipliers are 0);
+//! the reported gap adds the tolerated excess. On the robot design this halves the work of
+//! a step: 21k instead of 58k instructions, 8.0 instead of 9.9 Newton iterations in all
+//! rounds together (BENCHMARKS.md, "Online step: the working set").
 //!
 //! # Implementation
 //!
@@ -75,9 +87,10 @@ mod kernels;
 mod mehrotra;
 mod merit;
 mod newton;
+mod working_set;
 use kernels::{evaluate_ws, strictly_capped, strictly_in_u};
-use mehrotra::pd_solve;
 use merit::pd_solve_merit;
+use working_set::pd_solve_working_set;
 
 /// Solver settings (builder). Defaults, for scalar precision `eps = T::epsilon()`:
 /// * `tol_rel = max(1e-10, 1000 eps)` (f64: 1e-10, f32: 1.2e-4): relative bound on the
@@ -708,7 +721,7 @@ fn solve_reduced<
         max_iter: st.max_iter / 2,
         ..st
     };
-    let mut e = pd_solve(ws, d.input(), dims, &st1, u);
+    let mut e = pd_solve_working_set(ws, d.input(), dims, &st1, u);
     if !e.status.is_accepted() {
         let it1 = e.iterations;
         let st2 = SocpSettings {
