@@ -68,8 +68,8 @@ struct Expect {
 
 // The counts below are those of the working-set solve (`socp/working_set.rs`, since
 // 2026-12-22). The f64 gaps against Clarabel's `Solved` results are those of the full
-// solve before it (2.2e-9, 2.4e-9, 1.8e-9, 4.3e-9). f32: the fallbacks are 4 over the
-// four designs (5 before); the largest f32 gap rose on the synthetic box design from
+// solve before it (2.2e-9, 2.4e-9, 1.8e-9, 4.3e-9). f32: the fallbacks are 2 over the
+// four designs (5 before: a failed working-set solve is retried on every vertex); the largest f32 gap rose on the synthetic box design from
 // 9.5e-5 to 2.0e-4, an `AlmostSolved` f32 result (relaxed tolerance `stall_tol_rel`,
 // 1.2e-3 in f32).
 
@@ -83,7 +83,7 @@ const SYNTHETIC_BOX: Expect = Expect {
     rel_gap_max: 2.2e-9,
     almost_rel_gap_max: 5e-11,
     f32_almost_solved: 9,
-    f32_fallback: 1,
+    f32_fallback: 0,
     f32_rel_gap_max: 2.1e-4,
 };
 /// Synthetic ball design (seed 11), 1,500 instances, seed 2: measured 2.37e-9, 6.4e-11,
@@ -95,7 +95,7 @@ const SYNTHETIC_BALL: Expect = Expect {
     ref_almost_solved: 10,
     rel_gap_max: 2.4e-9,
     almost_rel_gap_max: 6.5e-11,
-    f32_almost_solved: 2,
+    f32_almost_solved: 1,
     f32_fallback: 1,
     f32_rel_gap_max: 8.3e-5,
 };
@@ -109,7 +109,7 @@ const ROBOT: Expect = Expect {
     rel_gap_max: 1.8e-9,
     almost_rel_gap_max: 5.3e-12,
     f32_almost_solved: 6,
-    f32_fallback: 1,
+    f32_fallback: 0,
     f32_rel_gap_max: 1.1e-4,
 };
 /// `tests/fixtures/designs/textbook.json`, 4,000 instances, seed 4: measured 4.25e-9,

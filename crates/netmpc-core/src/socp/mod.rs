@@ -28,9 +28,11 @@
 //! U, and then lifts `sigma` so that every epigraph row `q_j <= sigma` stays strictly
 //! feasible (curvature of `q_j` therefore cannot stall the step). It stops when the
 //! surrogate gap `eta = -f'lambda <= max(tol_abs, tol_rel sigma)` and the dual residual is
-//! below `tol_feas`. If it fails within half the iteration budget, the plain primal-dual
-//! iteration with a residual-norm line search (monotone, slower) runs with the rest, on
-//! every vertex.
+//! below `tol_feas`. It runs on a working set of vertices first (below); if that fails
+//! within half the iteration budget, it runs again on every vertex with a fresh half, and
+//! if that fails too, the plain primal-dual iteration with a residual-norm line search
+//! (monotone, slower) runs with the rest (so a solve takes at most `1.5 max_iter`
+//! iterations).
 //!
 //! # Working set
 //!
@@ -89,6 +91,7 @@ mod merit;
 mod newton;
 mod working_set;
 use kernels::{evaluate_ws, strictly_capped, strictly_in_u};
+use mehrotra::pd_solve;
 use merit::pd_solve_merit;
 use working_set::pd_solve_working_set;
 
@@ -97,8 +100,10 @@ use working_set::pd_solve_working_set;
 ///   surrogate duality gap `eta = -f'lambda` against `J = s^2`;
 /// * `tol_abs = max(1e-14, 1e4 eps^2)` (f64: 1e-14, f32: 1.4e-10): absolute gap bound;
 /// * `tol_feas = max(1e-9, 1000 eps)` (f64: 1e-9, f32: 1.2e-4): dual residual norm;
-/// * `max_iter = 100`: fixed cap on primal-dual iterations over the whole solve (the
-///   Mehrotra iteration gets half, the merit-function safeguard the rest);
+/// * `max_iter = 100`: cap on primal-dual iterations: the Mehrotra iteration on the
+///   working set gets half; if it fails, the Mehrotra iteration on every vertex gets another
+///   half and the merit-function safeguard what that one left (at most `1.5 max_iter` in
+///   all);
 /// * `mu = 10`: centring parameter of the safeguard iteration (`t = mu * #constraints / eta`;
 ///   Mehrotra chooses its own);
 /// * `start_margin = 0.1`: relative slack of the initial `sigma` above `max_j q_j`;
@@ -723,15 +728,23 @@ fn solve_reduced<
     };
     let mut e = pd_solve_working_set(ws, d.input(), dims, &st1, u);
     if !e.status.is_accepted() {
+        // the solve without the working set: Mehrotra on every vertex with its own half
+        // of the budget, then the safeguard with the rest (the iterations of the working
+        // set's rounds are counted on top)
+        let it0 = e.iterations;
+        e = pd_solve(ws, d.input(), dims, &st1, u);
         let it1 = e.iterations;
-        let st2 = SocpSettings {
-            max_iter: st.max_iter.saturating_sub(it1),
-            ..st
-        };
-        e = pd_solve_merit(ws, d.input(), dims, &st2, u);
-        e.iterations += it1;
+        e.iterations += it0;
         if !e.status.is_accepted() {
-            return fallback(ws, e);
+            let st2 = SocpSettings {
+                max_iter: st.max_iter.saturating_sub(it1),
+                ..st
+            };
+            e = pd_solve_merit(ws, d.input(), dims, &st2, u);
+            e.iterations += it0 + it1;
+            if !e.status.is_accepted() {
+                return fallback(ws, e);
+            }
         }
     }
     // --- final check in the original form (Solved and AlmostSolved alike), project
