@@ -28,11 +28,10 @@
 //! U, and then lifts `sigma` so that every epigraph row `q_j <= sigma` stays strictly
 //! feasible (curvature of `q_j` therefore cannot stall the step). It stops when the
 //! surrogate gap `eta = -f'lambda <= max(tol_abs, tol_rel sigma)` and the dual residual is
-//! below `tol_feas`. It runs on a working set of vertices first (below); if that fails
-//! within half the iteration budget, it runs again on every vertex with a fresh half, and
+//! below `tol_feas`. It runs on a working set of vertices first (below); if that fails, it
+//! runs again on every vertex with what the rounds left of half the iteration budget, and
 //! if that fails too, the plain primal-dual iteration with a residual-norm line search
-//! (monotone, slower) runs with the rest (so a solve takes at most `1.5 max_iter`
-//! iterations).
+//! (monotone, slower) runs with the rest.
 //!
 //! # Working set
 //!
@@ -100,10 +99,9 @@ use working_set::pd_solve_working_set;
 ///   surrogate duality gap `eta = -f'lambda` against `J = s^2`;
 /// * `tol_abs = max(1e-14, 1e4 eps^2)` (f64: 1e-14, f32: 1.4e-10): absolute gap bound;
 /// * `tol_feas = max(1e-9, 1000 eps)` (f64: 1e-9, f32: 1.2e-4): dual residual norm;
-/// * `max_iter = 100`: cap on primal-dual iterations: the Mehrotra iteration on the
-///   working set gets half; if it fails, the Mehrotra iteration on every vertex gets another
-///   half and the merit-function safeguard what that one left (at most `1.5 max_iter` in
-///   all);
+/// * `max_iter = 100`: fixed cap on primal-dual iterations over the whole solve: the
+///   Mehrotra iteration gets half (the working set's rounds first, then, if they fail, the
+///   iteration on every vertex with what they left), the merit-function safeguard the rest;
 /// * `mu = 10`: centring parameter of the safeguard iteration (`t = mu * #constraints / eta`;
 ///   Mehrotra chooses its own);
 /// * `start_margin = 0.1`: relative slack of the initial `sigma` above `max_j q_j`;
@@ -728,16 +726,20 @@ fn solve_reduced<
     };
     let mut e = pd_solve_working_set(ws, d.input(), dims, &st1, u);
     if !e.status.is_accepted() {
-        // the solve without the working set: Mehrotra on every vertex with its own half
-        // of the budget, then the safeguard with the rest (the iterations of the working
-        // set's rounds are counted on top)
+        // the solve without the working set: Mehrotra on every vertex with what the
+        // rounds left of its half, then the safeguard with the rest of `max_iter`
         let it0 = e.iterations;
-        e = pd_solve(ws, d.input(), dims, &st1, u);
+        let st_full = SocpSettings {
+            max_iter: st1.max_iter.saturating_sub(it0),
+            ..st
+        };
+        e = pd_solve(ws, d.input(), dims, &st_full, u);
         let it1 = e.iterations;
         e.iterations += it0;
         if !e.status.is_accepted() {
+            // what the two Mehrotra runs left of the cap (together at most half)
             let st2 = SocpSettings {
-                max_iter: st.max_iter.saturating_sub(it1),
+                max_iter: st.max_iter.saturating_sub(it0 + it1),
                 ..st
             };
             e = pd_solve_merit(ws, d.input(), dims, &st2, u);
