@@ -50,6 +50,21 @@ pub(super) fn qval<T: Float, const NX: usize, const NU: usize, const NV: usize>(
     s
 }
 
+/// `max(0, max_{j < l} q_j(u))` over the first `l` rows (`Float::max`: a NaN `q_j` is
+/// skipped).
+pub(super) fn qmax<T: Float, const NX: usize, const NU: usize, const NV: usize>(
+    ws: &SocpWorkspace<T, NX, NU, NV>,
+    l: usize,
+    m: usize,
+    u: &[T; NU],
+) -> T {
+    let mut q = T::zero();
+    for j in 0..l {
+        q = q.max(qval(ws, j, m, u));
+    }
+    q
+}
+
 pub(super) fn strictly_in_u<T: Float, const NU: usize>(
     b: &InputBound<T, NU>,
     m: usize,
@@ -486,10 +501,7 @@ pub(super) fn central_start<
     let (m, l) = (dims.m(), dims.l::<NV>());
     let (zero, one) = (T::zero(), T::one());
     let (is_box, ub, r2) = (rows.is_box, rows.ub, rows.r2);
-    let mut qmax = zero;
-    for j in 0..l {
-        qmax = qmax.max(qval(ws, j, m, u));
-    }
+    let qmax = qmax(ws, l, m, u);
     let tiny = T::min_positive_value().sqrt().max(st.tol_abs);
     let sigma = qmax + st.start_margin * qmax + tiny;
     let (mut lhi, mut llo) = ([zero; NU], [zero; NU]);

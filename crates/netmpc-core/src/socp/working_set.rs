@@ -17,7 +17,7 @@
 // Dense kernels index several arrays over runtime dimensions, and `!(a <= b)` is used on
 // purpose so that NaN counts as a failure.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
-use super::kernels::qval;
+use super::kernels::{qmax, qval};
 use super::mehrotra::pd_solve;
 use super::*;
 
@@ -99,15 +99,10 @@ pub(super) fn pd_solve_working_set<
         if !e.status.is_accepted() || lw == l {
             return e;
         }
-        // sigma_W at u*, and the vertices outside W that it does not cover
+        // sigma_W at u* (an accepted iterate: every q_j of W is finite there), and the
+        // vertices outside W that it does not cover
         let u = e.u;
-        let mut sig = T::zero();
-        for j in 0..lw {
-            let q = qval(ws, j, m, &u);
-            if !(q <= sig) {
-                sig = q;
-            }
-        }
+        let sig = qmax(ws, lw, m, &u);
         // only round-off is tolerated: a vertex above sigma_W would be active at the
         // optimum of the full problem
         let four = T::from(4.0).unwrap_or(T::one());

@@ -249,6 +249,22 @@ mod tests {
         "127.0.0.1:0".parse().unwrap()
     }
 
+    /// Bind a relay and run it on a thread until the returned flag is set.
+    fn spawn(
+        o: RelayOptions,
+    ) -> (
+        SocketAddr,
+        Arc<AtomicBool>,
+        std::thread::JoinHandle<Counters>,
+    ) {
+        let relay = Relay::bind(o).unwrap();
+        let addr = relay.local_addr().unwrap();
+        let stop = Arc::new(AtomicBool::new(false));
+        let s2 = stop.clone();
+        let h = std::thread::spawn(move || relay.run(&|| s2.load(Ordering::SeqCst)).unwrap());
+        (addr, stop, h)
+    }
+
     #[test]
     fn forwards_with_delay_and_drops_in_outage() {
         let sink = UdpSocket::bind(lo()).unwrap();
@@ -260,11 +276,7 @@ mod tests {
             start: 0.3,
             end: 1e9,
         }];
-        let relay = Relay::bind(o).unwrap();
-        let addr = relay.local_addr().unwrap();
-        let stop = Arc::new(AtomicBool::new(false));
-        let s2 = stop.clone();
-        let h = std::thread::spawn(move || relay.run(&|| s2.load(Ordering::SeqCst)).unwrap());
+        let (addr, stop, h) = spawn(o);
         let src = UdpSocket::bind(lo()).unwrap();
         let t0 = std::time::Instant::now();
         src.send_to(b"one", addr).unwrap();
@@ -303,11 +315,7 @@ mod tests {
             end: 1e9,
         }];
         o.epoch_file = Some(epoch_file.clone());
-        let relay = Relay::bind(o).unwrap();
-        let addr = relay.local_addr().unwrap();
-        let stop = Arc::new(AtomicBool::new(false));
-        let s2 = stop.clone();
-        let h = std::thread::spawn(move || relay.run(&|| s2.load(Ordering::SeqCst)).unwrap());
+        let (addr, stop, h) = spawn(o);
         let src = UdpSocket::bind(lo()).unwrap();
         std::thread::sleep(Duration::from_millis(50));
         src.send_to(b"before", addr).unwrap();
