@@ -87,19 +87,52 @@ fn impossible_network_is_a_model_error() {
 /// §13; on an AMD EPYC machine DD stopped at 31 before the blend), `T_N^DD` covers at least
 /// 0.1 m of path error `e_x` (docs/results.md: about 0.2 m), and the coverage of the
 /// paper's `x0` is the measured 0.240 (DD) / 0.233 (IOD) within 2 % (a regression guard,
-/// not the issue's target 0.6).
+/// not the issue's target 0.6, which `robot-wide.toml` meets).
 #[test]
 fn robot_full_design() {
+    let a = robot_design("robot.toml");
+    let x0 = [0.5, 0.3, 0.0, std::f64::consts::FRAC_PI_3, 0.0];
+    let c = netmpc_design::synth::coverage::point_coverage(&a, &x0);
+    for (t, want) in c.t.iter().zip([0.2405, 0.2333]) {
+        assert!((t / want - 1.0).abs() < 0.02, "coverage {:?}", c.t);
+    }
+    let wn = a.dd.sets[50].clone().try_inverse().unwrap();
+    assert!(
+        wn[(0, 0)].sqrt() >= 0.1,
+        "T_N^DD reaches {} m in e_x",
+        wn[(0, 0)].sqrt()
+    );
+}
+
+/// `examples/robot/robot-wide.toml`, the robot with weak guaranteed-cost rows
+/// (docs/tuning.md, "Worked example"): the same checks as [`robot_full_design`], and
+/// issue 11's coverage target, `T_N` of each family holds `0.6 x0` (measured 0.636 / 0.619).
+/// Its IOD step 1 has almost no interior: before the step-1 rescue (`sequence.rs`, "Step 1
+/// without interior") the design failed there with `insufficient_progress`.
+#[test]
+fn robot_wide_design_covers_six_tenths_of_x0() {
+    let a = robot_design("robot-wide.toml");
+    let x0 = [0.5, 0.3, 0.0, std::f64::consts::FRAC_PI_3, 0.0];
+    let c = netmpc_design::synth::coverage::point_coverage(&a, &x0);
+    assert!(c.t.iter().all(|t| *t >= 0.6), "coverage {:?}", c.t);
+}
+
+/// Design `examples/robot/NAME`, re-check every claim without the solver (with sampling),
+/// and check the growth: `tau_max = 10`, each family grows at every step until it stops
+/// (then only copies follow, recorded in `copies`), for at least 45 of the 50 steps.
+fn robot_design(name: &str) -> netmpc_design::artifact::DesignArtifact {
     use netmpc_design::artifact::ClaimStatus;
     use netmpc_design::certify::{certify, CertifySettings};
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/robot/robot.toml");
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/robot")
+        .join(name);
     let m = load_model(&p).unwrap();
     let out = design(&m, &DesignSettings::default(), &|_| {}).unwrap();
-    let a = &out.artifact;
+    let a = out.artifact;
     assert_eq!(a.dd.sets.len(), 51);
     assert_eq!(a.iod.sets.len(), 51);
     assert_eq!(a.tau_max, 10);
-    let r = certify(a, &CertifySettings::default().with_samples(200));
+    let r = certify(&a, &CertifySettings::default().with_samples(200));
     assert!(r.all_hold(), "{:?}", r.failures());
     assert!(r.compare_with_stored(&a.claims).is_empty());
     assert_eq!(r.count(ClaimStatus::Marginal), 0);
@@ -120,17 +153,7 @@ fn robot_full_design() {
             assert!(d1 < d0 * (1.0 - 1e-9), "step {i}: det P {d1:e} vs {d0:e}");
         }
     }
-    let x0 = [0.5, 0.3, 0.0, std::f64::consts::FRAC_PI_3, 0.0];
-    let c = netmpc_design::synth::coverage::point_coverage(a, &x0);
-    for (t, want) in c.t.iter().zip([0.2405, 0.2333]) {
-        assert!((t / want - 1.0).abs() < 0.02, "coverage {:?}", c.t);
-    }
-    let wn = a.dd.sets[50].clone().try_inverse().unwrap();
-    assert!(
-        wn[(0, 0)].sqrt() >= 0.1,
-        "T_N^DD reaches {} m in e_x",
-        wn[(0, 0)].sqrt()
-    );
+    a
 }
 
 /// With `tau_c_max = 0` the tau_max search error names the range it searched and the

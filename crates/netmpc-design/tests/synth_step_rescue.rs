@@ -147,3 +147,26 @@ fn contraction_factor_matches_the_scalar_closed_form() {
     let (rho, _) = contraction(&sc, &small, &w0, &[0.5], &tol).unwrap();
     assert!((rho - 1.69 / 0.25).abs() < 1e-5, "{rho}");
 }
+
+/// Step 1 has no previous gain: `step1_gain` offers the contraction SDP's gain when
+/// `(W_0, K)` passes the step's re-check, else nothing (`sequence.rs`, module doc, "Step 1
+/// without interior"). Scalar closed forms: `|a + b k|` at the best `|k| <= u_max`.
+#[test]
+fn step1_gain_is_offered_only_when_t0_contracts() {
+    use netmpc_design::synth::sequence::{step1_gain, ACCEPT_MARGIN};
+    let tol = SolverTolerances::default();
+    let w0 = m1(1.0);
+    // a = 1.05, |u| <= 0.1: k = -0.1 maps T_0 to 0.95 T_0.
+    let sc = scalar(1.05, 1.0);
+    let input = InputSet::Box { u_max: vec![0.1] };
+    let sp = spec(&sc, &input, &tol);
+    let k = step1_gain(&sp, &w0, &[0.0]).expect("T_0 contracts");
+    assert!((k[(0, 0)] + 0.1).abs() < 1e-6, "{k}");
+    assert!(check_step(&sp, &w0, &w0, &k, &[0.0]) >= ACCEPT_MARGIN);
+    // The same plant with the radius 0.1 of a delay budget: 0.95 > c = 0.9, no gain.
+    assert!(step1_gain(&sp, &w0, &[0.1]).is_none());
+    // a = 1.2, |u| <= 0.1: the best factor is 1.1 > 1, no gain.
+    let sc = scalar(1.2, 1.0);
+    let sp = spec(&sc, &input, &tol);
+    assert!(step1_gain(&sp, &w0, &[0.0]).is_none());
+}

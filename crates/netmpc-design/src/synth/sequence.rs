@@ -37,6 +37,14 @@
 //! of the previous step `(W_k, Y_k)` and an attempt's iterate that passes the re-check, if
 //! it grows the set; else the step repeats `T_k`.
 //!
+//! **Step 1 without interior.** Step 1 has no previous gain to blend from or repeat. When
+//! `T_0` contracts by a factor close to 1 in one step (a terminal law with a slow
+//! guaranteed decay, small `[design.cost] qc`), its SDP has almost no interior and can fail
+//! although `W_1 = W_0` is feasible. Then the gain of the contraction SDP
+//! ([`super::invariance::contraction`]) stands in for the previous gain: the blend starts
+//! from `(W_0, K)`, and if no blend grows the set, `T_1 = T_0` with `K` is the step (it
+//! passed the re-check), recorded as repeated; the sets then stop growing there.
+//!
 //! Either way the step is re-checked with the nominal radii and the exact bounds
 //! ([`check_step`]). When every coordinate touches X_op, `W_k` is the only nested ellipsoid
 //! in the box and growth has ended there (no SDP).
@@ -564,9 +572,15 @@ pub fn run_sequence(
             candidates.extend(f.candidate.as_deref().cloned());
             res = one_step_with(spec, &wk, &r, step, boost, Nesting::Relaxed);
         }
+        // Step 1 has no previous gain: when every attempt failed, the gain that contracts
+        // T_0 most (module doc, "Step 1 without interior") stands in for it.
+        let base = match (&res, k.last()) {
+            (Err(_), None) => step1_gain(spec, &wk, &r),
+            (_, kk) => kk.cloned(),
+        };
         // Blend (module doc): every attempt failed; the largest blend of the previous
         // step toward an iterate that narrowly failed the re-check, if it grows the set.
-        let blend = match (&res, k.last()) {
+        let blend = match (&res, &base) {
             (Err(f), Some(kk)) => {
                 candidates.extend(f.candidate.as_deref().cloned());
                 best_blend(spec, &wk, kk, &candidates, &r).map(|b| (b, f.status))
@@ -609,12 +623,17 @@ pub fn run_sequence(
             (Err(f), None) => {
                 let status = f.status;
                 solves.push(f.record);
-                if can_repeat && spec.model == IncrementModel::Global {
+                // At step 1 the contraction gain repeats T_0 (it passed the re-check).
+                let repeat = if can_repeat { k.last().cloned() } else { base };
+                if let (Some(kk), IncrementModel::Global) = (repeat, spec.model) {
                     stalled.get_or_insert((step, status));
-                    let kk = k.last().unwrap().clone();
+                    let mg = margins
+                        .last()
+                        .copied()
+                        .unwrap_or_else(|| check_step(spec, &wk, &wk, &kk, &r));
                     w.push(wk);
                     k.push(kk);
-                    margins.push(margins.last().copied().unwrap_or(0.0));
+                    margins.push(mg);
                     all_r.push(r);
                     growth.push(StepGrowth {
                         kind: StepKind::Repeated(status),
@@ -640,6 +659,14 @@ pub fn run_sequence(
         stalled,
         growth,
     })
+}
+
+/// The gain of [`super::invariance::contraction`] for a step 1 whose SDPs all failed,
+/// when `(W_0, K)` passes the step's re-check ([`check_step`] `>= ACCEPT_MARGIN`): then
+/// `T_1 = T_0` with `K` is a valid first step (module doc, "Step 1 without interior").
+pub fn step1_gain(spec: &SequenceSpec, w0: &Mat, r: &[f64]) -> Option<Mat> {
+    let (_, k) = super::invariance::contraction(spec.sc, spec.input, w0, r, spec.tol)?;
+    (check_step(spec, w0, w0, &k, r) >= ACCEPT_MARGIN).then_some(k)
 }
 
 /// Why a sequence stopped growing (docs/theory.md §13, "Growth and saturated directions").
