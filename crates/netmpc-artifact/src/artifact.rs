@@ -349,6 +349,23 @@ pub struct PredictionRecord {
     pub d_p: Mat,
 }
 
+/// The performance gain of the predictive controller in `T_0` (`[design.performance]`;
+/// docs/theory.md §8, "Delay compensation", paragraph "The performance gain in T_0"): the
+/// LQ gain of the vertex-mean model `(A_nom, B_nom)` with the weights `T_c diag(qc)`,
+/// `T_c diag(rc)`. Not a certified object: every command that uses it is certified online
+/// by the one-step condition. `verify` recomputes it from the model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PerformanceRecord {
+    /// The weights, as in the model file (continuous-time rates).
+    pub qc: Vec<f64>,
+    pub rc: Vec<f64>,
+    /// `K_p` (m by n), the law `u = K_p x` (the negated LQ gain).
+    #[serde(with = "crate::matrix::rows")]
+    pub gain: Mat,
+    /// Relative residual of the Riccati solution it came from.
+    pub riccati_residual: f64,
+}
+
 /// Per-SDP solve record.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SolveRecord {
@@ -383,6 +400,9 @@ pub struct DesignArtifact {
     /// artifacts, or when its SDP failed: the summary notes say why).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prediction: Option<PredictionRecord>,
+    /// The performance gain in `T_0`, when the model asks for one (`[design.performance]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub performance: Option<PerformanceRecord>,
     pub claims: Vec<Claim>,
     #[serde(default)]
     pub solves: Vec<SolveRecord>,

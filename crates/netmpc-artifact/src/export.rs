@@ -230,6 +230,19 @@ pub const T_SUP: SetRef = SetRef {{ family: Family::{tsf}, index: {tsi} }};
         &a.iod,
         a.family_claims_certified(FamilyId::Iod),
     )?;
+    // The performance gain in T_0 (`[design.performance]`), when the design has one.
+    match &a.performance {
+        Some(pf) => {
+            let r = g.row(&row_major(&pf.gain), &|| "performance.gain".into())?;
+            let _ = writeln!(
+                g.out,
+                "/// Performance gain `K_p` in `T_0` (row-major m x n).\npub const PERFORMANCE_GAIN: Option<[Scalar; NU * NX]> = Some({r});\n"
+            );
+        }
+        None => g.out.push_str(
+            "/// No performance gain: `K_0` in `T_0`.\npub const PERFORMANCE_GAIN: Option<[Scalar; NU * NX]> = None;\n\n",
+        ),
+    }
     g.out.push_str(BUILD);
     Ok(g.out)
 }
@@ -311,6 +324,9 @@ fn fill(d: &mut Design) -> Result<(), DesignError> {
         IOD_CERTIFIED_PREDICTIVE_MARGIN,
         IOD_CLAIMS_CERTIFIED,
     )?;
+    if let Some(k) = &PERFORMANCE_GAIN {
+        d.set_performance_gain(k)?;
+    }
     d.tau_max = TAU_MAX;
     d.mati = MATI;
     d.tau_c_max = TAU_C_MAX;

@@ -9,6 +9,7 @@
 //! nodes depend on it directly.
 pub mod artifact;
 pub mod certify;
+pub mod dare;
 pub mod export;
 pub mod export_c;
 pub mod fsio;

@@ -131,6 +131,12 @@ pub struct DesignOptions {
     /// only the one-step controllable sequences.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub window: Option<WindowOptions>,
+    /// `[design.performance]`: weights of the performance gain inside `T_0`, the LQ gain of
+    /// the vertex-mean model with `T_c Qp` and `T_c Rp` (docs/theory.md §8, "Delay
+    /// compensation", paragraph "The performance gain in T_0"). `None` (default): the
+    /// controller applies `K_0` in `T_0`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub performance: Option<CostWeights>,
 }
 
 /// Options of the LK window sequence (`[design] sequence = "lk"`).

@@ -139,6 +139,17 @@ pub fn load_core<T: Float, const NX: usize, const NU: usize, const NV: usize, co
         load_family(&mut d, family_of(id), id.as_str(), fr)?;
         d.family_mut(family_of(id)).claims_certified = a.family_claims_certified(id);
     }
+    if let Some(pf) = &a.performance {
+        if pf.gain.shape() != (m, n) {
+            return Err(CoreLoadError::Invalid(format!(
+                "performance.gain is {}x{}, expected {m}x{n}",
+                pf.gain.nrows(),
+                pf.gain.ncols()
+            )));
+        }
+        let k = cvec(row_major(&pf.gain), &|| "performance.gain".into())?;
+        d.set_performance_gain(&k).map_err(map_err)?;
+    }
     d.tau_max = a.tau_max;
     d.mati = mdl.network.mati;
     d.tau_c_max = mdl.network.tau_c_max;

@@ -278,6 +278,10 @@ pub struct CoreDesign<T, const NX: usize, const NU: usize, const NV: usize, cons
     pub tau_c_max: u32,
     /// `T_sup` of condition (22).
     pub t_sup: SetRef,
+    /// Performance gain `K_p` (leading `m x n` block) that the predictive controller tries
+    /// in `T_0` before `K_0` (docs/theory.md §8, "Delay compensation", paragraph "The
+    /// performance gain in T_0"); `None`: `K_0` only.
+    perf: Option<[[T; NX]; NU]>,
 }
 
 /// Capacity that fits exactly the paper's robot: n = 5, m = 2, l = 16, N + 1 = 51.
@@ -341,7 +345,35 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usiz
                 family: Family::Dd,
                 index: 0,
             },
+            perf: None,
         })
+    }
+
+    /// Store the performance gain `K_p` (row-major `m*n`, finite) of the predictive
+    /// controller in `T_0` (docs/theory.md §8, "Delay compensation", paragraph "The
+    /// performance gain in T_0").
+    pub fn set_performance_gain(&mut self, k: &[T]) -> Result<(), DesignError> {
+        let (n, m) = (self.n, self.m);
+        check_len("performance gain", k, m * n)?;
+        check_finite("performance gain", k)?;
+        let mut kp = [[T::zero(); NX]; NU];
+        for r in 0..m {
+            for c in 0..n {
+                kp[r][c] = k[r * n + c];
+            }
+        }
+        self.perf = Some(kp);
+        Ok(())
+    }
+
+    /// `K_p x` when the design carries a performance gain.
+    pub fn performance_input(&self, x: &[T]) -> Option<[T; NU]> {
+        let kp = self.perf.as_ref()?;
+        let mut u = [T::zero(); NU];
+        if x.len() >= self.n {
+            linalg::mat_vec(kp, self.m, self.n, x, &mut u);
+        }
+        Some(u)
     }
 
     /// Set vertex `j` from row-major slices: `phi` (`n*n`) and `g` (`n*m`).

@@ -352,6 +352,10 @@ pub struct ControllerOutcome<T, const NU: usize> {
     pub issued_at: u32,
     /// Packet counts of this step.
     pub arrivals: Arrivals,
+    /// In `T_0` with a performance gain (predictive mode): the share `theta` in `[0, 1]`
+    /// of `K_p x` in the command `K_0 x + theta (K_p x - K_0 x)` (docs/theory.md §8, "Delay
+    /// compensation", paragraph "The performance gain in T_0"); `None` otherwise.
+    pub performance: Option<T>,
 }
 
 /// Cumulative controller counters.

@@ -21,8 +21,8 @@ fn memory_table_of_benchmarks_holds() {
     let got = [
         ("controller f64", CONTROLLER_F64, 8_008),
         ("controller f32", CONTROLLER_F32, 4_256),
-        ("RobotDesign f64", ROBOT_DESIGN_F64, 79_680),
-        ("RobotDesign f32", ROBOT_DESIGN_F32, 39_888),
+        ("RobotDesign f64", ROBOT_DESIGN_F64, 79_768),
+        ("RobotDesign f32", ROBOT_DESIGN_F32, 39_936),
         ("actuator f64", ACTUATOR_F64, 280),
         ("actuator f32", ACTUATOR_F32, 256),
         // docs/online.md, "Memory"

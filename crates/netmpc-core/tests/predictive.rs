@@ -270,3 +270,56 @@ fn playback_actuator_applies_on_schedule_and_late_commands_on_arrival() {
     // A playback delay beyond the capacity is refused.
     assert!(Actuator::<f64, 1, 4>::new(1, ActuatorSettings::default().playback(Some(4))).is_err());
 }
+
+/// One fresh step at age 0 (measurement of `t = 0`, playback 0) from `x`.
+fn one_step(d: &D, x: [f64; 2]) -> netmpc_core::outcome::ControllerOutcome<f64, 1> {
+    let mut ctl = predictive(d, Delivery::Playback(0), NominalModel::VertexMean);
+    let m = Measurement::new(0, &x).unwrap();
+    ctl.step(d, 0, vec![m])
+}
+
+/// `u` is in U and maps `x` into `T_0^IOD` (the one-step condition at age 0).
+fn one_step_ok(d: &D, x: &[f64; 2], u: f64) -> bool {
+    use netmpc_core::socp::{evaluate, Tightening};
+    u.abs() <= 1.0
+        && evaluate(d, Family::Iod, 0, Tightening::Predicted(0.0), x, &[u])
+            .is_some_and(|(_, slack)| slack >= 0.0)
+}
+
+/// The performance gain in `T_0` (module docs of `controller::predictive`, "The
+/// performance gain in `T_0`"): used whole when `K_p x` meets the one-step condition into
+/// `T_0`, else the largest share toward it from `K_0 x` that does (to `2^-12`), and
+/// certified either way; without a performance gain, `K_0 x` as before.
+#[test]
+fn performance_gain_in_t0_is_the_largest_share_the_one_step_condition_allows() {
+    let x = [0.1, 0.05]; // in T_0 (radius 0.25)
+    let k0 = -2.0 * x[0] - 2.5 * x[1];
+    // No performance gain: K_0 x, no share.
+    let d = design(2);
+    let o = one_step(&d, x);
+    assert_eq!(o.performance, None);
+    assert!((o.command.unwrap().u()[0] - k0).abs() < 1e-12);
+    // A moderate gain: K_p x passes, used whole.
+    let mut d = design(2);
+    d.set_performance_gain(&[-3.0, -3.5]).unwrap();
+    let kp = -3.0 * x[0] - 3.5 * x[1];
+    assert!(one_step_ok(&d, &x, kp));
+    let o = one_step(&d, x);
+    assert_eq!(o.performance, Some(1.0));
+    assert!((o.command.unwrap().u()[0] - kp).abs() < 1e-12);
+    assert!(o.certified, "{:?}", o.reasons);
+    // An aggressive gain: K_p x = -7.5 leaves U; the share stops where u reaches the bound.
+    let mut d = design(2);
+    d.set_performance_gain(&[-50.0, -50.0]).unwrap();
+    let kp = -50.0 * x[0] - 50.0 * x[1];
+    assert!(!one_step_ok(&d, &x, kp));
+    let o = one_step(&d, x);
+    let theta = o.performance.unwrap();
+    assert!(theta > 0.0 && theta < 1.0, "{theta}");
+    let u = o.command.unwrap().u()[0];
+    assert!((u - (k0 + theta * (kp - k0))).abs() < 1e-12);
+    assert!(one_step_ok(&d, &x, u));
+    let step = 1.0 / 4096.0;
+    assert!(!one_step_ok(&d, &x, k0 + (theta + step) * (kp - k0)));
+    assert!(o.certified, "{:?}", o.reasons);
+}

@@ -7,7 +7,7 @@
 //! The solver-free parts (model, artifact, certificates, loading) live in `netmpc-artifact`
 //! and are re-exported here under their old paths (`netmpc_design::artifact`, ...).
 pub use netmpc_artifact::{
-    artifact, certify, fsio, load, matrix, model, model_file, robot, signals, window_record,
+    artifact, certify, dare, fsio, load, matrix, model, model_file, robot, signals, window_record,
 };
 pub mod budget;
 pub mod synth;

@@ -115,6 +115,9 @@ fn robot_wide_design_covers_six_tenths_of_x0() {
     let x0 = [0.5, 0.3, 0.0, std::f64::consts::FRAC_PI_3, 0.0];
     let c = netmpc_design::synth::coverage::point_coverage(&a, &x0);
     assert!(c.t.iter().all(|t| *t >= 0.6), "coverage {:?}", c.t);
+    // Its `[design.performance]` gain is stored (and re-checked by `robot_design`).
+    assert!(a.performance.is_some());
+    assert!(a.claims.iter().any(|c| c.name == "performance.gain"));
 }
 
 /// Design `examples/robot/NAME`, re-check every claim without the solver (with sampling),

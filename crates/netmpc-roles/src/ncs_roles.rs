@@ -13,7 +13,9 @@
 //!   family and index, `certified`, and in `rejected` every packet the core did not use
 //!   (`undecodable`, `future`, `bad_dimension`, `superseded`, `duplicates`,
 //!   `older_than_buffer`) plus one `uncertified:<reason>` entry per reason the command is
-//!   not certified (see [`netmpc_core::outcome::Reason`]).
+//!   not certified (see [`netmpc_core::outcome::Reason`]), and in `T_0` with a
+//!   performance gain one `performance_full` / `performance_blended` / `performance_none`
+//!   (the share of `K_p`: 1, between 0 and 1, 0).
 use crate::roles::Scheme;
 use crate::roles::{
     ActuatorReport, ActuatorRole, ControllerReport, ControllerRole, SensorRole, Tick,
@@ -209,6 +211,18 @@ impl<
         .collect();
         for r in o.reasons.iter() {
             rejected.push((uncertified_key(r.as_str()), 1));
+        }
+        // The share of the performance gain in T_0 (docs/theory.md §8, "Delay
+        // compensation", paragraph "The performance gain in T_0").
+        if let Some(theta) = o.performance {
+            let key = if theta >= T::one() {
+                "performance_full"
+            } else if theta > T::zero() {
+                "performance_blended"
+            } else {
+                "performance_none"
+            };
+            rejected.push((key, 1));
         }
         ControllerReport {
             branch: o.branch.step_label(),

@@ -198,3 +198,46 @@ fn robot_paper_scenario_predictive_matches_mpc_ndc() {
         pred.saturated_fraction
     );
 }
+
+/// The performance gain in `T_0` (docs/theory.md §8, "Delay compensation", paragraph "The
+/// performance gain in T_0") on the textbook plant: the LQ gain of `[design.performance]`
+/// is taken whole or in part in `T_0`, every command stays in U, and the closed loop
+/// converges faster than with `K_0` alone (same seed, same channel).
+#[test]
+fn the_performance_gain_speeds_up_t0_without_leaving_u() {
+    let base = textbook();
+    let mut fast = base.clone();
+    let w = netmpc_design::model::CostWeights {
+        qc: vec![100.0, 10.0],
+        rc: vec![0.1],
+    };
+    fast.performance = Some(
+        netmpc_design::dare::performance_gain(&fast.model.vertices, fast.model.sampling_time, &w)
+            .unwrap(),
+    );
+    let s = parse_scenario(
+        &OK.replace("duration = 1.0", "duration = 10.0"),
+        "s.toml",
+        Path::new("."),
+    )
+    .unwrap();
+    let a = run_ncs(&base, &s, 3, NcsOptions::default(), None)
+        .unwrap()
+        .summary;
+    let b = run_ncs(&fast, &s, 3, NcsOptions::default(), None)
+        .unwrap()
+        .summary;
+    let count = |s: &netmpc_sim::output::Summary, k: &str| {
+        s.rejected
+            .get(&format!("controller.{k}"))
+            .copied()
+            .unwrap_or(0)
+    };
+    assert_eq!(
+        count(&a, "performance_full") + count(&a, "performance_blended"),
+        0
+    );
+    assert!(count(&b, "performance_full") > 0);
+    assert_eq!(b.input_violations, 0);
+    assert!(b.iae < a.iae, "{} vs {}", b.iae, a.iae);
+}

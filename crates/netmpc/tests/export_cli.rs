@@ -124,3 +124,42 @@ fn replay_file_round_trips_and_host_lines_are_the_exported_designs() {
     assert_eq!(host.lines().count(), 600);
     assert!(host == gen, "host and exported lines differ");
 }
+
+/// A design with a performance gain in `T_0` (`robot_wide.json`, from
+/// `examples/robot/robot-wide.toml`): the exported module carries the gain, and the
+/// recorded packet sequence of the round-trip checks (`scripts/test-capi`) takes the
+/// predictive controller into `T_0` with it, so the C API check covers that path.
+#[test]
+fn export_carries_the_performance_gain_and_the_replay_uses_it() {
+    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../netmpc-design/tests/fixtures/designs/robot_wide.json");
+    let out = std::env::temp_dir().join(format!("netmpc-export-wide-{}", std::process::id()));
+    let o = Command::new(env!("CARGO_BIN_EXE_netmpc"))
+        .args(["export", "--lang", "rust", "--precision", "f32", "-o"])
+        .arg(&out)
+        .arg(&fixture)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let got = std::fs::read_to_string(out.join("design.rs")).unwrap();
+    let _ = std::fs::remove_dir_all(&out);
+    assert!(
+        got.contains("pub const PERFORMANCE_GAIN: Option<[Scalar; NU * NX]> = Some(["),
+        "no performance gain in the exported module"
+    );
+    let a = DesignArtifact::load(&fixture).unwrap();
+    let d = load_core::<f32, 5, 2, 16, 51>(&a).unwrap();
+    let seq = replay::packets(&a, 300);
+    let settings = ControllerSettings::<f32>::default().compensation(Compensation::Predict);
+    let mut c = Controller::new(&*d, settings).unwrap();
+    let mut used = 0;
+    for (t, arrived) in seq.iter().enumerate() {
+        let mut buf = [0u8; 128];
+        let (o, _) = c.step_datagrams(&*d, t as u32, arrived, &NoAuth, &mut buf);
+        used += o.performance.is_some_and(|th| th > 0.0) as usize;
+    }
+    assert!(
+        used >= 10,
+        "the replay used the performance gain {used} times"
+    );
+}

@@ -159,6 +159,7 @@ pub fn analytic_design(n_steps: usize) -> DesignArtifact {
             index: tsup,
         },
         prediction: None,
+        performance: None,
         claims: Vec::new(),
         solves: Vec::new(),
         generator: "netmpc-design certify::analytic".into(),

@@ -77,7 +77,55 @@ pub fn certify(a: &DesignArtifact, s: &CertifySettings) -> CertReport {
     }
     checks.extend(conditions::check_conditions(a, &dd, &iod, &sc, s));
     checks.extend(prediction_checks::check_prediction(a, [&dd, &iod], &sc, s));
+    checks.extend(check_performance(a));
     CertReport { checks }
+}
+
+/// Largest relative difference between the stored performance gain and the recomputed one.
+pub const PERFORMANCE_GAIN_TOL: f64 = 1e-8;
+
+/// `performance.gain`: the stored `K_p` is the LQ gain of the model's vertex mean with the
+/// stored weights, recomputed here (docs/theory.md §8, "Delay compensation", paragraph
+/// "The performance gain in T_0"). What the gain does online is certified per command.
+fn check_performance(a: &DesignArtifact) -> Option<Check> {
+    let pf = a.performance.as_ref()?;
+    let w = crate::model::CostWeights {
+        qc: pf.qc.clone(),
+        rc: pf.rc.clone(),
+    };
+    Some(
+        match crate::dare::performance_gain(&a.model.vertices, a.model.sampling_time, &w) {
+            Ok(r) if r.gain.shape() == pf.gain.shape() => {
+                let rel = (&r.gain - &pf.gain).norm() / r.gain.norm().max(1e-300);
+                Check::certified(
+                    "performance.gain",
+                    rel <= PERFORMANCE_GAIN_TOL,
+                    PERFORMANCE_GAIN_TOL - rel,
+                    format!(
+                        "K_p is the LQ gain of the vertex-mean model with T_c diag(qc), T_c diag(rc): relative difference {rel:.2e} to the recomputed gain (at most {PERFORMANCE_GAIN_TOL:.0e})"
+                    ),
+                )
+            }
+            Ok(r) => Check::certified(
+                "performance.gain",
+                false,
+                -1.0,
+                format!(
+                    "K_p is {}x{}, the recomputed LQ gain {}x{}",
+                    pf.gain.nrows(),
+                    pf.gain.ncols(),
+                    r.gain.nrows(),
+                    r.gain.ncols()
+                ),
+            ),
+            Err(e) => Check::certified(
+                "performance.gain",
+                false,
+                -1.0,
+                format!("the LQ gain cannot be recomputed: {e}"),
+            ),
+        },
+    )
 }
 
 /// The input set must match the input dimension and be positive.

@@ -25,6 +25,7 @@ const DESIGN_KEYS: &[&str] = &[
     "sequence",
     "lk_delay",
     "lk_steps",
+    "performance",
 ];
 const SEQ_KEYS: &[&str] = &["increment_model", "delay_budget"];
 const COST_KEYS: &[&str] = &["qc", "rc"];
@@ -75,6 +76,26 @@ pub(crate) fn read_design(
         }
     }
 
+    // [design.performance]: the LQ weights must be positive (R > 0 for the DARE).
+    let performance = match d.opt_table("performance", COST_KEYS)? {
+        None => None,
+        Some(c) => {
+            let (mut qp, mut rp) = (vec![1.0; n], vec![1.0; m]);
+            for (key, slot, len, what) in [
+                ("qc", &mut qp, n, "one weight per state"),
+                ("rc", &mut rp, m, "one weight per input"),
+            ] {
+                if let Some(v) = c.opt_vec(key)? {
+                    let f = c.field(key);
+                    length(at, &f, &v, len, what)?;
+                    positive_entries(at, &f, &v)?;
+                    *slot = v;
+                }
+            }
+            Some(CostWeights { qc: qp, rc: rp })
+        }
+    };
+
     let state_scaling = match d.opt_vec("state_scaling")? {
         None => x_max.to_vec(),
         Some(v) => {
@@ -118,6 +139,7 @@ pub(crate) fn read_design(
         solver,
         cover,
         window,
+        performance,
     })
 }
 

@@ -420,6 +420,7 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
             command: None,
             issued_at: t,
             arrivals: arr,
+            performance: None,
         };
         if !self.usable(d) {
             // Not the design of `new` (or a broken one): never index into it.

@@ -367,6 +367,24 @@ fn design_inner(
         dd_rec.window = Some(w);
     }
     let iod_rec = family_record(&ctx, FamilyId::Iod, &iod_term, &iod_seq, tau_max, iod_h);
+    // `[design.performance]`: the LQ gain of the vertex-mean model (no SDP).
+    let performance = match &model.options.performance {
+        None => None,
+        Some(w) => Some(
+            netmpc_artifact::dare::performance_gain(&model.vertices, model.sampling_time, w)
+                .map_err(|e| {
+                    DesignError::Model(format!(
+                        "design.performance: no LQ gain for the vertex-mean model: {e}"
+                    ))
+                })?,
+        ),
+    };
+    if let Some(pf) = &performance {
+        ctx.note(format!(
+            "performance gain in T_0: the LQ gain of the vertex-mean model (qc = {:?}, rc = {:?}, Riccati residual {:.1e}); the predictive controller uses it in T_0 where the one-step condition allows (docs/theory.md §8, \"Delay compensation\", paragraph \"The performance gain in T_0\")",
+            pf.qc, pf.rc, pf.riccati_residual
+        ));
+    }
     let solves = ctx.solves.lock().unwrap().clone();
     let mut artifact = DesignArtifact {
         schema: SCHEMA.into(),
@@ -389,6 +407,7 @@ fn design_inner(
         iod: iod_rec,
         t_sup: t_sup_rec,
         prediction: None,
+        performance,
         claims: Vec::new(),
         solves: solves.clone(),
         generator: format!("netmpc-design {}", env!("CARGO_PKG_VERSION")),

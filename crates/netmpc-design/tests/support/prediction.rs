@@ -45,6 +45,7 @@ pub fn model_of(a: &DesignArtifact) -> Model {
             state_scaling: a.model.state_scaling.clone(),
             solver: SolverTolerances::default(),
             cover: Vec::new(),
+            performance: None,
             window: None,
         },
         robot: None,

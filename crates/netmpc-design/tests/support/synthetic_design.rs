@@ -155,6 +155,7 @@ pub fn synthetic_artifact(seed: u64, ball: bool) -> DesignArtifact {
             index: 11,
         },
         prediction: None,
+        performance: None,
         claims: vec![],
         solves: vec![],
         generator: "netmpc-design tests (synthetic)".into(),

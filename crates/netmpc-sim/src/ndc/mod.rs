@@ -18,7 +18,7 @@
 //!   its `t_start'`. It then solves the condensed QP ([`CondensedQp`])
 //!   `min sum_{k<Nc} x_k'Qx_k + u_k'Ru_k + x_Nc'Pf x_Nc  s.t. |u_k,i| <= ubar_i`,
 //!   `Nc = 33`, `Q = I`, `R = I` by default, `Pf` the DARE solution of the nominal model
-//!   ([`terminal::dare`]), and sends the whole sequence with the stamp `t_start` in one
+//!   ([`netmpc_artifact::dare::dare`]), and sends the whole sequence with the stamp `t_start` in one
 //!   packet ([`codec`]).
 //! - **`delta_ca`** ([`NdcSettings::delta_ca`], default **0**): a sequence computed at `t`
 //!   is meant to act from `t`; the actuator then picks the element by the packet's age
@@ -51,7 +51,8 @@ pub mod controller;
 pub mod qp;
 pub mod roles;
 pub mod tape;
-pub mod terminal;
+/// The DARE of the terminal cost lives in `netmpc_artifact::dare` (the design uses it too).
+pub use netmpc_artifact::dare as terminal;
 
 pub use active_set::{ActiveSetSettings, DualActiveSet};
 pub use actuator::{ActuatorBranch, NdcActuator};
@@ -76,6 +77,16 @@ pub enum NdcError {
     Solver(String),
     #[error("invalid setting: {0}")]
     Setting(String),
+}
+
+impl From<netmpc_artifact::dare::DareError> for NdcError {
+    fn from(e: netmpc_artifact::dare::DareError) -> Self {
+        use netmpc_artifact::dare::DareError;
+        match e {
+            DareError::Dimension(s) => NdcError::Dimension(s),
+            DareError::NoSolution(s) => NdcError::Dare(s),
+        }
+    }
 }
 
 /// Settings of the NDC scheme (defaults: the paper's section 5 comparison).

@@ -497,6 +497,9 @@ pub const IOD_CERTIFIED_PREDICTIVE_MARGIN: u32 = 0;
 /// (`DesignArtifact::family_claims_certified`).
 pub const IOD_CLAIMS_CERTIFIED: bool = true;
 
+/// No performance gain: `K_0` in `T_0`.
+pub const PERFORMANCE_GAIN: Option<[Scalar; NU * NX]> = None;
+
 #[allow(clippy::too_many_arguments)]
 fn load_family(
     d: &mut Design,
@@ -573,6 +576,9 @@ fn fill(d: &mut Design) -> Result<(), DesignError> {
         IOD_CERTIFIED_PREDICTIVE_MARGIN,
         IOD_CLAIMS_CERTIFIED,
     )?;
+    if let Some(k) = &PERFORMANCE_GAIN {
+        d.set_performance_gain(k)?;
+    }
     d.tau_max = TAU_MAX;
     d.mati = MATI;
     d.tau_c_max = TAU_C_MAX;

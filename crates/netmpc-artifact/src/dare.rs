@@ -1,14 +1,26 @@
-//! Terminal cost `Pf` of the NDC condensed QP (docs/theory.md §9, "MPC-NDC baseline"): the stabilising solution
-//! of the discrete algebraic Riccati equation (DARE) of the nominal model,
+//! The stabilising solution of the discrete algebraic Riccati equation (DARE) of a nominal
+//! model: the terminal cost `Pf` of the MPC-NDC baseline (docs/theory.md §9, "MPC-NDC
+//! baseline") and the performance gain inside `T_0` (docs/theory.md §8, "Delay
+//! compensation", paragraph "The performance gain in T_0"),
 //!
 //! `P = Q + A'PA - A'PB (R + B'PB)^{-1} B'PA`,
 //!
 //! computed by the structured doubling algorithm (SDA, quadratic convergence) and checked
 //! by its residual; [`dare_iterate`] is the plain Riccati recursion, kept as an
-//! independent cross-check. The robust Kothare-type LMI terminal cost is **not**
-//! implemented: the DARE of the nominal model is used (a documented shortfall).
-use crate::ndc::NdcError;
+//! independent cross-check. Solver-free: it runs in the design, in the baseline and in
+//! `verify`.
 use nalgebra::DMatrix;
+
+/// Why a DARE has no solution here.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DareError {
+    /// Inconsistent sizes, or `R` not positive definite.
+    #[error("dimension mismatch: {0}")]
+    Dimension(String),
+    /// No converged stabilising solution.
+    #[error("DARE: {0}")]
+    NoSolution(String),
+}
 
 /// A solved DARE.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,14 +59,14 @@ fn check(
     b: &DMatrix<f64>,
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
-) -> Result<(), NdcError> {
+) -> Result<(), DareError> {
     let n = a.nrows();
     let m = b.ncols();
     if a.shape() != (n, n) || b.nrows() != n || q.shape() != (n, n) || r.shape() != (m, m) {
-        return Err(NdcError::Dimension("DARE: inconsistent A, B, Q, R".into()));
+        return Err(DareError::Dimension("DARE: inconsistent A, B, Q, R".into()));
     }
     if r.clone().cholesky().is_none() {
-        return Err(NdcError::Dimension(
+        return Err(DareError::Dimension(
             "DARE: R must be positive definite".into(),
         ));
     }
@@ -68,12 +80,13 @@ fn finish(
     r: &DMatrix<f64>,
     p: DMatrix<f64>,
     iterations: usize,
-) -> Result<Dare, NdcError> {
-    let (next, k) =
-        ric(a, b, q, r, &p).ok_or(NdcError::Dare("R + B'PB not positive definite".into()))?;
+) -> Result<Dare, DareError> {
+    let (next, k) = ric(a, b, q, r, &p).ok_or(DareError::NoSolution(
+        "R + B'PB not positive definite".into(),
+    ))?;
     let residual = (&next - &p).norm() / p.norm().max(1e-300);
     if !residual.is_finite() || residual > 1e-8 {
-        return Err(NdcError::Dare(format!(
+        return Err(DareError::NoSolution(format!(
             "no converged stabilising solution (relative residual {residual:.3e} after {iterations} iterations); is (A, B) stabilisable?"
         )));
     }
@@ -94,7 +107,7 @@ pub fn dare(
     b: &DMatrix<f64>,
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
-) -> Result<Dare, NdcError> {
+) -> Result<Dare, DareError> {
     check(a, b, q, r)?;
     let n = a.nrows();
     let rinv_bt = r.clone().cholesky().expect("checked").solve(&b.transpose());
@@ -107,10 +120,10 @@ pub fn dare(
         let lu = w.lu();
         let winv_a = lu
             .solve(&ak)
-            .ok_or(NdcError::Dare("singular I + G H".into()))?;
+            .ok_or(DareError::NoSolution("singular I + G H".into()))?;
         let winv_g = lu
             .solve(&gk)
-            .ok_or(NdcError::Dare("singular I + G H".into()))?;
+            .ok_or(DareError::NoSolution("singular I + G H".into()))?;
         let h_next = symm(&hk + ak.transpose() * &hk * &winv_a);
         let g_next = symm(&gk + &ak * winv_g * ak.transpose());
         let a_next = &ak * winv_a;
@@ -138,12 +151,13 @@ pub fn dare_iterate(
     r: &DMatrix<f64>,
     tol: f64,
     max_iter: usize,
-) -> Result<Dare, NdcError> {
+) -> Result<Dare, DareError> {
     check(a, b, q, r)?;
     let mut p = q.clone();
     for it in 1..=max_iter {
-        let (next, _) =
-            ric(a, b, q, r, &p).ok_or(NdcError::Dare("R + B'PB not positive definite".into()))?;
+        let (next, _) = ric(a, b, q, r, &p).ok_or(DareError::NoSolution(
+            "R + B'PB not positive definite".into(),
+        ))?;
         let change = (&next - &p).norm() / next.norm().max(1e-300);
         p = next;
         if change < tol {
@@ -151,6 +165,36 @@ pub fn dare_iterate(
         }
     }
     finish(a, b, q, r, p, max_iter)
+}
+
+/// The performance gain of `[design.performance]` (docs/theory.md §8, "Delay
+/// compensation", paragraph "The performance gain in T_0"): `K_p = -K` of the LQ problem
+/// of the vertex-mean model with `Q = T_c diag(qc)`, `R = T_c diag(rc)` (the weights read
+/// as rates, as `[design.cost]`). The design and `verify` both call it.
+pub fn performance_gain(
+    vertices: &[crate::model::Vertex],
+    sampling_time: f64,
+    w: &crate::model::CostWeights,
+) -> Result<crate::artifact::PerformanceRecord, DareError> {
+    let (a, b) = crate::certify::prediction::vertex_mean(vertices)
+        .ok_or_else(|| DareError::Dimension("the model has no vertices".into()))?;
+    let (n, m) = (a.nrows(), b.ncols());
+    if w.qc.len() != n || w.rc.len() != m {
+        return Err(DareError::Dimension(format!(
+            "performance weights: {} qc for {n} states, {} rc for {m} inputs",
+            w.qc.len(),
+            w.rc.len()
+        )));
+    }
+    let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(w.qc.clone())) * sampling_time;
+    let r = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(w.rc.clone())) * sampling_time;
+    let d = dare(&a, &b, &q, &r)?;
+    Ok(crate::artifact::PerformanceRecord {
+        qc: w.qc.clone(),
+        rc: w.rc.clone(),
+        gain: -d.k,
+        riccati_residual: d.residual,
+    })
 }
 
 #[cfg(test)]
