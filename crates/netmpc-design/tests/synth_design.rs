@@ -104,17 +104,36 @@ fn robot_full_design() {
     );
 }
 
-/// `examples/robot/robot-wide.toml`, the robot with weak guaranteed-cost rows
-/// (docs/tuning.md, "Worked example"): the same checks as [`robot_full_design`], and
-/// issue 11's coverage target, `T_N` of each family holds `0.6 x0` (measured 0.636 / 0.619).
+/// `examples/robot/robot-wide.toml`, the robot with weak guaranteed-cost rows and a wider
+/// `e_omega` bound (docs/tuning.md, "Worked example"): the same checks as
+/// [`robot_full_design`], and issue 11's coverage target, `T_N` of each family holds
+/// `0.6 x0` (measured 0.717 / 0.697; 0.636 / 0.619 with `robot.toml`'s `e_omega <= 3`).
 /// Its IOD step 1 has almost no interior: before the step-1 rescue (`sequence.rs`, "Step 1
 /// without interior") the design failed there with `insufficient_progress`.
 #[test]
 fn robot_wide_design_covers_six_tenths_of_x0() {
-    let a = robot_design("robot-wide.toml");
+    let (a, summary) = robot_design_with_summary("robot-wide.toml");
     let x0 = [0.5, 0.3, 0.0, std::f64::consts::FRAC_PI_3, 0.0];
     let c = netmpc_design::synth::coverage::point_coverage(&a, &x0);
     assert!(c.t.iter().all(|t| *t >= 0.6), "coverage {:?}", c.t);
+    // The summary names the bounds `T_N` touches, and marks the PLDI's (docs/tuning.md,
+    // "Which bound of x_max binds"): `e_v` is one, `e_omega` (widened to 5) is not.
+    for f in &summary.families {
+        assert!(
+            f.frozen_names
+                .iter()
+                .any(|s| s == "e_v (x_max[2] = 0.3, a PLDI bound)"),
+            "{:?}",
+            f.frozen_names
+        );
+        assert!(
+            f.frozen_names
+                .iter()
+                .all(|s| !s.starts_with("e_omega") || s == "e_omega (x_max[4] = 5)"),
+            "{:?}",
+            f.frozen_names
+        );
+    }
     // Its `[design.performance]` gain is stored (and re-checked by `robot_design`).
     assert!(a.performance.is_some());
     assert!(a.claims.iter().any(|c| c.name == "performance.gain"));
@@ -124,6 +143,16 @@ fn robot_wide_design_covers_six_tenths_of_x0() {
 /// and check the growth: `tau_max = 10`, each family grows at every step until it stops
 /// (then only copies follow, recorded in `copies`), for at least 45 of the 50 steps.
 fn robot_design(name: &str) -> netmpc_design::artifact::DesignArtifact {
+    robot_design_with_summary(name).0
+}
+
+/// [`robot_design`], with the design summary.
+fn robot_design_with_summary(
+    name: &str,
+) -> (
+    netmpc_design::artifact::DesignArtifact,
+    netmpc_design::synth::DesignSummary,
+) {
     use netmpc_design::artifact::ClaimStatus;
     use netmpc_design::certify::{certify, CertifySettings};
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -131,7 +160,7 @@ fn robot_design(name: &str) -> netmpc_design::artifact::DesignArtifact {
         .join(name);
     let m = load_model(&p).unwrap();
     let out = design(&m, &DesignSettings::default(), &|_| {}).unwrap();
-    let a = out.artifact;
+    let (a, summary) = (out.artifact, out.summary);
     assert_eq!(a.dd.sets.len(), 51);
     assert_eq!(a.iod.sets.len(), 51);
     assert_eq!(a.tau_max, 10);
@@ -156,7 +185,7 @@ fn robot_design(name: &str) -> netmpc_design::artifact::DesignArtifact {
             assert!(d1 < d0 * (1.0 - 1e-9), "step {i}: det P {d1:e} vs {d0:e}");
         }
     }
-    a
+    (a, summary)
 }
 
 /// With `tau_c_max = 0` the tau_max search error names the range it searched and the

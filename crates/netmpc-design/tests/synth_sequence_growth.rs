@@ -29,11 +29,18 @@ fn sequences_grow_past_a_saturated_coordinate_and_verify() {
     let m = parse_model(MODEL, "sat.toml").unwrap();
     let out = design(&m, &DesignSettings::default(), &|_| {}).expect("design");
     for f in &out.summary.families {
-        // The velocity coordinate touches its bound ...
+        // The velocity coordinate touches its bound, and the summary names it (the
+        // unnamed second state is `x1`) with its `x_max` entry ...
         assert!(
             f.frozen_at_end >= 1,
             "{:?}: no coordinate saturated",
             f.family
+        );
+        assert_eq!(f.frozen_names.len(), f.frozen_at_end);
+        assert!(
+            f.frozen_names.iter().any(|s| s == "x1 (x_max[1] = 0.2)"),
+            "{:?}",
+            f.frozen_names
         );
         // ... and still (almost) every step enlarges the set.
         assert_eq!(f.growth.len(), 24);

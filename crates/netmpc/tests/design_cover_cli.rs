@@ -35,6 +35,8 @@ fn cover_reports_the_closed_form_scale_per_family() {
     let (out, sum) = (d.join("d.json"), d.join("s.json"));
     let o = bin()
         .args(["design", "--quiet", "--cover", "0.5,-pi/4"])
+        // The same point twice (written another way) is reported once.
+        .args(["--cover", "0.5,-0.7853981633974483"])
         .arg(model())
         .arg("-o")
         .arg(&out)
@@ -49,6 +51,12 @@ fn cover_reports_the_closed_form_scale_per_family() {
     let a: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&sum).unwrap()).unwrap();
     let x = [0.5, -std::f64::consts::FRAC_PI_4];
+    assert_eq!(
+        s["coverage"].as_array().unwrap().len(),
+        1,
+        "{}",
+        s["coverage"]
+    );
     let c = &s["coverage"][0];
     for (k, fam) in ["dd", "iod"].iter().enumerate() {
         let sets = a[fam]["sets"].as_array().unwrap();

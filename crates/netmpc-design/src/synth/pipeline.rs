@@ -938,6 +938,12 @@ fn family_summary(
         .collect();
     let lv: Vec<f64> = pv.iter().map(|p| -0.5 * logdet_spd(p)).collect();
     let stalled_from = lv.windows(2).position(|w| w[1] - w[0] < 1e-6);
+    let frozen: Vec<usize> =
+        super::sequence::frozen_coords(sc, seq.w.last().unwrap(), super::sequence::XOP_SHRINK)
+            .iter()
+            .enumerate()
+            .filter_map(|(i, f)| f.then_some(i))
+            .collect();
     FamilySummary {
         family: fid,
         construction: t.record.construction.clone(),
@@ -961,14 +967,8 @@ fn family_summary(
             .count(),
         growth: seq.growth.iter().map(|g| g.log_volume_gain).collect(),
         growth_end: GrowthEnd::of(&seq.growth).map(|e| e.describe()),
-        frozen_at_end: super::sequence::frozen_coords(
-            &ctx.sc,
-            seq.w.last().unwrap(),
-            super::sequence::XOP_SHRINK,
-        )
-        .iter()
-        .filter(|f| **f)
-        .count(),
+        frozen_at_end: frozen.len(),
+        frozen_names: super::summary::bound_names(ctx.model, &frozen),
         cond_p0: cond_spd(&pv[0]),
         cond_pn: cond_spd(pv.last().unwrap()),
         terminal_margin: t.margin,

@@ -2,6 +2,28 @@
 use crate::artifact::{Claim, FamilyId, SolveRecord};
 use serde::{Deserialize, Serialize};
 
+/// The coordinates `idx` of the state by name, each with its `x_max` entry:
+/// `e_v (x_max[2] = 0.3, a PLDI bound)` (`[[state]]` names, else the default `x0..`). For
+/// the generated robot PLDI the entries that set its parameter box (`x_max[2]`,
+/// `x_max[3]`) are marked: widening one of them widens the polytope too
+/// (docs/model-format.md, "Top level", paragraph "The roles of `x_max`").
+pub fn bound_names(model: &crate::model::Model, idx: &[usize]) -> Vec<String> {
+    let n = model.x_max.len();
+    let names = model.signals.resolved(n, model.m());
+    let pldi = |i: usize| model.robot.is_some() && (i == 2 || i == 3);
+    idx.iter()
+        .filter(|i| **i < n)
+        .map(|&i| {
+            format!(
+                "{} (x_max[{i}] = {}{})",
+                names.states[i].name,
+                model.x_max[i],
+                if pldi(i) { ", a PLDI bound" } else { "" }
+            )
+        })
+        .collect()
+}
+
 /// Aggregate of the SDPs of one stage.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StageStats {
@@ -48,6 +70,11 @@ pub struct FamilySummary {
     /// Coordinates of `T_N` that touch X_op (frozen directions).
     #[serde(default)]
     pub frozen_at_end: usize,
+    /// Those coordinates by name (`[[state]]` names, else `x0..`), each with its bound,
+    /// e.g. `e_v (x_max[2] = 0.3)`: the entries of `x_max` that bound `T_N`
+    /// (docs/tuning.md, "Which bound of x_max binds").
+    #[serde(default)]
+    pub frozen_names: Vec<String>,
     pub cond_p0: f64,
     pub cond_pn: f64,
     /// Smallest LMI eigenvalue margin of the terminal SDP (scaled problem).
@@ -225,11 +252,16 @@ impl DesignSummary {
             if !f.growth.is_empty() {
                 let _ = writeln!(
                     s,
-                    "  growing steps            {} of {} (log-volume gain >= 1e-6; last gain {:.3e}; {} coordinate(s) of T_N touch X_op)",
+                    "  growing steps            {} of {} (log-volume gain >= 1e-6; last gain {:.3e}; {} coordinate(s) of T_N touch X_op{})",
                     f.growing_steps,
                     f.growth.len(),
                     f.growth.last().copied().unwrap_or(0.0),
-                    f.frozen_at_end
+                    f.frozen_at_end,
+                    if f.frozen_names.is_empty() {
+                        String::new()
+                    } else {
+                        format!(": {}", f.frozen_names.join(", "))
+                    }
                 );
             }
             if let Some(k) = f.stalled_from {

@@ -46,7 +46,11 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut model = load_model(&args.model).map_err(|e| anyhow::anyhow!("{e}"))?;
     for c in &args.cover {
-        model.options.cover.push(parse_point(c, model.n())?);
+        let x = parse_point(c, model.n())?;
+        // A point the model file already names is reported once.
+        if !model.options.cover.contains(&x) {
+            model.options.cover.push(x);
+        }
     }
     let mut settings = DesignSettings::default();
     if let Some(t) = args.threads {
