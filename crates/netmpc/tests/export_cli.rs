@@ -158,10 +158,11 @@ fn export_carries_the_performance_gain_and_the_replay_uses_it() {
         let (o, _) = c.step_datagrams(&*d, t as u32, arrived, &NoAuth, &mut buf);
         used += o.performance.is_some_and(|th| th > 0.0) as usize;
     }
-    // 6 of the 300 samples with the shipped fixture (whose random shell states lie mostly
-    // outside T_0): enough to take the C API round trip through that path.
+    // Every 10th measurement of the replay lies in T_0 (at half its radius): at least half
+    // of those 30 take the gain (measured: 31 uses, counting predicted states that land in
+    // T_0 after other measurements).
     assert!(
-        used >= 5,
+        used >= 15,
         "the replay used the performance gain {used} times"
     );
 }

@@ -2,9 +2,10 @@
 //! API"), shared by `tests/export_cli.rs` and `examples/export_replay.rs` (which writes it
 //! for the C program and the firmware, `scripts/test-capi`, `scripts/test-firmware`).
 //!
-//! - [`packets`]: one measurement per sample from drawn states, with a loss every 7th
-//!   sample, a duplicate every 11th and the previous sample's packet arriving late every
-//!   5th;
+//! - [`packets`]: one measurement per sample from drawn states (every 10th scaled into
+//!   the terminal set `T_0`, at half its radius, so the run takes the terminal branch and a
+//!   stored performance gain), with a loss every 7th sample, a duplicate every 11th and the
+//!   previous sample's packet arriving late every 5th;
 //! - [`encode`] / [`decode`]: the replay file (little-endian): `"NMRP"`, `u32` version
 //!   1, `u32` samples; per sample `u32` count, then count times (`u32` len, len bytes);
 //! - [`lines`]: a controller run over the sequence, one line per sample in the format of
@@ -31,7 +32,14 @@ pub fn packets(a: &DesignArtifact, steps: u32) -> Vec<Vec<Vec<u8>>> {
     (0..steps)
         .map(|t| {
             let inst = &xs[t as usize % xs.len()];
-            let x: Vec<f32> = inst.x.iter().map(|v| *v as f32).collect();
+            let scale = if t % 10 == 0 {
+                let p0 = &a.family(inst.family).sets[0];
+                let v = nalgebra::DVector::from_column_slice(&inst.x);
+                0.5 / (v.dot(&(p0 * &v))).sqrt()
+            } else {
+                1.0
+            };
+            let x: Vec<f32> = inst.x.iter().map(|v| (*v * scale) as f32).collect();
             let m = Measurement::<f32, 5>::new(t, &x).unwrap();
             let mut buf = [0u8; 128];
             let k = encode_measurement(&m, &EncodeOptions::default(), &NoAuth, &mut buf).unwrap();
