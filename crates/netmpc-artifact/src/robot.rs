@@ -68,6 +68,10 @@ pub struct RobotParams {
 pub const STATE_NAMES: [&str; 5] = ["x", "y", "v", "theta", "omega"];
 /// Index names of the robot input.
 pub const INPUT_NAMES: [&str; 2] = ["T_L", "T_R"];
+/// The entries of `x_max` that set the PLDI's parameter box ([`RobotParams::parameter_box`]):
+/// `x_max[2]` bounds `e_v` (the speed range `v_ref -+ x_max[2]`), `x_max[3]` bounds
+/// `e_theta` (`th_bar`). The other entries only bound the sets.
+pub const PLDI_BOUNDS: [usize; 2] = [2, 3];
 
 impl RobotParams {
     /// Check positivity and the box conditions against the operating region `x_max`.

@@ -4,13 +4,13 @@ use serde::{Deserialize, Serialize};
 
 /// The coordinates `idx` of the state by name, each with its `x_max` entry:
 /// `e_v (x_max[2] = 0.3, a PLDI bound)` (`[[state]]` names, else the default `x0..`). For
-/// the generated robot PLDI the entries that set its parameter box (`x_max[2]`,
-/// `x_max[3]`) are marked: widening one of them widens the polytope too
+/// the generated robot PLDI the entries that set its parameter box
+/// ([`crate::robot::PLDI_BOUNDS`]) are marked: widening one of them widens the polytope too
 /// (docs/model-format.md, "Top level", paragraph "The roles of `x_max`").
 pub fn bound_names(model: &crate::model::Model, idx: &[usize]) -> Vec<String> {
     let n = model.x_max.len();
     let names = model.signals.resolved(n, model.m());
-    let pldi = |i: usize| model.robot.is_some() && (i == 2 || i == 3);
+    let pldi = |i: usize| model.robot.is_some() && crate::robot::PLDI_BOUNDS.contains(&i);
     idx.iter()
         .filter(|i| **i < n)
         .map(|&i| {
@@ -71,7 +71,7 @@ pub struct FamilySummary {
     #[serde(default)]
     pub frozen_at_end: usize,
     /// Those coordinates by name (`[[state]]` names, else `x0..`), each with its bound,
-    /// e.g. `e_v (x_max[2] = 0.3)`: the entries of `x_max` that bound `T_N`
+    /// e.g. `e_omega (x_max[4] = 5)` (see [`bound_names`]): the entries of `x_max` that bound `T_N`
     /// (docs/tuning.md, "Which bound of x_max binds").
     #[serde(default)]
     pub frozen_names: Vec<String>,
