@@ -40,11 +40,7 @@ fn the_performance_gain_is_the_lq_gain_of_the_vertex_mean_and_verify_rechecks_it
     assert!(rel < 1e-7, "K_p {} vs -K {}: {rel:e}", pf.gain, it.k);
     // The closed loop of the nominal model is Schur.
     let acl = &an + &bn * &pf.gain;
-    let rho = acl
-        .complex_eigenvalues()
-        .iter()
-        .map(|z| z.norm())
-        .fold(0.0, f64::max);
+    let rho = netmpc_design::synth::linalg::spectral_radius(&acl);
     assert!(rho < 1.0, "{rho}");
     // verify: certified as stored, violated once tampered.
     let status = |a: &netmpc_design::artifact::DesignArtifact| {

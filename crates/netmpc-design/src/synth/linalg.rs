@@ -47,6 +47,14 @@ pub fn norm2(m: &Mat) -> f64 {
     m.clone().svd(false, false).singular_values.max()
 }
 
+/// Spectral radius `max |lambda_i(M)|` of a square matrix.
+pub fn spectral_radius(m: &Mat) -> f64 {
+    m.complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max)
+}
+
 /// Diagonal matrix from a slice.
 pub fn diag(v: &[f64]) -> Mat {
     Mat::from_diagonal(&nalgebra::DVector::from_column_slice(v))

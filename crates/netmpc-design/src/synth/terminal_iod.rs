@@ -26,14 +26,7 @@ pub struct RazSolution {
 pub fn max_spectral_radius(sc: &Scaled) -> (f64, usize) {
     sc.a.iter()
         .enumerate()
-        .map(|(j, a)| {
-            let r = a
-                .complex_eigenvalues()
-                .iter()
-                .map(|z| z.norm())
-                .fold(0.0, f64::max);
-            (r, j)
-        })
+        .map(|(j, a)| (super::linalg::spectral_radius(a), j))
         .fold((0.0, 0), |acc, x| if x.0 > acc.0 { x } else { acc })
 }
 
