@@ -20,7 +20,7 @@ const ACTUATOR_F32: usize = size_of::<Actuator<f32, 2>>();
 fn memory_table_of_benchmarks_holds() {
     let got = [
         ("controller f64", CONTROLLER_F64, 8_008),
-        ("controller f32", CONTROLLER_F32, 4_256),
+        ("controller f32", CONTROLLER_F32, 4_272),
         ("RobotDesign f64", ROBOT_DESIGN_F64, 79_768),
         ("RobotDesign f32", ROBOT_DESIGN_F32, 39_936),
         ("actuator f64", ACTUATOR_F64, 280),

@@ -27,6 +27,10 @@
 //! robot 1.80e-9, box 2.15e-9, ball 2.37e-9); Clarabel `AlmostSolved` 44 (textbook 23, box
 //! 8, ball 10, robot 3), their gap at most 1.15e-8; max violation of (27) 0; f32 max
 //! relative gap 1.0e-4 (textbook), f32 `AlmostSolved` 12, f32 fallbacks 5.
+//! Since then the working set and its closed-form first round changed the counts; the
+//! figures asserted now are those of [`Expect`] below (2026-12-22: robot 6,610 of 7,000
+//! and synthetic box 1,885 of 3,000 in closed form, robot `AlmostSolved` 0 in f64 and
+//! f32, every gap within the bounds above).
 #[path = "support/synthetic_design.rs"]
 mod synthetic_design;
 
@@ -64,17 +68,20 @@ struct Expect {
     f32_fallback: usize,
     /// Largest relative gap of the f32 `J` (accepted f32 results).
     f32_rel_gap_max: f64,
+    /// f64 instances the closed form of the one-vertex round solved (0 iterations).
+    closed_form: usize,
 }
 
 // The counts below are those of the working-set solve (`socp/working_set.rs`, since
-// 2026-12-22). The f64 gaps against Clarabel's `Solved` results are those of the full
+// 2026-12-22) with its first round in closed form (`socp/box_qp.rs`, box inputs only:
+// the ball and textbook designs, whose input set is a ball, always iterate). The f64 gaps against Clarabel's `Solved` results are those of the full
 // solve before it (2.2e-9, 2.4e-9, 1.8e-9, 4.3e-9). f32: the fallbacks are 2 over the
 // four designs (5 before: a failed working-set solve is retried on every vertex); the largest f32 gap rose on the synthetic box design from
 // 9.5e-5 to 2.0e-4, an `AlmostSolved` f32 result (relaxed tolerance `stall_tol_rel`,
 // 1.2e-3 in f32).
 
 /// Synthetic box design (seed 7), 3,000 instances, seed 1: measured max gap 2.15e-9,
-/// Clarabel AlmostSolved gap 2.1e-11, f32 gap 2.0e-4.
+/// Clarabel AlmostSolved gap 2.1e-11, f32 gap 2.0e-4; 1,885 end in the closed form.
 const SYNTHETIC_BOX: Expect = Expect {
     compared: 3000,
     core_almost_solved: 3,
@@ -85,6 +92,7 @@ const SYNTHETIC_BOX: Expect = Expect {
     f32_almost_solved: 9,
     f32_fallback: 0,
     f32_rel_gap_max: 2.1e-4,
+    closed_form: 1885,
 };
 /// Synthetic ball design (seed 11), 1,500 instances, seed 2: measured 2.37e-9, 6.4e-11,
 /// f32 8.2e-5.
@@ -98,19 +106,23 @@ const SYNTHETIC_BALL: Expect = Expect {
     f32_almost_solved: 1,
     f32_fallback: 1,
     f32_rel_gap_max: 8.3e-5,
+    closed_form: 0,
 };
 /// `tests/fixtures/designs/robot.json`, 7,000 instances, seed 3: measured 1.80e-9,
-/// Clarabel AlmostSolved gap 4.4e-12, f32 1.09e-4.
+/// Clarabel AlmostSolved gap 4.4e-12, f32 9.1e-5 (1.09e-4 before the closed form);
+/// 6,610 of the 7,000 end in the closed form, and the 4 f64 and 6 f32 `AlmostSolved`
+/// results of the iterated one-vertex round are gone.
 const ROBOT: Expect = Expect {
     compared: 7000,
-    core_almost_solved: 4,
+    core_almost_solved: 0,
     core_fallback_at: &[],
     ref_almost_solved: 3,
     rel_gap_max: 1.8e-9,
     almost_rel_gap_max: 5.3e-12,
-    f32_almost_solved: 6,
+    f32_almost_solved: 0,
     f32_fallback: 0,
     f32_rel_gap_max: 1.1e-4,
+    closed_form: 6610,
 };
 /// `tests/fixtures/designs/textbook.json`, 4,000 instances, seed 4: measured 4.25e-9,
 /// Clarabel AlmostSolved gap 1.15e-8, f32 1.0e-4.
@@ -124,6 +136,7 @@ const TEXTBOOK: Expect = Expect {
     f32_almost_solved: 1,
     f32_fallback: 1,
     f32_rel_gap_max: 1.1e-4,
+    closed_form: 0,
 };
 
 /// A checked-in design fixture. A missing or unreadable fixture fails the test: the
@@ -192,6 +205,9 @@ struct Tally {
     f32_max_rel_gap: f64,
     f32_fallback: usize,
     f32_almost_solved: usize,
+    /// Compared instances that the closed form of the one-vertex round solved (f64,
+    /// `Solved` with 0 iterations).
+    closed_form: usize,
     nesting_mismatch: usize,
     skipped_in_t0: usize,
 }
@@ -266,6 +282,9 @@ fn run_design(
         ));
         if sol.status == SocpStatus::AlmostSolved {
             t.core_almost_solved += 1;
+        }
+        if sol.status == SocpStatus::Solved && sol.iterations == 0 {
+            t.closed_form += 1;
         }
         assert_eq!(sol.primal_residual, 0.0, "instance {q}: {sol:?}");
         assert!(
@@ -382,6 +401,7 @@ fn check_tally(t: &Tally, e: &Expect) {
         "f32 AlmostSolved: {t:?}"
     );
     assert_eq!(t.f32_fallback, e.f32_fallback, "f32 fallbacks: {t:?}");
+    assert_eq!(t.closed_form, e.closed_form, "closed-form solves: {t:?}");
     assert!(t.f32_max_rel_gap <= e.f32_rel_gap_max, "f32 gap: {t:?}");
 }
 

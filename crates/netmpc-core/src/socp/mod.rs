@@ -44,6 +44,19 @@
 //! a step: 21k instead of 58k instructions, 8.0 instead of 9.9 Newton iterations in all
 //! rounds together (BENCHMARKS.md, "Online step: the working set").
 //!
+//! **The first round in closed form** ([`SocpSettings::closed_form`], default on, box
+//! inputs). Restricted to the one vertex `j`, the problem is `min q_j(u)` over the box: a
+//! convex QP in `m` unknowns with bounds only, solved exactly by trying the `3^m` faces of
+//! the box (`box_qp.rs`: on each face the free coordinates solve a Cholesky system, and
+//! the first point meeting the KKT conditions is a global minimiser). If no other vertex
+//! exceeds `q_j` there (and no cap is reached), that point is the optimum of the full
+//! problem with gap 0 up to round-off, and no interior-point iteration runs (the solution
+//! reports 0 iterations); else the uncovered vertices join `j` and the interior-point
+//! rounds start from there. On the robot fixture the closed form ends 94.7 % of the
+//! SOCPs, and the step takes 1.16 us instead of 3.06 us (f64 p50; BENCHMARKS.md,
+//! "Online step: the one-vertex problem in closed form"). A ball input set always
+//! iterates.
+//!
 //! # Implementation
 //!
 //! The data of each vertex (its quadratic, `c_j^2` and the interior-point state of its two
@@ -84,6 +97,7 @@ use crate::design::{CoreDesign, Family, InputBound, SetRef};
 use crate::linalg;
 use num_traits::Float;
 
+mod box_qp;
 mod kernels;
 mod mehrotra;
 mod merit;
@@ -108,6 +122,9 @@ use working_set::pd_solve_working_set;
 /// * `stall_tol_rel = max(1e-8, 1e4 eps)` (f64: 1e-8, f32: 1.2e-3): if the line search
 ///   stalls (round-off, typically f32) at a point whose gap and dual residual are below
 ///   this (relative) tolerance, that point is returned as `Solved`.
+/// * `closed_form = true`: with box inputs, the working set's first round (one vertex) is
+///   solved exactly by enumerating the faces of the box (module docs, "Working set"),
+///   without interior-point iterations.
 ///
 /// Ranges are checked at construction ([`SocpSettings::validate`],
 /// [`OnlineSolver::try_new`]; `Controller::new` refuses out-of-range settings with
@@ -121,6 +138,10 @@ pub struct SocpSettings<T> {
     pub mu: T,
     pub start_margin: T,
     pub stall_tol_rel: T,
+    /// Solve the one-vertex problem of the working set's first round in closed form
+    /// (box inputs; module docs, "Working set"). Default `true`; `false` runs the
+    /// interior-point iteration on it instead, as before 2026-12-22.
+    pub closed_form: bool,
 }
 
 impl<T: Float> Default for SocpSettings<T> {
@@ -142,6 +163,7 @@ impl<T: Float> SocpSettings<T> {
             mu: c(10.0),
             start_margin: c(0.1),
             stall_tol_rel: c(1e-8).max(c(1e4) * eps),
+            closed_form: true,
         }
     }
     pub fn tol_rel(mut self, v: T) -> Self {
@@ -170,6 +192,10 @@ impl<T: Float> SocpSettings<T> {
     }
     pub fn stall_tol_rel(mut self, v: T) -> Self {
         self.stall_tol_rel = v;
+        self
+    }
+    pub fn closed_form(mut self, v: bool) -> Self {
+        self.closed_form = v;
         self
     }
 }

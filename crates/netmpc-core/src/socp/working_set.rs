@@ -11,12 +11,16 @@
 //! full problem. Vertices that violate either are added and the restricted problem is
 //! solved again from the same strictly feasible start (at most `l` rounds; the last one is
 //! the full problem). `W` starts with the vertices of largest `q_j` at the start point.
+//! With box inputs and [`SocpSettings::closed_form`], the first round (one vertex) is
+//! solved exactly instead ([`super::box_qp`]), and the interior-point rounds start, if
+//! needed at all, with the vertices its minimiser does not cover.
 //!
 //! The rows of `W` are moved to the front of the workspace (`swap_vertex`), so every
 //! kernel keeps walking `0..|W|` contiguously.
 // Dense kernels index several arrays over runtime dimensions, and `!(a <= b)` is used on
 // purpose so that NaN counts as a failure.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+use super::box_qp::box_minimiser;
 use super::kernels::{qmax, qval};
 use super::mehrotra::pd_solve;
 use super::*;
@@ -86,6 +90,21 @@ pub(super) fn pd_solve_working_set<
     let (m, l) = (dims.m(), dims.l::<NV>());
     let mut lw = initial_size(l);
     select_front(ws, m, l, lw, &u0);
+    if st.closed_form && lw == 1 {
+        match closed_form_round(ws, input, dims, st.tol_abs) {
+            ClosedForm::Optimal(u, excess) => {
+                return IpmExit {
+                    status: SocpStatus::Solved,
+                    u,
+                    iterations: 0,
+                    gap: excess,
+                    dual_residual: T::zero(),
+                }
+            }
+            ClosedForm::Violated(next) => lw = next,
+            ClosedForm::Skipped => {}
+        }
+    }
     let mut iterations = 0u32;
     loop {
         let budget = SocpSettings {
@@ -101,31 +120,103 @@ pub(super) fn pd_solve_working_set<
         }
         // sigma_W at u* (an accepted iterate: every q_j of W is finite there), and the
         // vertices outside W that it does not cover
-        let u = e.u;
-        let sig = qmax(ws, lw, m, &u);
-        // only round-off is tolerated: a vertex above sigma_W would be active at the
-        // optimum of the full problem
-        let four = T::from(4.0).unwrap_or(T::one());
-        let tol = st.tol_abs.max(four * T::epsilon() * sig);
-        let mut excess = T::zero();
-        let mut next = lw;
-        for j in lw..l {
-            let q = qval(ws, j, m, &u);
-            let over = q - sig;
-            let violates = !(over <= tol) || (dims.capped && !(q < ws.r[j].c2));
-            if violates {
-                swap_vertex(ws, next, j);
-                next += 1;
-            } else if over > excess {
-                excess = over;
-            }
-        }
+        let sig = qmax(ws, lw, m, &e.u);
+        let (next, excess) = admit_violators(ws, dims, lw, &e.u, sig, st.tol_abs);
         if next == lw {
             e.gap = e.gap + excess;
             return e;
         }
         lw = next;
     }
+}
+
+/// The exact first round ([`box_minimiser`]): `u*` minimises `q_0` over the box. If it
+/// meets vertex 0's cap and no other vertex exceeds `q_0(u*)`, it is the optimum of the
+/// full problem ([`ClosedForm::Optimal`]); else the vertices it does not cover are moved
+/// behind vertex 0 and the interior-point rounds start with them
+/// ([`ClosedForm::Violated`]). [`ClosedForm::Skipped`] for a ball, or when no face of the
+/// box passed.
+fn closed_form_round<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
+    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    input: &InputBound<T, NU>,
+    dims: Dims<MC, NC>,
+    tol_abs: T,
+) -> ClosedForm<T, NU> {
+    let InputBound::Box { u_max } = input else {
+        return ClosedForm::Skipped;
+    };
+    let (m, l) = (dims.m(), dims.l::<NV>());
+    if l == 0 {
+        return ClosedForm::Skipped;
+    }
+    let Some(u) = box_minimiser(&ws.r[0].q, &ws.r[0].beta, u_max, m) else {
+        return ClosedForm::Skipped;
+    };
+    let sig = qval(ws, 0, m, &u);
+    if !sig.is_finite() || (dims.capped && !(sig < ws.r[0].c2)) {
+        return ClosedForm::Skipped;
+    }
+    let (next, excess) = admit_violators(ws, dims, 1, &u, sig, tol_abs);
+    if next == 1 {
+        ClosedForm::Optimal(u, excess)
+    } else {
+        ClosedForm::Violated(next)
+    }
+}
+
+/// What the exact first round found ([`closed_form_round`]).
+enum ClosedForm<T, const NU: usize> {
+    /// The optimum, with the tolerated excess of the other vertices (the gap).
+    Optimal([T; NU], T),
+    /// The working set to iterate on (vertex 0 and the vertices it does not cover).
+    Violated(usize),
+    Skipped,
+}
+
+/// Move the vertices `j >= lw` that `u` (with `sigma_W = sig`) does not cover behind the
+/// working set: `q_j(u) > sig` beyond round-off (`max(tol_abs, 4 eps sig)`), or, when
+/// capped, `q_j(u) >= c_j^2`. Returns the new working-set size and the largest tolerated
+/// excess `q_j(u) - sig` of the others. Only round-off is tolerated: a vertex above
+/// `sigma_W` would be active at the optimum of the full problem.
+fn admit_violators<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
+    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    dims: Dims<MC, NC>,
+    lw: usize,
+    u: &[T; NU],
+    sig: T,
+    tol_abs: T,
+) -> (usize, T) {
+    let (m, l) = (dims.m(), dims.l::<NV>());
+    let four = T::from(4.0).unwrap_or(T::one());
+    let tol = tol_abs.max(four * T::epsilon() * sig);
+    let mut excess = T::zero();
+    let mut next = lw;
+    for j in lw..l {
+        let q = qval(ws, j, m, u);
+        let over = q - sig;
+        let violates = !(over <= tol) || (dims.capped && !(q < ws.r[j].c2));
+        if violates {
+            swap_vertex(ws, next, j);
+            next += 1;
+        } else if over > excess {
+            excess = over;
+        }
+    }
+    (next, excess)
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@ use netmpc_core::codec::Measurement;
 use netmpc_core::controller::{Controller, ControllerSettings};
 use netmpc_core::design::{CoreDesign, Family, Float};
 use netmpc_core::lookup::{find_set, Membership};
-use netmpc_core::socp::{OnlineProblem, OnlineSolver};
+use netmpc_core::socp::{OnlineProblem, OnlineSolver, SocpSettings};
 use serde::Serialize;
 use std::collections::HashMap;
 use std::time::Instant;
@@ -77,6 +77,15 @@ pub struct OnlineBenchReport {
     pub socp_fallbacks: usize,
     pub mean_newton_iterations: f64,
     pub max_newton_iterations: u32,
+    /// SOCPs that the closed form of the one-vertex round ended without an
+    /// interior-point iteration (`netmpc_core::socp::SocpSettings::closed_form`).
+    pub closed_form_solves: usize,
+    /// [`OnlineBenchReport::socp_only`] with `closed_form = false` (the one-vertex round
+    /// iterated, as before 2026-12-22), on the same states.
+    pub socp_only_iterative: Percentiles,
+    pub mean_newton_iterations_iterative: f64,
+    /// Largest relative difference of `J` between the two (accepted results of both).
+    pub closed_vs_iterative_gap: f64,
     pub controller_state_bytes_f32: usize,
     pub design_bytes_f64: usize,
     pub design_bytes_f32: usize,
@@ -167,6 +176,65 @@ fn time_controller<T: Float, const NX: usize, const NU: usize, const NV: usize, 
     Ok(Timed { ns, targets })
 }
 
+/// What [`time_socp`] counted.
+struct SocpTally {
+    solves: usize,
+    fallbacks: usize,
+    iters_sum: u64,
+    iters_max: u32,
+    /// Optimal with 0 iterations: ended by the closed form.
+    closed: usize,
+    /// `J = s^2` of each state's accepted solve (`None`: no SOCP, or not accepted).
+    j: Vec<Option<f64>>,
+}
+
+/// Lookup + SOCP only on every state (the paper's selection, IOD first; design radii),
+/// timed one by one.
+fn time_socp<const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
+    d: &CoreDesign<f64, NX, NU, NV, NS>,
+    xs: &[Vec<f64>],
+    settings: SocpSettings<f64>,
+) -> (Vec<u64>, SocpTally) {
+    let mut solver = OnlineSolver::<f64, NX, NU, NV>::new(settings);
+    let mut ns = Vec::with_capacity(xs.len());
+    let mut t = SocpTally {
+        solves: 0,
+        fallbacks: 0,
+        iters_sum: 0,
+        iters_max: 0,
+        closed: 0,
+        j: Vec::with_capacity(xs.len()),
+    };
+    for x in xs {
+        let t0 = Instant::now();
+        let sel = match find_set(d, Family::Iod, x) {
+            Membership::In(i) => Some((Family::Iod, i)),
+            Membership::Outside => find_set(d, Family::Dd, x).index().map(|i| (Family::Dd, i)),
+        };
+        let sol = match sel {
+            Some((f, i)) if i > 0 => Some(solver.solve(d, &OnlineProblem::new(f, i - 1, x))),
+            _ => None,
+        };
+        ns.push(t0.elapsed().as_nanos() as u64);
+        let mut j = None;
+        if let Some(s) = std::hint::black_box(sol) {
+            t.solves += 1;
+            t.iters_sum += s.iterations as u64;
+            t.iters_max = t.iters_max.max(s.iterations);
+            if s.iterations == 0 && s.status.is_optimal() {
+                t.closed += 1;
+            }
+            if s.status.used_fallback() {
+                t.fallbacks += 1;
+            } else if s.status.is_accepted() {
+                j = Some(s.s * s.s);
+            }
+        }
+        t.j.push(j);
+    }
+    (ns, t)
+}
+
 fn run_cap<const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
     a: &DesignArtifact,
     steps: usize,
@@ -192,30 +260,14 @@ fn run_cap<const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
                 .delivery(netmpc_core::predict::Delivery::Playback(0)),
         );
     let tp = time_controller(&*d64, &xs64, pred, predictive_age)?;
-    // lookup + SOCP only, with the paper's selection (IOD first), design radii
-    let mut solver = OnlineSolver::<f64, NX, NU, NV>::default();
-    let mut socp_ns = Vec::with_capacity(xs64.len());
-    let (mut iters_sum, mut iters_max, mut solves, mut fallbacks) = (0u64, 0u32, 0usize, 0usize);
-    for x in &xs64 {
-        let t0 = Instant::now();
-        let sel = match find_set(&*d64, Family::Iod, x) {
-            Membership::In(i) => Some((Family::Iod, i)),
-            Membership::Outside => find_set(&*d64, Family::Dd, x)
-                .index()
-                .map(|i| (Family::Dd, i)),
-        };
-        let sol = match sel {
-            Some((f, i)) if i > 0 => Some(solver.solve(&*d64, &OnlineProblem::new(f, i - 1, x))),
-            _ => None,
-        };
-        socp_ns.push(t0.elapsed().as_nanos() as u64);
-        if let Some(s) = std::hint::black_box(sol) {
-            solves += 1;
-            iters_sum += s.iterations as u64;
-            iters_max = iters_max.max(s.iterations);
-            if s.status.used_fallback() {
-                fallbacks += 1;
-            }
+    // lookup + SOCP only, with the paper's selection (IOD first), design radii; the same
+    // states again with the one-vertex round iterated instead of closed
+    let (mut socp_ns, so) = time_socp(&*d64, &xs64, SocpSettings::new());
+    let (mut socp_it_ns, so_it) = time_socp(&*d64, &xs64, SocpSettings::new().closed_form(false));
+    let mut closed_vs_iterative = 0.0f64;
+    for (a, b) in so.j.iter().zip(&so_it.j) {
+        if let (Some(a), Some(b)) = (a, b) {
+            closed_vs_iterative = closed_vs_iterative.max((a - b).abs() / b.max(1e-12));
         }
     }
     // Clarabel on the controller's SOCPs (update_b + solve)
@@ -258,6 +310,7 @@ fn run_cap<const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
     let ppred = percentiles(&mut nsp);
     let pcl = percentiles(&mut cl_ns);
     let pso = percentiles(&mut socp_ns);
+    let pso_it = percentiles(&mut socp_it_ns);
     Ok(OnlineBenchReport {
         p50_ns: p64.p50_ns,
         p99_ns: p64.p99_ns,
@@ -279,10 +332,14 @@ fn run_cap<const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
         clarabel_ratio_p99: pcl.p99_ns as f64 / p64.p99_ns.max(1) as f64,
         compared,
         clarabel_not_solved: not_solved,
-        socp_solves: solves,
-        socp_fallbacks: fallbacks,
-        mean_newton_iterations: iters_sum as f64 / solves.max(1) as f64,
-        max_newton_iterations: iters_max,
+        socp_solves: so.solves,
+        socp_fallbacks: so.fallbacks,
+        mean_newton_iterations: so.iters_sum as f64 / so.solves.max(1) as f64,
+        max_newton_iterations: so.iters_max,
+        closed_form_solves: so.closed,
+        socp_only_iterative: pso_it,
+        mean_newton_iterations_iterative: so_it.iters_sum as f64 / so_it.solves.max(1) as f64,
+        closed_vs_iterative_gap: closed_vs_iterative,
         controller_state_bytes_f32: Controller::<f32, NX, NU, NV>::state_bytes(),
         design_bytes_f64: CoreDesign::<f64, NX, NU, NV, NS>::storage_bytes(),
         design_bytes_f32: CoreDesign::<f32, NX, NU, NV, NS>::storage_bytes(),
