@@ -46,7 +46,13 @@ fn in_box(u: &[f64], u_max: &[f64; 2]) -> bool {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
+    // a fixed seed: the same 2,000 problems on every run (a failure is reproducible and
+    // CI cannot fail by chance); PROPTEST_RNG_SEED does not override it
+    #![proptest_config(ProptestConfig {
+        cases: 2000,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20261222),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn closed_form_matches_the_iteration(
@@ -73,7 +79,9 @@ proptest! {
                 prop_assert!(a.min_slack >= 0.0, "{a:?}");
             }
         }
-        if a.status.is_accepted() && b.status.is_accepted() {
+        // optimal results only (`AlmostSolved` meets a relaxed tolerance, and its dual
+        // residual can leave it further from the optimum than its gap says)
+        if a.status == SocpStatus::Solved && b.status == SocpStatus::Solved {
             let (ja, jb) = (a.s * a.s, b.s * b.s);
             if a.iterations == 0 {
                 // the closed form is exact: never above the iteration beyond round-off,
@@ -86,8 +94,10 @@ proptest! {
             }
         }
         if a.iterations == 0 && a.status == SocpStatus::Solved {
-            // a closed-form optimum reports no dual residual and a round-off gap
-            prop_assert!(a.dual_residual == 0.0 && a.gap >= 0.0 && a.gap <= 1e-12 * (1.0 + a.s * a.s), "{a:?}");
+            // a closed-form optimum reports its KKT residual and the round-off excess of
+            // the other vertices as its gap
+            prop_assert!(a.dual_residual >= 0.0 && a.dual_residual <= 1e-9, "{a:?}");
+            prop_assert!(a.gap >= 0.0 && a.gap <= 1e-12 * (1.0 + a.s * a.s), "{a:?}");
         }
     }
 }

@@ -46,16 +46,19 @@
 //!
 //! **The first round in closed form** ([`SocpSettings::closed_form`], default on, box
 //! inputs). Restricted to the one vertex `j`, the problem is `min q_j(u)` over the box: a
-//! convex QP in `m` unknowns with bounds only, solved exactly by trying the `3^m` faces of
-//! the box (`box_qp.rs`: on each face the free coordinates solve a Cholesky system, and
-//! the first point meeting the KKT conditions is a global minimiser). If no other vertex
-//! exceeds `q_j` there (and no cap is reached), that point is the optimum of the full
-//! problem with gap 0 up to round-off, and no interior-point iteration runs (the solution
-//! reports 0 iterations); else the uncovered vertices join `j` and the interior-point
-//! rounds start from there. On the robot fixture the closed form ends 94.7 % of the
-//! SOCPs, and the step takes 1.16 us instead of 3.06 us (f64 p50; BENCHMARKS.md,
-//! "Online step: the one-vertex problem in closed form"). A ball input set always
-//! iterates.
+//! convex QP in `m` unknowns with bounds only. When `Q_j` is numerically positive definite
+//! and `m <= 4`, it is solved exactly by trying the `3^m` faces of the box (`box_qp.rs`:
+//! on each face the free coordinates solve a Cholesky system, and the first point meeting
+//! the KKT conditions is the minimiser). If no other vertex exceeds `q_j` there (and no
+//! cap is reached), that point is the optimum of the full problem with gap 0 up to
+//! round-off: no interior-point iteration runs, and the solution reports 0 iterations,
+//! the KKT residual as its dual residual and the round-off excess of the other vertices as
+//! its gap. Else the uncovered vertices join `j` and the interior-point rounds start from
+//! there. A closed-form point that fails the final check in the original form (round-off
+//! at a cap: the closed form keeps no barrier margin) is solved again with the round
+//! iterated. On the robot fixture the closed form ends 94.7 % of the SOCPs, and the step
+//! takes 1.14-1.19 us instead of 3.09-3.19 us (f64 p50; BENCHMARKS.md, "Online step: the
+//! one-vertex problem in closed form"). A ball input set always iterates.
 //!
 //! # Implementation
 //!
@@ -744,43 +747,37 @@ fn solve_reduced<
         return fallback(ws, IpmExit::no_start());
     }
     let st = *settings;
-    // Mehrotra predictor-corrector with half the iteration budget; if it fails (rare),
-    // the monotone merit-function variant with the rest of the budget.
-    let st1 = SocpSettings {
-        max_iter: st.max_iter / 2,
-        ..st
+    let u_start = u;
+    let mut e = match solve_chain(ws, d.input(), dims, &st, u_start) {
+        Ok(e) => e,
+        Err(e) => return fallback(ws, e),
     };
-    let mut e = pd_solve_working_set(ws, d.input(), dims, &st1, u);
-    if !e.status.is_accepted() {
-        // the solve without the working set: Mehrotra on every vertex with what the
-        // rounds left of its half, then the safeguard with the rest of `max_iter`
-        let it0 = e.iterations;
-        let st_full = SocpSettings {
-            max_iter: st1.max_iter.saturating_sub(it0),
-            ..st
-        };
-        e = pd_solve(ws, d.input(), dims, &st_full, u);
-        let it1 = e.iterations;
-        e.iterations += it0;
-        if !e.status.is_accepted() {
-            // what the two Mehrotra runs left of the cap (together at most half)
-            let st2 = SocpSettings {
-                max_iter: st.max_iter.saturating_sub(it0 + it1),
-                ..st
-            };
-            e = pd_solve_merit(ws, d.input(), dims, &st2, u);
-            e.iterations += it0 + it1;
-            if !e.status.is_accepted() {
-                return fallback(ws, e);
-            }
-        }
-    }
     // --- final check in the original form (Solved and AlmostSolved alike), project
     // into U ---
-    let mut u = e.u;
-    d.project_input(&mut u);
-    let (s, slack) = evaluate_ws(ws, dims, &u);
-    if (dims.capped && !(slack >= T::zero())) || !s.is_finite() {
+    let check = |ws: &SocpWorkspace<T, NX, NU, NV>, e: &IpmExit<T, NU>| {
+        let mut u = e.u;
+        d.project_input(&mut u);
+        let (s, slack) = evaluate_ws(ws, dims, &u);
+        let ok = (!dims.capped || slack >= T::zero()) && s.is_finite();
+        (u, s, slack, ok)
+    };
+    let (mut u, mut s, mut slack, mut ok) = check(ws, &e);
+    if !ok && st.closed_form && e.iterations == 0 {
+        // a closed-form point at a cap that fails the check in the original form by
+        // round-off (the closed form keeps no margin): iterate instead
+        let st_it = SocpSettings {
+            closed_form: false,
+            ..st
+        };
+        match solve_chain(ws, d.input(), dims, &st_it, u_start) {
+            Ok(e2) => {
+                e = e2;
+                (u, s, slack, ok) = check(ws, &e);
+            }
+            Err(e2) => return fallback(ws, e2),
+        }
+    }
+    if !ok {
         return fallback(
             ws,
             IpmExit {
@@ -798,6 +795,58 @@ fn solve_reduced<
         primal_residual: primal_residual(dims, slack),
         dual_residual: e.dual_residual,
         gap: e.gap,
+    }
+}
+
+/// The iteration chain of [`solve_reduced`] from the strictly feasible start `u`:
+/// Mehrotra predictor-corrector on the working set with half the iteration budget; if it
+/// fails (rare), Mehrotra on every vertex with what the rounds left of that half, then the
+/// monotone merit-function variant with the rest of `max_iter`. `Err` when none is
+/// accepted (the caller falls back).
+fn solve_chain<
+    T: Float,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const MC: usize,
+    const NC: usize,
+>(
+    ws: &mut SocpWorkspace<T, NX, NU, NV>,
+    input: &InputBound<T, NU>,
+    dims: Dims<MC, NC>,
+    st: &SocpSettings<T>,
+    u: [T; NU],
+) -> Result<IpmExit<T, NU>, IpmExit<T, NU>> {
+    let st1 = SocpSettings {
+        max_iter: st.max_iter / 2,
+        ..*st
+    };
+    let e = pd_solve_working_set(ws, input, dims, &st1, u);
+    if e.status.is_accepted() {
+        return Ok(e);
+    }
+    let it0 = e.iterations;
+    let st_full = SocpSettings {
+        max_iter: st1.max_iter.saturating_sub(it0),
+        ..*st
+    };
+    let mut e = pd_solve(ws, input, dims, &st_full, u);
+    let it1 = e.iterations;
+    e.iterations += it0;
+    if e.status.is_accepted() {
+        return Ok(e);
+    }
+    // what the two Mehrotra runs left of the cap (together at most half)
+    let st2 = SocpSettings {
+        max_iter: st.max_iter.saturating_sub(it0 + it1),
+        ..*st
+    };
+    let mut e = pd_solve_merit(ws, input, dims, &st2, u);
+    e.iterations += it0 + it1;
+    if e.status.is_accepted() {
+        Ok(e)
+    } else {
+        Err(e)
     }
 }
 

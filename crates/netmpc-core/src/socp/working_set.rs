@@ -92,13 +92,13 @@ pub(super) fn pd_solve_working_set<
     select_front(ws, m, l, lw, &u0);
     if st.closed_form && lw == 1 {
         match closed_form_round(ws, input, dims, st.tol_abs) {
-            ClosedForm::Optimal(u, excess) => {
+            ClosedForm::Optimal(u, excess, kkt) => {
                 return IpmExit {
                     status: SocpStatus::Solved,
                     u,
                     iterations: 0,
                     gap: excess,
-                    dual_residual: T::zero(),
+                    dual_residual: kkt,
                 }
             }
             ClosedForm::Violated(next) => lw = next,
@@ -134,8 +134,11 @@ pub(super) fn pd_solve_working_set<
 /// meets vertex 0's cap and no other vertex exceeds `q_0(u*)`, it is the optimum of the
 /// full problem ([`ClosedForm::Optimal`]); else the vertices it does not cover are moved
 /// behind vertex 0 and the interior-point rounds start with them
-/// ([`ClosedForm::Violated`]). [`ClosedForm::Skipped`] for a ball, or when no face of the
-/// box passed.
+/// ([`ClosedForm::Violated`]). [`ClosedForm::Skipped`] for a ball, or when
+/// [`box_minimiser`] declines (a singular `Q_0`, too many inputs, round-off). The caps are
+/// tested on the expanded `q_j` here without a margin; the solver's final check in the
+/// original form decides, and a closed-form result that fails it is solved again with
+/// the round iterated (`solve_reduced` in the parent module).
 fn closed_form_round<
     T: Float,
     const NX: usize,
@@ -156,7 +159,7 @@ fn closed_form_round<
     if l == 0 {
         return ClosedForm::Skipped;
     }
-    let Some(u) = box_minimiser(&ws.r[0].q, &ws.r[0].beta, u_max, m) else {
+    let Some((u, kkt)) = box_minimiser(&ws.r[0].q, &ws.r[0].beta, u_max, m) else {
         return ClosedForm::Skipped;
     };
     let sig = qval(ws, 0, m, &u);
@@ -165,7 +168,7 @@ fn closed_form_round<
     }
     let (next, excess) = admit_violators(ws, dims, 1, &u, sig, tol_abs);
     if next == 1 {
-        ClosedForm::Optimal(u, excess)
+        ClosedForm::Optimal(u, excess, kkt)
     } else {
         ClosedForm::Violated(next)
     }
@@ -173,8 +176,9 @@ fn closed_form_round<
 
 /// What the exact first round found ([`closed_form_round`]).
 enum ClosedForm<T, const NU: usize> {
-    /// The optimum, with the tolerated excess of the other vertices (the gap).
-    Optimal([T; NU], T),
+    /// The optimum, with the tolerated excess of the other vertices (the gap) and the KKT
+    /// residual of the one-vertex problem (the dual residual).
+    Optimal([T; NU], T, T),
     /// The working set to iterate on (vertex 0 and the vertices it does not cover).
     Violated(usize),
     Skipped,

@@ -86,6 +86,10 @@ pub struct OnlineBenchReport {
     pub mean_newton_iterations_iterative: f64,
     /// Largest relative difference of `J` between the two (accepted results of both).
     pub closed_vs_iterative_gap: f64,
+    /// Largest difference of a command entry between the two (accepted results of both):
+    /// where the optimum is flat, the iteration's tolerance on `J` leaves `u` uncertain
+    /// by about its square root.
+    pub closed_vs_iterative_du: f64,
     pub controller_state_bytes_f32: usize,
     pub design_bytes_f64: usize,
     pub design_bytes_f32: usize,
@@ -184,8 +188,9 @@ struct SocpTally {
     iters_max: u32,
     /// Optimal with 0 iterations: ended by the closed form.
     closed: usize,
-    /// `J = s^2` of each state's accepted solve (`None`: no SOCP, or not accepted).
-    j: Vec<Option<f64>>,
+    /// `J = s^2` and `u` of each state's accepted solve (`None`: no SOCP, or not
+    /// accepted).
+    j: Vec<Option<(f64, Vec<f64>)>>,
 }
 
 /// Lookup + SOCP only on every state (the paper's selection, IOD first; design radii),
@@ -227,7 +232,7 @@ fn time_socp<const NX: usize, const NU: usize, const NV: usize, const NS: usize>
             if s.status.used_fallback() {
                 t.fallbacks += 1;
             } else if s.status.is_accepted() {
-                j = Some(s.s * s.s);
+                j = Some((s.s * s.s, s.u[..d.m()].to_vec()));
             }
         }
         t.j.push(j);
@@ -264,10 +269,13 @@ fn run_cap<const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
     // states again with the one-vertex round iterated instead of closed
     let (mut socp_ns, so) = time_socp(&*d64, &xs64, SocpSettings::new());
     let (mut socp_it_ns, so_it) = time_socp(&*d64, &xs64, SocpSettings::new().closed_form(false));
-    let mut closed_vs_iterative = 0.0f64;
+    let (mut closed_vs_iterative, mut closed_vs_iterative_du) = (0.0f64, 0.0f64);
     for (a, b) in so.j.iter().zip(&so_it.j) {
-        if let (Some(a), Some(b)) = (a, b) {
-            closed_vs_iterative = closed_vs_iterative.max((a - b).abs() / b.max(1e-12));
+        if let (Some((ja, ua)), Some((jb, ub))) = (a, b) {
+            closed_vs_iterative = closed_vs_iterative.max((ja - jb).abs() / jb.max(1e-12));
+            for (x, y) in ua.iter().zip(ub) {
+                closed_vs_iterative_du = closed_vs_iterative_du.max((x - y).abs());
+            }
         }
     }
     // Clarabel on the controller's SOCPs (update_b + solve)
@@ -340,6 +348,7 @@ fn run_cap<const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
         socp_only_iterative: pso_it,
         mean_newton_iterations_iterative: so_it.iters_sum as f64 / so_it.solves.max(1) as f64,
         closed_vs_iterative_gap: closed_vs_iterative,
+        closed_vs_iterative_du,
         controller_state_bytes_f32: Controller::<f32, NX, NU, NV>::state_bytes(),
         design_bytes_f64: CoreDesign::<f64, NX, NU, NV, NS>::storage_bytes(),
         design_bytes_f32: CoreDesign::<f32, NX, NU, NV, NS>::storage_bytes(),
