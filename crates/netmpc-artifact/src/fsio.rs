@@ -207,10 +207,15 @@ pub fn write_atomic_unsynced(path: &Path, bytes: &[u8]) -> io::Result<()> {
 
 /// Shortest round-trip decimal of `v`, in scientific notation when `|v|` is tiny or huge
 /// (`3.04e-47`, not 47 zeros), so that every CSV value is compact and parses back exactly.
+/// An integral value keeps its decimal point (`1.0`, not `1`): a float column whose values
+/// all happen to be integral (an input ratio of exactly 1 at the bound of U) is still read
+/// as float by pandas and the csv readers that infer types.
 pub fn fmt_f64(v: f64) -> String {
     let a = v.abs();
     if v != 0.0 && a.is_finite() && !(1e-5..1e16).contains(&a) {
         format!("{v:e}")
+    } else if a.is_finite() && v == v.trunc() {
+        format!("{v:.1}")
     } else {
         format!("{v}")
     }
@@ -455,5 +460,11 @@ mod tests {
         assert_eq!(fmt_f64(3.04e-47), "3.04e-47");
         assert_eq!(fmt_f64(0.5), "0.5");
         assert_eq!(fmt_f64(f64::NAN), "NaN");
+        // integral values keep a decimal point (float columns stay float for pandas)
+        assert_eq!(fmt_f64(1.0), "1.0");
+        assert_eq!(fmt_f64(-3.0), "-3.0");
+        assert_eq!(fmt_f64(0.0), "0.0");
+        assert_eq!(fmt_f64(123456.0), "123456.0");
+        assert_eq!(fmt_f64(1e20), "1e20");
     }
 }

@@ -53,7 +53,12 @@ fn controller_killed_and_restarted() {
         .iter()
         .filter(|r| (1.7..2.9).contains(&r["t"].parse::<f64>().unwrap()))
     {
-        assert_eq!(r["u0"], "0", "zero fallback at t = {}", r["t"]);
+        assert_eq!(
+            r["u0"].parse::<f64>().unwrap(),
+            0.0,
+            "zero fallback at t = {}",
+            r["t"]
+        );
     }
     // Back in closed loop: the restarted controller computes commands again.
     let back = branch_of(3.5, 6.0);
