@@ -288,7 +288,8 @@ fn one_step_ok(d: &D, x: &[f64; 2], u: f64) -> bool {
 
 /// The performance gain in `T_0` (module docs of `controller::predictive`, "The
 /// performance gain in `T_0`"): used whole when `K_p x` meets the one-step condition into
-/// `T_0`, else the largest share toward it from `K_0 x` that does (to `2^-12`), and
+/// `T_0`, else the largest share toward it from `K_0 x` that does (in closed form, exact to
+/// round-off; a step of `2^-12` further fails), and
 /// certified either way; without a performance gain, `K_0 x` as before.
 #[test]
 fn performance_gain_in_t0_is_the_largest_share_the_one_step_condition_allows() {
@@ -321,5 +322,7 @@ fn performance_gain_in_t0_is_the_largest_share_the_one_step_condition_allows() {
     assert!(one_step_ok(&d, &x, u));
     let step = 1.0 / 4096.0;
     assert!(!one_step_ok(&d, &x, k0 + (theta + step) * (kp - k0)));
+    // Exact to round-off (a bisection to 2^-12 would stop short of this).
+    assert!(!one_step_ok(&d, &x, k0 + theta * (1.0 + 1e-9) * (kp - k0)));
     assert!(o.certified, "{:?}", o.reasons);
 }

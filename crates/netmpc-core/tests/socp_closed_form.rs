@@ -6,33 +6,18 @@
 //! commands lie in U and meet the caps of (27), and the closed form must end a share of
 //! the instances without any iteration (else this file would compare the iteration with
 //! itself).
-use netmpc_core::design::{CoreDesign, Family, InputBound};
+use netmpc_core::design::{Family, InputBound};
 use netmpc_core::socp::{OnlineProblem, OnlineSolver, SocpSettings, SocpStatus, Tightening};
 use proptest::prelude::*;
 
-type D = CoreDesign<f64, 3, 2, 4, 4>;
+#[path = "support/random_design.rs"]
+mod random_design;
+use random_design::{vertices_and_p, D};
 
 /// A design with `n = 3`, `m` inputs, `l` vertices, box `u_max`, and two nested sets.
 fn design(m: usize, l: usize, vals: &[f64], u_max: [f64; 2], radius: f64) -> D {
     let n = 3;
-    let mut d = D::new(n, m, l, InputBound::Box { u_max }).unwrap();
-    let mut it = vals.iter().copied().cycle();
-    for j in 0..l {
-        let phi: Vec<f64> = (0..n * n)
-            .map(|q| if q % (n + 1) == 0 { 1.0 } else { 0.0 } + 0.4 * it.next().unwrap())
-            .collect();
-        let g: Vec<f64> = (0..n * m).map(|_| it.next().unwrap()).collect();
-        d.set_vertex(j, &phi, &g).unwrap();
-    }
-    // P = B'B + 0.5 I (positive definite)
-    let b: Vec<f64> = (0..n * n).map(|_| it.next().unwrap()).collect();
-    let mut p = vec![0.0; n * n];
-    for r in 0..n {
-        for c in 0..n {
-            p[r * n + c] = (0..n).map(|k| b[k * n + r] * b[k * n + c]).sum::<f64>()
-                + if r == c { 0.5 } else { 0.0 };
-        }
-    }
+    let (mut d, p) = vertices_and_p(m, l, vals, InputBound::Box { u_max });
     let k = vec![0.0; m * n];
     let radii = vec![radius; l];
     d.push_set(Family::Dd, &p, &k, &radii).unwrap();

@@ -35,9 +35,11 @@
 //!
 //! A design with `[design.performance]` carries an LQ gain `K_p` of the nominal model
 //! ([`CoreDesign::performance_input`]). In `T_0` the command is then
-//! `K_0 x_hat + theta (K_p x_hat - K_0 x_hat)` with the largest `theta` in `[0, 1]` (to
-//! `2^-12`) whose command is in U and meets the one-step condition into `T_0` tightened for
-//! the age, `||L_0'(Phi_j x_hat + G_j u)|| + a rho_{0,j} <= 1` for every vertex; the
+//! `K_0 x_hat + theta (K_p x_hat - K_0 x_hat)` with the largest `theta` in `[0, 1]` (in
+//! closed form, [`largest_step`]) whose command is in U and meets the one-step condition
+//! into `T_0` tightened for the age, `||L_0'(Phi_j x_hat + G_j u)|| + a rho_{0,j} <= 1`
+//! for every vertex; that check is made once per blended command and its verdict certifies
+//! it. The
 //! terminal law's delay certificate is not used for it, at age 0 either. When `K_0 x_hat`
 //! fails that condition too, `K_0 x_hat` stays at age 0 (the terminal law certifies it),
 //! and past age 0 `K_p x_hat` is sent (uncertified, as `K_0 x_hat` would be). The share is
@@ -50,7 +52,7 @@ use crate::design::{CoreDesign, Family, SetRef};
 use crate::lookup::{locate, Membership};
 use crate::outcome::{Branch, ControllerOutcome, LossCause, Reason, Reasons, Selection};
 use crate::predict::{predict, Compensation, Delivery, NominalModel, PredictionSettings, RING};
-use crate::socp::{evaluate, Tightening};
+use crate::socp::{evaluate, largest_step, Tightening};
 use num_traits::Float;
 
 impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, NX, NU, NV> {
@@ -148,12 +150,12 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
                 let (mut u, socp, mut reasons) = self.solve_in(d, family, i, x);
                 o.socp = socp;
                 // In T_0: the performance gain where the one-step condition allows it.
-                let mut blended = false;
+                let mut blended = None;
                 if i == 0 {
-                    if let Some((v, theta)) = performance(d, family, a, x, &u) {
-                        blended = theta > T::zero();
-                        if blended {
+                    if let Some((v, theta, one_step)) = performance(d, family, a, x, &u) {
+                        if theta > T::zero() {
                             u = v;
+                            blended = Some(one_step);
                         }
                         o.performance = Some(theta);
                     }
@@ -184,51 +186,70 @@ impl<T: Float, const NX: usize, const NU: usize, const NV: usize> Controller<T, 
     }
 }
 
-/// Bisection steps on the share `theta` of the performance gain (`theta` to `2^-12`).
+/// Bisection steps on the share `theta` of the performance gain (`theta` to `2^-12`), the
+/// fallback when round-off makes the closed-form share fail its re-check.
 pub const PERFORMANCE_BISECTIONS: usize = 12;
 
 /// The command in `T_0` with the performance gain (module docs, "The performance gain in
 /// `T_0`"): `u(theta) = u0 + theta (K_p x - u0)` with the largest `theta` in `[0, 1]` for
 /// which `u(theta)` is in U and meets the one-step condition into `T_0` tightened for the
 /// age `a`. Both conditions are convex in `u`, so the `theta` that pass form an interval
-/// from 0 when `u0 = K_0 x` passes; bisection finds its end. When `u0` fails too: at age
-/// 0 `u0` stays (the terminal law certifies it); past age 0 the command is uncertified
-/// whichever is sent, and `K_p x` is sent if it is in U (on the robot this cut the median
-/// IAE from 3.92 to 3.68). `None` without a performance gain.
+/// from 0 when `u0 = K_0 x` passes; its end is a root of one quadratic per vertex
+/// ([`largest_step`]). The command is re-checked as the SOCP's is; should round-off make
+/// it fail, a share smaller by `2^-16` of itself, then a bisection, takes its place. When
+/// `u0` fails too: at age 0 `u0` stays (the terminal law certifies it); past age 0 the
+/// command is uncertified whichever is sent, and `K_p x` is sent if it is in U (on the
+/// robot this cut the median IAE from 3.92 to 3.68). `None` without a performance gain;
+/// else the command, its share `theta` and whether the command met the one-step condition
+/// into `T_0` for age `a` and U (evaluated here, so [`certify`] does not evaluate it again).
 fn performance<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
     d: &CoreDesign<T, NX, NU, NV, NS>,
     family: Family,
     a: u32,
     x: &[T],
     u0: &[T; NU],
-) -> Option<([T; NU], T)> {
+) -> Option<([T; NU], T, bool)> {
     let up = d.performance_input(x)?;
     let m = d.m();
     let age = T::from(a).unwrap_or_else(T::infinity);
+    let tightening = Tightening::Predicted(age);
     let passes = |u: &[T; NU]| {
         d.input_ratio(&u[..m]) <= T::one()
             && matches!(
-                evaluate(d, family, 0, Tightening::Predicted(age), x, &u[..m]),
+                evaluate(d, family, 0, tightening, x, &u[..m]),
                 Some((_, slack)) if slack >= T::zero()
             )
     };
+    let mut du = [T::zero(); NU];
+    for k in 0..m {
+        du[k] = up[k] - u0[k];
+    }
     let blend = |theta: T| {
         let mut v = *u0;
         for k in 0..m {
-            v[k] = u0[k] + theta * (up[k] - u0[k]);
+            v[k] = u0[k] + theta * du[k];
         }
         v
     };
     if passes(&up) {
-        return Some((up, T::one()));
+        return Some((up, T::one(), true));
     }
     if !passes(u0) {
         // At age 0 `K_0 x` is certified by the terminal law whatever the one-step check
         // says; past age 0 it is uncertified too, and `K_p x` is sent if it is in U.
         if a > 0 && d.input_ratio(&up[..m]) <= T::one() {
-            return Some((up, T::one()));
+            return Some((up, T::one(), false));
         }
-        return Some((*u0, T::zero()));
+        return Some((*u0, T::zero(), false));
+    }
+    if let Some(theta) = largest_step(d, family, 0, tightening, x, u0, &du) {
+        let back = T::one() - T::from(1.0 / 65536.0).unwrap_or_else(T::zero);
+        for t in [theta, theta * back] {
+            let v = blend(t);
+            if passes(&v) {
+                return Some((v, t, true));
+            }
+        }
     }
     let half = T::from(0.5).unwrap_or_else(T::one);
     let (mut lo, mut hi) = (T::zero(), T::one());
@@ -240,12 +261,14 @@ fn performance<T: Float, const NX: usize, const NU: usize, const NV: usize, cons
             hi = mid;
         }
     }
-    Some((blend(lo), lo))
+    // `blend(lo)` passed (or is `u0`, which passed).
+    Some((blend(lo), lo, true))
 }
 
 /// The certification checks of a predictive command (module docs). `performance`: the
 /// command in `T_0` is not `K_0 x` but a share of the performance gain, which only the
-/// one-step condition certifies, at age 0 too.
+/// one-step condition into `T_0` for age `a` certifies, at age 0 too; [`performance`]
+/// evaluated that condition on this command, and `Some(holds)` carries its verdict.
 #[allow(clippy::too_many_arguments)]
 fn certify<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
     d: &CoreDesign<T, NX, NU, NV, NS>,
@@ -255,22 +278,22 @@ fn certify<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS
     a: u32,
     x: &[T],
     u: &[T; NU],
-    performance: bool,
+    performance: Option<bool>,
 ) -> Reasons {
+    debug_assert!(
+        performance.is_none() || i == 0,
+        "a performance command outside T_0"
+    );
     let fam = d.family(family);
     let mut r = Reasons::NONE;
-    if a == 0 && !performance {
+    if a == 0 && performance.is_none() {
         // The exact current state: the paper's certificates hold at age 0 (the terminal
         // law's delay bound and the sequence's margin are both >= 0).
         return r;
     }
     if a == 0 {
         // A performance command at age 0: the one-step condition into T_0, untightened.
-        if !matches!(
-            evaluate(d, family, 0, Tightening::Predicted(T::zero()), x, &u[..d.m()]),
-            Some((_, slack)) if slack >= T::zero()
-        ) || d.input_ratio(&u[..d.m()]) > T::one()
-        {
+        if performance != Some(true) {
             r.insert(Reason::PredictionTightening);
         }
         return r;
@@ -287,11 +310,17 @@ fn certify<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS
     if a > d.mati.saturating_add(d.tau_c_max) {
         r.insert(Reason::PredictionBeyondHorizon);
     }
-    let k = i.saturating_sub(1);
-    let age = T::from(a).unwrap_or_else(T::infinity);
-    match evaluate(d, family, k, Tightening::Predicted(age), x, &u[..d.m()]) {
-        Some((_, slack)) if slack >= T::zero() => {}
-        _ => r.insert(Reason::PredictionTightening),
+    // A performance command (only in T_0, so the target is T_0 as here): its verdict.
+    let holds = performance.unwrap_or_else(|| {
+        let k = i.saturating_sub(1);
+        let age = T::from(a).unwrap_or_else(T::infinity);
+        matches!(
+            evaluate(d, family, k, Tightening::Predicted(age), x, &u[..d.m()]),
+            Some((_, slack)) if slack >= T::zero()
+        )
+    });
+    if !holds {
+        r.insert(Reason::PredictionTightening);
     }
     r
 }

@@ -105,10 +105,12 @@ mod kernels;
 mod mehrotra;
 mod merit;
 mod newton;
+mod segment;
 mod working_set;
 use kernels::{evaluate_ws, strictly_capped, strictly_in_u};
 use mehrotra::pd_solve;
 use merit::pd_solve_merit;
+pub use segment::largest_step;
 use working_set::pd_solve_working_set;
 
 /// Solver settings (builder). Defaults, for scalar precision `eps = T::epsilon()`:
