@@ -43,10 +43,19 @@ fn fixtures_terminal_certificates_and_records_agree() {
 #[test]
 fn fixture_claims_are_substantive_and_copies_are_one_claim() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/designs");
-    // (file, substantive, certified, empirical, vacuous) with the default verify settings
-    // minus sampling (the sampled claims are counted once per non-repeated step).
-    for (name, dd_copies) in [("robot.json", Some([48, 50])), ("textbook.json", None)] {
-        let p = dir.join(name);
+    // (file, the DD family's first run of copies) with the default verify settings minus
+    // sampling (the sampled claims are counted once per non-repeated step). Both design
+    // fixtures grow every step; the LK fixture of the simulator tests (made on another
+    // machine) stores the copies `T_48..T_50`.
+    let lk =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../netmpc-sim/tests/fixtures/robot_lk.json");
+    for (p, dd_copies) in [
+        (dir.join("robot.json"), None),
+        (dir.join("textbook.json"), None),
+        (lk, Some([48, 50])),
+    ] {
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        let name = name.as_str();
         assert!(p.exists(), "fixture {} is missing", p.display());
         let a = DesignArtifact::load(&p).expect("fixture loads");
         let r = certify(&a, &CertifySettings::default().with_samples(50));

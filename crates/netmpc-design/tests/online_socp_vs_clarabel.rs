@@ -28,9 +28,10 @@
 //! 8, ball 10, robot 3), their gap at most 1.15e-8; max violation of (27) 0; f32 max
 //! relative gap 1.0e-4 (textbook), f32 `AlmostSolved` 12, f32 fallbacks 5.
 //! Since then the working set and its closed-form first round changed the counts; the
-//! figures asserted now are those of [`Expect`] below (2026-12-22: robot 6,610 of 7,000
-//! and synthetic box 1,885 of 3,000 in closed form, robot `AlmostSolved` 0 in f64 and
-//! f32, every gap within the bounds above).
+//! figures asserted now are those of [`Expect`] below (2026-12-22: synthetic box 1,885 of
+//! 3,000 in closed form; the robot fixture made that day, robot 6,626 of 7,000 in closed
+//! form, robot `AlmostSolved` 0 in f64 and f32, Clarabel `AlmostSolved` 1; every gap within
+//! the bounds above).
 #[path = "support/synthetic_design.rs"]
 mod synthetic_design;
 
@@ -108,21 +109,21 @@ const SYNTHETIC_BALL: Expect = Expect {
     f32_rel_gap_max: 8.3e-5,
     closed_form: 0,
 };
-/// `tests/fixtures/designs/robot.json`, 7,000 instances, seed 3: measured 1.80e-9,
-/// Clarabel AlmostSolved gap 4.4e-12, f32 9.1e-5 (1.09e-4 before the closed form);
-/// 6,610 of the 7,000 end in the closed form, and the 4 f64 and 6 f32 `AlmostSolved`
-/// results of the iterated one-vertex round are gone.
+/// `tests/fixtures/designs/robot.json`, 7,000 instances, seed 3: measured 1.66e-9,
+/// Clarabel AlmostSolved (1 instance) gap 2.1e-11, f32 7.4e-5; 6,626 of the 7,000 end in
+/// the closed form, and no f64 or f32 result is `AlmostSolved` (the iterated one-vertex
+/// round had 4 and 6 on the previous fixture).
 const ROBOT: Expect = Expect {
     compared: 7000,
     core_almost_solved: 0,
     core_fallback_at: &[],
-    ref_almost_solved: 3,
-    rel_gap_max: 1.8e-9,
-    almost_rel_gap_max: 5.3e-12,
+    ref_almost_solved: 1,
+    rel_gap_max: 1.7e-9,
+    almost_rel_gap_max: 2.2e-11,
     f32_almost_solved: 0,
     f32_fallback: 0,
-    f32_rel_gap_max: 1.1e-4,
-    closed_form: 6610,
+    f32_rel_gap_max: 8e-5,
+    closed_form: 6626,
 };
 /// `tests/fixtures/designs/textbook.json`, 4,000 instances, seed 4: measured 4.25e-9,
 /// Clarabel AlmostSolved gap 1.15e-8, f32 1.0e-4.
