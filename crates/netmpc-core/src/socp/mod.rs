@@ -910,15 +910,7 @@ pub fn evaluate<T: Float, const NX: usize, const NU: usize, const NV: usize, con
     let mut smax = T::zero();
     let mut slack = T::infinity();
     for j in 0..l {
-        let mut v = [T::zero(); NX];
-        let mut gu = [T::zero(); NX];
-        linalg::mat_vec(d.phi(j), n, n, x, &mut v);
-        linalg::mat_vec(d.g(j), n, m, u, &mut gu);
-        for r in 0..n {
-            v[r] = v[r] + gu[r];
-        }
-        let mut y = [T::zero(); NX];
-        linalg::upper_mat_vec(fam.lt(k), n, &v, &mut y);
+        let y = one_step_image(d, fam.lt(k), j, x, u);
         let nrm = linalg::dot(&y, &y, n).sqrt();
         smax = smax.max(nrm);
         if let Some(c) = tightening.cap(fam, k, j) {
@@ -926,6 +918,29 @@ pub fn evaluate<T: Float, const NX: usize, const NU: usize, const NV: usize, con
         }
     }
     Some((smax, slack))
+}
+
+/// `L_k'(Phi_j x + G_j u)` for vertex `j` (`lt` = `L_k'` of the target set): the vector
+/// whose norm the one-step condition (27) bounds by `c_j`. Shared by [`evaluate`] and
+/// [`largest_step`].
+fn one_step_image<T: Float, const NX: usize, const NU: usize, const NV: usize, const NS: usize>(
+    d: &CoreDesign<T, NX, NU, NV, NS>,
+    lt: &[[T; NX]; NX],
+    j: usize,
+    x: &[T],
+    u: &[T],
+) -> [T; NX] {
+    let (n, m) = (d.n(), d.m());
+    let mut v = [T::zero(); NX];
+    let mut gu = [T::zero(); NX];
+    linalg::mat_vec(d.phi(j), n, n, x, &mut v);
+    linalg::mat_vec(d.g(j), n, m, u, &mut gu);
+    for r in 0..n {
+        v[r] = v[r] + gu[r];
+    }
+    let mut y = [T::zero(); NX];
+    linalg::upper_mat_vec(lt, n, &v, &mut y);
+    y
 }
 
 #[cfg(test)]

@@ -14,7 +14,7 @@ use crate::design::{CoreDesign, Family, InputBound};
 use crate::linalg;
 use num_traits::Float;
 
-use super::Tightening;
+use super::{one_step_image, Tightening};
 
 /// Largest `theta >= 0` with `||p + theta q||^2 <= c2` (`c2 = c^2`), given `|p|^2 = pp`,
 /// `p . q = pq`, `|q|^2 = qq`; `+inf` when `q = 0` and `p` passes, `0` when `p` fails.
@@ -104,18 +104,10 @@ pub fn largest_step<
         if !(c >= T::zero()) {
             return Some(T::zero());
         }
-        let mut v = [T::zero(); NX];
-        let mut gu = [T::zero(); NX];
+        let p = one_step_image(d, fam.lt(k), j, x, &u0[..m]);
         let mut gd = [T::zero(); NX];
-        linalg::mat_vec(d.phi(j), n, n, x, &mut v);
-        linalg::mat_vec(d.g(j), n, m, u0, &mut gu);
         linalg::mat_vec(d.g(j), n, m, du, &mut gd);
-        for r in 0..n {
-            v[r] = v[r] + gu[r];
-        }
-        let mut p = [T::zero(); NX];
         let mut q = [T::zero(); NX];
-        linalg::upper_mat_vec(fam.lt(k), n, &v, &mut p);
         linalg::upper_mat_vec(fam.lt(k), n, &gd, &mut q);
         let t = root(
             linalg::dot(&p, &p, n),
