@@ -251,15 +251,15 @@ fn large_models_are_skipped_with_a_note() {
 }
 
 /// The Kothare two-mass benchmark (discrete vertices) with the stiff vertex at K = 20
-/// instead of 10 fails the tau_max search at 0.1 s; the probe finds the DD law at 2 T_c on
-/// the two-sample hold polytope, and a design of that polytope at 0.2 s (mati = 2,
-/// tau_c_max = 1) gets past the search. (The shipped K = 10 benchmark is borderline: on an
-/// AMD EPYC machine, 2026-12-22, the search finds the DD law at 0.1 s with either KKT
-/// factorisation, where the Intel machine of the earlier record reported it infeasible
-/// for every h; it then fails at the IOD sequence's step 1, with the contraction factor
-/// of its terminal set.)
+/// instead of 10 fails the tau_max search at 0.1 s, and the probe's verdict at 2 T_c (the
+/// two-sample hold polytope, mati = 2, tau_c_max = 1) agrees with a design of that
+/// polytope at 0.2 s. Until 2026-12-25 the probe found the DD law at 2 T_c and the design
+/// at 0.2 s got past the search; both rested on solves that end `almost_solved` with LK
+/// margins below zero, which the re-check of docs/theory.md §2, "Terminal laws",
+/// paragraph "Re-checked solutions" now rejects: the verdict is "infeasible as well", and
+/// the direct design fails in the same search.
 #[test]
-fn discrete_benchmark_longer_period_helps() {
+fn discrete_benchmark_probe_agrees_with_the_design_at_2tc() {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../examples/benchmarks/kothare_two_mass.toml");
     let text = std::fs::read_to_string(&p).unwrap();
@@ -278,24 +278,25 @@ fn discrete_benchmark_longer_period_helps() {
         }
         other => panic!("expected a step error, got {other:?}"),
     };
-    assert!(
-        reason.ends_with("; T_c probe: T_c/2 = 0.05 s not tested (the model is discrete-only, and a shorter period cannot be derived from discrete vertices); at 2 T_c = 0.2 s (two-sample hold of the discrete vertices, 4 vertices; the bounds in samples: mati = 2 (0.4 s for 0.3 s), tau_c_max = 1 (0.2 s for 0.1 s)) a DD terminal law (tau_max) exists: a longer sampling period would help the terminal law (the later design steps were not run at that period)"),
-        "{reason}"
-    );
+    let probe = "; T_c probe: T_c/2 = 0.05 s not tested (the model is discrete-only, and a shorter period cannot be derived from discrete vertices); at 2 T_c = 0.2 s (two-sample hold of the discrete vertices, 4 vertices; the bounds in samples: mati = 2 (0.4 s for 0.3 s), tau_c_max = 1 (0.2 s for 0.1 s)) a DD terminal law (tau_max) ";
+    let exists = reason.contains(&format!(
+        "{probe}exists: a longer sampling period would help"
+    ));
+    let infeasible = reason.contains(&format!("{probe}is infeasible as well"));
+    assert!(exists || infeasible, "{reason}");
     let mut m2 = m.clone();
     m2.vertices = netmpc_design::synth::tc_probe::two_sample_vertices(&m.vertices);
     m2.sampling_time = 0.2;
     m2.network.mati = 2;
     let r = design(&m2, &settings(), &|_| {});
     eprintln!(
-        "kothare two-mass at 0.2 s: {:?}",
-        r.as_ref().err().map(|e| e.to_string())
+        "kothare two-mass at 0.2 s: {:?}; probe verdict: {}",
+        r.as_ref().err().map(|e| e.to_string()),
+        if exists { "exists" } else { "infeasible" }
     );
-    assert!(
-        !matches!(&r, Err(DesignError::Step { step, .. }) if step.starts_with("tau_max search")),
-        "{:?}",
-        r.err()
-    );
+    let search_fails =
+        matches!(&r, Err(DesignError::Step { step, .. }) if step.starts_with("tau_max search"));
+    assert_eq!(search_fails, infeasible, "{:?}", r.err());
 }
 
 /// When both terminal laws fail (the stiff plant: the `tau_max` search and the IOD law

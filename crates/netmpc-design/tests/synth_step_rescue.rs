@@ -1,6 +1,6 @@
 //! Blending a failed sequence step toward the previous set, and the contraction test of
 //! step 1 (docs/theory.md §13, "Growth and saturated directions": "Blend", "Why step 1 can
-//! fail"), against the closed forms of scalar plants.
+//! fail", "The invariant core"), against the closed forms of scalar plants.
 use netmpc_design::matrix::Mat;
 use netmpc_design::model::{IncrementModel, InputSet, SolverTolerances};
 use netmpc_design::synth::blend::{best_blend, blend_step, BLEND_MARGIN};
@@ -169,4 +169,57 @@ fn step1_gain_is_offered_only_when_t0_contracts() {
     let sc = scalar(1.2, 1.0);
     let sp = spec(&sc, &input, &tol);
     assert!(step1_gain(&sp, &w0, &[0.0]).is_none());
+}
+
+/// The invariant core (docs/theory.md §13, "Growth and saturated directions", paragraph
+/// "The invariant core") against the scalar closed form, and the sequence it lets start.
+/// `x+ = 1.2 x + u`, `|u| <= 0.1`, `T_0 = E(1)`: the best gain maps `T_0` to `1.1 T_0`, so
+/// no nested `T_1` exists. The core needs `|1.2 + k| <= sqrt(CORE_RHO)` with the smallest
+/// `|k|`, `k = sqrt(CORE_RHO) - 1.2`, and `k^2 W <= 0.01 (1 - CORE_ROOM)`.
+#[test]
+fn invariant_core_matches_the_scalar_closed_form_and_starts_the_sequence() {
+    use netmpc_design::synth::invariance::{core, CORE_RHO, CORE_ROOM};
+    use netmpc_design::synth::sequence::{run_sequence, SequenceFailure};
+    let tol = SolverTolerances::default();
+    let sc = scalar(1.2, 1.0);
+    let small = InputSet::Box { u_max: vec![0.1] };
+    let w0 = m1(1.0);
+    let c = core(&sc, &small, &w0, &[0.0], &tol).expect("a core");
+    let k = CORE_RHO.sqrt() - 1.2;
+    let want = 0.01 * (1.0 - CORE_ROOM) / (k * k);
+    assert!(
+        (c.w[(0, 0)] - want).abs() < 1e-6 * want,
+        "{} vs {want}",
+        c.w
+    );
+    assert!((c.k[(0, 0)] - k).abs() < 1e-5, "{} vs {k}", c.k);
+    assert!((c.rho - CORE_RHO).abs() < 1e-5, "{}", c.rho);
+    assert!((c.log_volume_change - 0.5 * want.ln()).abs() < 1e-6);
+    // From T_0 step 1 fails; from the core the sequence runs and grows toward the
+    // invariance limit W = 0.01 / 0.2^2 = 0.25 (k = -0.2 maps it onto itself).
+    let d = m1(0.0);
+    let mut sp = spec(&sc, &small, &tol);
+    sp.d_global = Some(&d);
+    sp.steps = 5;
+    assert!(matches!(
+        run_sequence(&sp, &|_| {}),
+        Err((SequenceFailure::Solver { step: 1, .. }, _))
+    ));
+    sp.w0 = c.w.clone();
+    let res = run_sequence(&sp, &|_| {}).expect("the sequence from the core");
+    let last = res.w.last().unwrap()[(0, 0)];
+    assert!(res.w[1][(0, 0)] > c.w[(0, 0)] * 1.01, "{:?}", res.w);
+    assert!(last <= 0.25 * (1.0 + 1e-6), "{last}");
+    // A wide input: the core is T_0 itself, less the room.
+    let wide = InputSet::Box { u_max: vec![1.0] };
+    let c = core(&sc, &wide, &w0, &[0.0], &tol).expect("a core");
+    assert!((c.w[(0, 0)] - (1.0 - CORE_ROOM)).abs() < 1e-8, "{}", c.w);
+    // No gain contracts both b = +1 and b = -1 (the best factor is 1.44): no core.
+    let two = Scaled {
+        s: vec![1.0],
+        a: vec![m1(1.2), m1(1.2)],
+        b: vec![m1(1.0), m1(-1.0)],
+        xbar: vec![10.0],
+    };
+    assert!(core(&two, &wide, &w0, &[0.0, 0.0], &tol).is_none());
 }

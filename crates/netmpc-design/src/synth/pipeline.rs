@@ -245,8 +245,8 @@ fn design_inner(
     let (dd_term, iod) = rayon::join(
         || dd_terminal(&ctx),
         || {
-            let t = iod_terminal(&ctx)?;
-            let (s, h) = family_sequence(&ctx, FamilyId::Iod, &t, tau_guess(&ctx))?;
+            let mut t = iod_terminal(&ctx)?;
+            let (s, h) = family_sequence(&ctx, FamilyId::Iod, &mut t, tau_guess(&ctx))?;
             Ok::<_, DesignError>((t, s, h))
         },
     );
@@ -297,7 +297,7 @@ fn design_inner(
         }
     }
     ctx.stage("DD sequence");
-    let (dd_seq, dd_h) = family_sequence(&ctx, FamilyId::Dd, &dd_term, tau_max)?;
+    let (dd_seq, dd_h) = family_sequence(&ctx, FamilyId::Dd, &mut dd_term, tau_max)?;
     ctx.stage("conditions (21)-(24) and T_sup");
     let c21 = cond21_margin(&dd_seq.w[0], &wn_iod);
     let tsup = t_sup(&ctx.sc, &dd_seq.w, &iod_seq.w);
@@ -590,6 +590,7 @@ fn dd_terminal(ctx: &Ctx) -> Result<(Terminal, u32, &'static str), DesignError> 
             let mut s = base.clone();
             s.h = h;
             let (b, recs) = best_over_eps(&s, grid);
+            let rejected = rejected_note(&recs);
             ctx.record(recs);
             match b {
                 Some(b) => (b, h, "given"),
@@ -601,7 +602,7 @@ fn dd_terminal(ctx: &Ctx) -> Result<(Terminal, u32, &'static str), DesignError> 
                     return Err(DesignError::Step {
                         step,
                         reason: format!(
-                            "the descriptor LK synthesis is infeasible for every eps in {grid:?}"
+                            "the descriptor LK synthesis is infeasible for every eps in {grid:?}{rejected}"
                         ),
                         largest: r.best.map(|b| b.h).filter(|x| *x < h),
                     });
@@ -617,6 +618,7 @@ fn dd_terminal(ctx: &Ctx) -> Result<(Terminal, u32, &'static str), DesignError> 
                     if ok { "feasible" } else { "infeasible" }
                 )))
             });
+            let rejected = rejected_note(&r.solves);
             ctx.record(r.solves);
             match r.best {
                 Some(b) => {
@@ -637,7 +639,7 @@ fn dd_terminal(ctx: &Ctx) -> Result<(Terminal, u32, &'static str), DesignError> 
                     return Err(DesignError::Step {
                         step,
                         reason: format!(
-                            "the descriptor LK synthesis is infeasible for every h in [{lo}, {hi}] (the tau_max allowed by (23) tau_max >= tau_c_max = {}, tau_max >= 1, and (24) 2 tau_max <= mati = {}) and every eps in {grid:?}",
+                            "the descriptor LK synthesis is infeasible for every h in [{lo}, {hi}] (the tau_max allowed by (23) tau_max >= tau_c_max = {}, tau_max >= 1, and (24) 2 tau_max <= mati = {}) and every eps in {grid:?}{rejected}",
                             net.tau_c_max, net.mati
                         ),
                         largest: below,
@@ -652,6 +654,24 @@ fn dd_terminal(ctx: &Ctx) -> Result<(Terminal, u32, &'static str), DesignError> 
         largest: None,
     })?;
     Ok((t, h, src))
+}
+
+/// `""` or, when some of `recs` are DD solutions rejected by the LMI re-check
+/// ([`super::terminal_dd::REJECTED`]), a parenthesis saying how many: those ended solved
+/// or almost solved but miss an LMI of their certificate, which is numerical trouble, not
+/// a proof of infeasibility.
+fn rejected_note(recs: &[SolveRecord]) -> String {
+    let k = recs
+        .iter()
+        .filter(|r| r.status.contains(super::terminal_dd::REJECTED))
+        .count();
+    match k {
+        0 => String::new(),
+        k => format!(
+            " (or unreliable: {k} of the {} solves ended solved or almost solved but missed an LMI of its certificate when re-evaluated without the solver, which is numerical trouble, not a proof of infeasibility)",
+            recs.len()
+        ),
+    }
 }
 
 /// IOD terminal law: Razumikhin where feasible, else the DD synthesis at `mati - 1`.
@@ -681,6 +701,7 @@ fn iod_terminal(ctx: &Ctx) -> Result<Terminal, DesignError> {
     let mut s = ctx.dd_spec(h, "iod");
     s.h = h;
     let (best, recs) = best_over_eps(&s, &ctx.settings.eps_grid);
+    let rejected = rejected_note(&recs);
     ctx.record(recs);
     let Some(sol) = best else {
         // The way forward: the largest MATI whose IOD terminal law exists (bisection over
@@ -705,7 +726,7 @@ fn iod_terminal(ctx: &Ctx) -> Result<Terminal, DesignError> {
         return Err(DesignError::Step {
             step,
             reason: format!(
-                "the descriptor LK synthesis is infeasible for every eps in {:?}, and the classical Razumikhin condition does not apply{advice}",
+                "the descriptor LK synthesis is infeasible for every eps in {:?}{rejected}, and the classical Razumikhin condition does not apply{advice}",
                 ctx.settings.eps_grid
             ),
             largest: None,
@@ -737,8 +758,85 @@ fn seq_spec<'a>(ctx: &'a Ctx, fid: FamilyId, t: &Terminal, h_d: u32) -> Sequence
     }
 }
 
-/// Run a family's sequence with its delay budget (module doc).
+/// Run a family's sequence with its delay budget (module doc). When it fails because
+/// `T_0` is not one-step controlled-invariant (docs/theory.md §13, "Growth and saturated
+/// directions", paragraph "Why step 1 can fail"), `T_0` is replaced by its invariant core
+/// ([`super::invariance::core`]; the paragraph "The invariant core" there) and the
+/// sequence is run again; the note and the terminal record say so.
 fn family_sequence(
+    ctx: &Ctx,
+    fid: FamilyId,
+    t: &mut Terminal,
+    tau_max: u32,
+) -> Result<(SequenceResult, u32), DesignError> {
+    let first = match family_sequence_from(ctx, fid, t, tau_max) {
+        Ok(r) => return Ok(r),
+        Err(e) => e,
+    };
+    let spec = seq_spec(ctx, fid, t, 0);
+    let r = target_radii(&spec, &spec.w0);
+    let not_invariant = matches!(
+        super::invariance::contraction(spec.sc, spec.input, &spec.w0, &r, spec.tol),
+        Some((rho, _)) if rho > 1.0
+    );
+    if !not_invariant {
+        return Err(first);
+    }
+    let Some(core) = super::invariance::core(spec.sc, spec.input, &spec.w0, &r, spec.tol) else {
+        return Err(append_reason(
+            first,
+            "; no ellipsoid inside T_0 is robustly contracted by a linear gain within U either (the invariant core SDP, docs/theory.md §13, \"Growth and saturated directions\", paragraph \"The invariant core\")",
+        ));
+    };
+    let mut shrunk = t.clone();
+    shrunk.w0 = core.w.clone();
+    shrunk.record.t0_choice.push_str(&format!(
+        " Then shrunk to its invariant core, because E(P + h S) is not one-step controlled-invariant: the largest ellipsoid inside it that a linear gain maps into {:.4} times itself at every vertex within U (log-volume {:+.4}; docs/theory.md §13, \"Growth and saturated directions\", paragraph \"The invariant core\"); the terminal claims hold on it because it lies inside {{V <= 1}}.",
+        core.rho.sqrt(),
+        core.log_volume_change
+    ));
+    match family_sequence_from(ctx, fid, &shrunk, tau_max) {
+        Ok(res) => {
+            ctx.note(format!(
+                "{} terminal: T_0 = E(P + hS) is not one-step controlled-invariant, so no nested T_1 exists; T_0 is replaced by its invariant core (the largest ellipsoid inside it that a linear gain maps into {:.4} times itself within U; log-volume {:+.4}) and the sequence starts from it (docs/theory.md §13, \"Growth and saturated directions\", paragraph \"The invariant core\")",
+                fid.as_str(),
+                core.rho.sqrt(),
+                core.log_volume_change
+            ));
+            *t = shrunk;
+            Ok(res)
+        }
+        Err(e) => Err(append_reason(
+            e,
+            &format!(
+                " (with T_0 replaced by its invariant core, log-volume {:+.4}; the first attempt, from T_0 itself, failed because T_0 is not one-step controlled-invariant)",
+                core.log_volume_change
+            ),
+        )),
+    }
+}
+
+/// `e` with `more` appended to its reason (a step error; other errors unchanged).
+fn append_reason(e: DesignError, more: &str) -> DesignError {
+    match e {
+        DesignError::Step {
+            step,
+            mut reason,
+            largest,
+        } => {
+            reason.push_str(more);
+            DesignError::Step {
+                step,
+                reason,
+                largest,
+            }
+        }
+        other => other,
+    }
+}
+
+/// [`family_sequence`] from the terminal set `t.w0` as it is.
+fn family_sequence_from(
     ctx: &Ctx,
     fid: FamilyId,
     t: &Terminal,
@@ -862,7 +960,7 @@ fn step1_hint(ctx: &Ctx, fid: FamilyId, t: &Terminal, h: u32, f: &SequenceFailur
     let r = target_radii(&spec, &spec.w0);
     match super::invariance::contraction(spec.sc, spec.input, &spec.w0, &r, spec.tol) {
         Some((rho, _)) if rho > 1.0 => format!(
-            "; T_0 is not one-step controlled-invariant: the best gain the contraction SDP finds maps T_0 to {:.4} times itself at the worst vertex (a nested T_1 needs at most 1), so no T_1 containing T_0 exists (docs/theory.md §13, \"Growth and saturated directions\", paragraph \"Why step 1 can fail\"); the terminal law is delay-dependent (h = {}), and a smaller delay bound for it (mati for IOD, tau_max for DD) or a wider u_max may give a terminal set that is",
+            "; T_0 is not one-step controlled-invariant: the best gain the contraction SDP finds maps T_0 to {:.4} times itself at the worst vertex (a nested T_1 needs at most 1), so no T_1 containing T_0 exists (docs/theory.md §13, \"Growth and saturated directions\", paragraph \"Why step 1 can fail\"); the terminal law is delay-dependent (h = {}): a smaller delay bound for it (mati for IOD, tau_max for DD) or a wider u_max may give a terminal set that is one-step controlled-invariant",
             rho.sqrt(),
             t.h
         ),

@@ -466,6 +466,20 @@ pub fn vertex_ratio(sc: &Scaled, wk: &Mat, w: &Mat, k: &Mat, r: &[f64]) -> Optio
     Some(ratio)
 }
 
+/// `K E(W) ⊆ U` holds iff this is `>= 0` (solver-free): `1 - (K W K')_ll / ubar_l^2` at
+/// the worst input of a box, `1 - lambda_max(K W K') / r^2` for a ball.
+pub fn input_margin(input: &InputSet, w: &Mat, k: &Mat) -> f64 {
+    let kwk = k * w * k.transpose();
+    match input {
+        InputSet::Box { u_max } => u_max
+            .iter()
+            .enumerate()
+            .map(|(l, ub)| 1.0 - kwk[(l, l)] / (ub * ub))
+            .fold(f64::INFINITY, f64::min),
+        InputSet::Ball { u_radius } => 1.0 - max_eig(&kwk) / (u_radius * u_radius),
+    }
+}
+
 /// [`check_step`] by kind of constraint.
 pub fn step_margins(spec: &SequenceSpec, wk: &Mat, w: &Mat, k: &Mat, r: &[f64]) -> StepMargins {
     let sc = spec.sc;
@@ -474,18 +488,7 @@ pub fn step_margins(spec: &SequenceSpec, wk: &Mat, w: &Mat, k: &Mat, r: &[f64]) 
         return StepMargins::FAILED;
     };
     let vertex = 1.0 - ratio;
-    let kwk = k * w * k.transpose();
-    let mut input = f64::INFINITY;
-    match spec.input {
-        crate::model::InputSet::Box { u_max } => {
-            for (l, ub) in u_max.iter().enumerate() {
-                input = input.min(1.0 - kwk[(l, l)] / (ub * ub));
-            }
-        }
-        crate::model::InputSet::Ball { u_radius } => {
-            input = input.min(1.0 - max_eig(&kwk) / (u_radius * u_radius));
-        }
-    }
+    let input = input_margin(spec.input, w, k);
     let mut xop = f64::INFINITY;
     for i in 0..n {
         xop = xop.min(1.0 - w[(i, i)] / (sc.xbar[i] * sc.xbar[i]));

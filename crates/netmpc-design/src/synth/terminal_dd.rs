@@ -190,7 +190,13 @@ pub fn cost_halves(sc: &Scaled, cost: &CostWeights, tc: f64) -> (Mat, Mat) {
     (qh, rh)
 }
 
-/// Solve one DD synthesis. The status is returned on failure, with its record.
+/// Marks the solve record of a DD solution that [`solve_dd`] rejected because an LMI of
+/// its certificate fails the solver-free re-evaluation.
+pub const REJECTED: &str = "rejected by the LMI re-check";
+
+/// Solve one DD synthesis. The status is returned on failure, with its record; a solution
+/// that fails the re-evaluation of its certificate LMIs is a failure ([`REJECTED`],
+/// status `NumericalError`).
 pub fn solve_dd(spec: &DdSpec) -> Result<DdSolution, (SolveStatus, SolveRecord)> {
     let sc = spec.sc;
     let (n, m) = (sc.n(), sc.m());
@@ -279,17 +285,37 @@ pub fn solve_dd(spec: &DdSpec) -> Result<DdSolution, (SolveStatus, SolveRecord)>
         let v = qi.transpose() * x * &qi;
         (&v + v.transpose()) * 0.5
     };
-    let margin = p
+    let margins: Vec<(String, f64)> = p
         .psd_margins(&s.x)
-        .iter()
+        .into_iter()
         .map(|(l, v)| {
             if l.contains(".lk.") || l.ends_with(".pd") {
-                v + d
+                (l, v + d)
             } else {
-                *v
+                (l, v)
             }
         })
+        .collect();
+    let margin = margins
+        .iter()
+        .map(|(_, v)| *v)
         .fold(f64::INFINITY, f64::min);
+    // Certify, don't trust: a solution that misses one of the strict LMIs of the
+    // certificate (the vertex LK blocks and `Pb, Sb, Rb > 0`, imposed with the room
+    // `delta`, which the margins above add back) is not a terminal law, whatever the
+    // solver's status (docs/theory.md §2, "Terminal laws", paragraph "Re-checked
+    // solutions"). The input, X_op and containment rows carry their own slack (the bound
+    // shrunk by 1e-6) and are left to `verify`, as is the volume proxy (the objective).
+    if let Some((label, v)) = margins
+        .iter()
+        .filter(|(l, _)| l.contains(".lk.") || l.ends_with(".pd"))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .filter(|(_, v)| v.is_nan() || *v < 0.0)
+    {
+        let mut record = record;
+        record.status = format!("{} ({REJECTED}: {label} has margin {v:.2e})", record.status);
+        return Err((SolveStatus::NumericalError, record));
+    }
     Ok(DdSolution {
         h: spec.h,
         eps: spec.eps,
