@@ -68,6 +68,7 @@ fn scalar_one_step_matches_closed_form() {
         tighten: 1e-5,
         tol: &tol,
         label: "t",
+        volume: Default::default(),
     };
     let (w, k, _margin, _) = one_step(&spec, &spec.w0, &[0.0], 1).unwrap();
     // Closed form: sqrt(w) = (c sqrt(wk) + b ub) / a, capped by X_op (w <= 1), with the

@@ -30,6 +30,7 @@ fn spec<'a>(sc: &'a Scaled, input: &'a InputSet, tol: &'a SolverTolerances) -> S
         tighten: TIGHTEN,
         tol,
         label: "t",
+        volume: Default::default(),
     }
 }
 

@@ -755,6 +755,7 @@ fn seq_spec<'a>(ctx: &'a Ctx, fid: FamilyId, t: &Terminal, h_d: u32) -> Sequence
         tighten: ctx.settings.seq_tighten,
         tol: &ctx.model.options.solver,
         label: fid.as_str(),
+        volume: ctx.settings.volume,
     }
 }
 

@@ -242,6 +242,8 @@ pub enum ConeKind {
     /// PSD cone of an `n x n` matrix.
     Psd(usize),
     Exp,
+    /// Second-order cone `{(t, x) : ||x|| <= t}` of dimension `n` (`t` first).
+    Soc(usize),
 }
 
 #[derive(Clone, Debug)]
@@ -439,6 +441,23 @@ impl Problem {
             mat: None,
         });
     }
+    /// `(t, x)` in the second-order cone, `||x|| <= t`.
+    pub fn soc(&mut self, t: Affine, x: Vec<Affine>, label: impl Into<String>) {
+        let mut rows = Vec::with_capacity(x.len() + 1);
+        rows.push(t);
+        rows.extend(x);
+        self.blocks.push(Block {
+            kind: ConeKind::Soc(rows.len()),
+            label: label.into(),
+            rows,
+            mat: None,
+        });
+    }
+    /// `u <= sqrt(a b)` with `a, b >= 0` (the rotated cone as a second-order cone:
+    /// `||(a - b, 2 u)|| <= a + b`).
+    pub fn geo2(&mut self, u: &Affine, a: &Affine, b: &Affine, label: impl Into<String>) {
+        self.soc(a.add(b), vec![a.sub(b), u.scaled(2.0)], label);
+    }
     /// `t <= log(z)`, i.e. `(t, 1, z)` in `K_exp`.
     pub fn log_ge(&mut self, t: &Affine, z: &Affine, label: impl Into<String>) {
         self.exp_cone(t.clone(), Affine::constant(1.0), z.clone(), label);
@@ -503,6 +522,7 @@ impl Problem {
                 ConeKind::Nonneg => SupportedConeT::NonnegativeConeT(blk.rows.len()),
                 ConeKind::Psd(k) => SupportedConeT::PSDTriangleConeT(k),
                 ConeKind::Exp => SupportedConeT::ExponentialConeT(),
+                ConeKind::Soc(k) => SupportedConeT::SecondOrderConeT(k),
             });
         }
         let a = CscMatrix::new_from_triplets(row, n, ii, jj, vv);

@@ -2,7 +2,7 @@
 //! Mosca 2008; docs/theory.md §3, "One-step controllable sequences"), in scaled coordinates.
 //!
 //! Step `k -> k+1`: given `W_k` (target `T_k`) and the radii `r_{k,j}`, `c_j = 1 - r_{k,j}`,
-//! maximise `log det W` over `W, Y` subject to
+//! maximise `log det W` (in the form [`SequenceSpec::volume`]) over `W, Y` subject to
 //! - `[c_j^2 W_k, A_j W + B_j Y; *, W] >= 0` for every vertex (imposed with
 //!   `c_j (1 - tighten)` so the certificate with the nominal `c_j` has a positive margin);
 //! - input rows `K E(W)` in U; nesting `W >= W_k`; X_op containment.
@@ -53,7 +53,7 @@ use super::increment::{free_shapes, radii};
 use super::linalg::{inv_spd, logdet_spd};
 use super::linalg::{max_eig, min_eig};
 use super::lmi::input_rows;
-use super::logdet::add_logdet;
+use super::logdet::VolumeObjective;
 use super::scaling::Scaled;
 use super::sdp::{Affine, MatExpr, Problem, SolveStatus};
 use crate::artifact::SolveRecord;
@@ -79,6 +79,8 @@ pub struct SequenceSpec<'a> {
     pub tol: &'a SolverTolerances,
     /// Label prefix for solve records, e.g. `"dd"`.
     pub label: &'a str,
+    /// The form of the `log det` objective of every step (same maximiser).
+    pub volume: VolumeObjective,
 }
 
 /// A completed sequence (scaled coordinates).
@@ -308,7 +310,9 @@ pub fn one_step_with(
             format!("{}.step{step}.xop{i}", spec.label),
         );
     }
-    let obj = add_logdet(&mut p, &w, &format!("{}.step{step}", spec.label));
+    let obj = spec
+        .volume
+        .add(&mut p, &w, &format!("{}.step{step}", spec.label), wk);
     p.maximize(&obj);
     let s = p.solve(spec.tol);
     let rec = s.record(format!("{} sequence step {step}", spec.label));

@@ -27,6 +27,10 @@ pub struct DesignSettings {
     /// say in the error whether a shorter or longer sampling period would help
     /// ([`super::tc_probe`]; only on failure). Default `true`.
     pub tc_probe: bool,
+    /// The form of the volume objective of the one-step sequences
+    /// ([`super::logdet::VolumeObjective`]; same maximiser). Default `GeoMean`;
+    /// `LogDet` reproduces the designs made before 2026-12-25.
+    pub volume: super::logdet::VolumeObjective,
 }
 
 impl Default for DesignSettings {
@@ -39,6 +43,7 @@ impl Default for DesignSettings {
             certify: true,
             terminal_xop_fraction: 0.9,
             tc_probe: true,
+            volume: super::logdet::VolumeObjective::GeoMean,
         }
     }
 }
@@ -66,6 +71,10 @@ impl DesignSettings {
     }
     pub fn tc_probe(mut self, on: bool) -> Self {
         self.tc_probe = on;
+        self
+    }
+    pub fn volume(mut self, v: super::logdet::VolumeObjective) -> Self {
+        self.volume = v;
         self
     }
     pub fn certify(mut self, on: bool) -> Self {

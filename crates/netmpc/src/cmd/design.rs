@@ -37,6 +37,13 @@ pub struct Args {
     /// summary reports, in addition to the model file's `[design] cover` (repeatable).
     #[arg(long, value_name = "X1,X2,...", allow_hyphen_values = true)]
     pub cover: Vec<String>,
+    /// The form of the volume objective of the sequence steps: `geomean` (default,
+    /// `det(W)^(1/n)` through second-order cones) or `logdet` (`log det W` through
+    /// exponential cones, as in the designs made before 2026-12-25, e.g. the shipped robot
+    /// fixture). The maximiser is the same (docs/theory.md §3, "One-step controllable
+    /// sequences", paragraph "The volume objective").
+    #[arg(long, value_name = "FORM", default_value = "geomean")]
+    pub volume_objective: netmpc_design::synth::logdet::VolumeObjective,
     /// Run even when the SDPs are estimated beyond the memory/time limits
     /// (docs/guarantees.md, "Which limits apply").
     #[arg(long)]
@@ -52,7 +59,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             model.options.cover.push(x);
         }
     }
-    let mut settings = DesignSettings::default();
+    let mut settings = DesignSettings::default().volume(args.volume_objective);
     if let Some(t) = args.threads {
         settings = settings.threads(t);
     }
