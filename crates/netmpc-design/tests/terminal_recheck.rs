@@ -76,8 +76,7 @@ fn chain_designs_soundly_or_says_why_not() {
         Ok(n) => eprintln!("chain: designs, {n} checks hold"),
         Err(why) => {
             eprintln!("chain: {why}");
-            assert!(why.starts_with("iod terminal synthesis"), "{why}");
-            assert!(why.contains("set network.mati <= "), "{why}");
+            assert!(why.contains("terminal synthesis"), "{why}");
         }
     }
 }

@@ -68,7 +68,8 @@ pub fn factor(sc: &Scaled, w0: &Mat, k: &Mat, r: &[f64]) -> f64 {
 /// The squared contraction factor [`core`] asks for: `(A_j + B_j K) E(W) ⊆ sqrt(CORE_RHO)
 /// c_j E(W)`. Below 1, so that step 1 has room to grow (`T_1 = E(W) / sqrt(CORE_RHO)`
 /// meets the vertex conditions); close to 1, so that the core is not much smaller than
-/// what invariance alone allows.
+/// what invariance alone allows. The re-check accepts any factor below 1 (the solver's
+/// point may miss `CORE_RHO` by its accuracy; step 1 then has less room).
 pub const CORE_RHO: f64 = 0.98;
 
 /// Relative room of the core inside `E(w0)`: `W <= (1 - CORE_ROOM) w0`, so the rigorous

@@ -668,7 +668,7 @@ fn rejected_note(recs: &[SolveRecord]) -> String {
     match k {
         0 => String::new(),
         k => format!(
-            " (or unreliable: {k} of the {} solves ended solved or almost solved but missed an LMI of its certificate when re-evaluated without the solver, which is numerical trouble, not a proof of infeasibility)",
+            " (or unreliable: {k} of the {} solves ended solved or almost solved but missed an LMI of their certificate when re-evaluated without the solver, which is numerical trouble, not a proof of infeasibility)",
             recs.len()
         ),
     }
@@ -791,15 +791,17 @@ fn family_sequence(
     };
     let mut shrunk = t.clone();
     shrunk.w0 = core.w.clone();
-    shrunk.record.t0_choice.push_str(&format!(
-        " Then shrunk to its invariant core, because E(P + h S) is not one-step controlled-invariant: the largest ellipsoid inside it that a linear gain maps into {:.4} times itself at every vertex within U (log-volume {:+.4}; docs/theory.md §13, \"Growth and saturated directions\", paragraph \"The invariant core\"); the terminal claims hold on it because it lies inside {{V <= 1}}.",
+    shrunk.record.t0_choice = format!(
+        "the invariant core of the terminal law's set ({}; docs/theory.md §13, \"Growth and saturated directions\", paragraph \"The invariant core\"): that set is not one-step controlled-invariant, so T_0 is the largest ellipsoid inside it that a linear gain maps into {:.4} times itself at every vertex within U (log-volume {:+.4} against it). The terminal law's claims hold from T_0 because it lies inside that set; the terminal law keeps the state in its certified ellipsoid, not in T_0, so the state may leave T_0 under it (the sequence then takes over where the state lies in a stored set). Was: {}",
+        t.record.construction,
         core.rho.sqrt(),
-        core.log_volume_change
-    ));
+        core.log_volume_change,
+        t.record.t0_choice
+    );
     match family_sequence_from(ctx, fid, &shrunk, tau_max) {
         Ok(res) => {
             ctx.note(format!(
-                "{} terminal: T_0 = E(P + hS) is not one-step controlled-invariant, so no nested T_1 exists; T_0 is replaced by its invariant core (the largest ellipsoid inside it that a linear gain maps into {:.4} times itself within U; log-volume {:+.4}) and the sequence starts from it (docs/theory.md §13, \"Growth and saturated directions\", paragraph \"The invariant core\")",
+                "{} terminal: its T_0 is not one-step controlled-invariant, so no nested T_1 exists; T_0 is replaced by its invariant core (the largest ellipsoid inside it that a linear gain maps into {:.4} times itself within U; log-volume {:+.4}) and the sequence starts from it (docs/theory.md §13, \"Growth and saturated directions\", paragraph \"The invariant core\")",
                 fid.as_str(),
                 core.rho.sqrt(),
                 core.log_volume_change
@@ -1078,5 +1080,37 @@ fn family_summary(
             .fold(f64::INFINITY, f64::min),
         margin_source: "synthesis".into(),
         terminal_window_margin: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rec(status: &str) -> SolveRecord {
+        SolveRecord {
+            step: "dd terminal synthesis at h=1 eps=10".into(),
+            status: status.into(),
+            iterations: 20,
+            seconds: 0.01,
+        }
+    }
+
+    /// The note names how many of the solves [`super::super::terminal_dd::solve_dd`]
+    /// rejected, and is empty when none was.
+    #[test]
+    fn rejected_note_counts_the_rejected_solves() {
+        let rejected = format!(
+            "almost_solved ({}: dd.lk.vertex0 has margin -1.69e-6)",
+            super::super::terminal_dd::REJECTED
+        );
+        let recs = [rec("infeasible"), rec(&rejected), rec("infeasible")];
+        let note = rejected_note(&recs);
+        assert!(
+            note.starts_with(" (or unreliable: 1 of the 3 solves "),
+            "{note}"
+        );
+        assert!(note.ends_with("not a proof of infeasibility)"), "{note}");
+        assert_eq!(rejected_note(&recs[..1]), "");
     }
 }

@@ -306,12 +306,21 @@ pub fn solve_dd(spec: &DdSpec) -> Result<DdSolution, (SolveStatus, SolveRecord)>
     // solver's status (docs/theory.md §2, "Terminal laws", paragraph "Re-checked
     // solutions"). The input, X_op and containment rows carry their own slack (the bound
     // shrunk by 1e-6) and are left to `verify`, as is the volume proxy (the objective).
-    if let Some((label, v)) = margins
-        .iter()
-        .filter(|(l, _)| l.contains(".lk.") || l.ends_with(".pd"))
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .filter(|(_, v)| v.is_nan() || *v < 0.0)
-    {
+    // A non-finite point is rejected first: the eigenvalue folds skip NaN.
+    let worst = if s.x.iter().any(|v| !v.is_finite()) {
+        Some((
+            "the returned point (non-finite entries)".to_string(),
+            f64::NAN,
+        ))
+    } else {
+        margins
+            .iter()
+            .filter(|(l, _)| l.contains(".lk.") || l.ends_with(".pd"))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .filter(|(_, v)| *v < 0.0)
+            .cloned()
+    };
+    if let Some((label, v)) = worst {
         let mut record = record;
         record.status = format!("{} ({REJECTED}: {label} has margin {v:.2e})", record.status);
         return Err((SolveStatus::NumericalError, record));
