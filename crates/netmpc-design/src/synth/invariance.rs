@@ -124,14 +124,8 @@ pub fn core(
     let what = s.mat(&w);
     let what = (&what + what.transpose()) * 0.5;
     let khat = s.mat(&y) * inv_spd(&what)?;
-    core_of(
-        sc,
-        input,
-        w0,
-        r,
-        &(&l0 * &what * l0.transpose()),
-        &(khat * &li),
-    )
+    let k = khat * &li;
+    core_of(sc, input, w0, &li, r, &(&l0 * &what * l0.transpose()), &k)
 }
 
 /// The core found by [`core`]: `W` (scaled), its gain, and the re-evaluated factor.
@@ -148,16 +142,22 @@ pub struct Core {
 
 /// Re-checks the solver's core without it: inside `E(w0)` with [`CORE_ROOM`] (scaling
 /// `W` down when the computed eigenvalue misses it), contracted (`rho < 1`) and `K E(W)`
-/// inside U.
-fn core_of(sc: &Scaled, input: &InputSet, w0: &Mat, r: &[f64], w: &Mat, k: &Mat) -> Option<Core> {
+/// inside U. `li` is `L^-1` of `w0 = L L'`.
+fn core_of(
+    sc: &Scaled,
+    input: &InputSet,
+    w0: &Mat,
+    li: &Mat,
+    r: &[f64],
+    w: &Mat,
+    k: &Mat,
+) -> Option<Core> {
     let mut wv = (w + w.transpose()) * 0.5;
     if k.iter().chain(wv.iter()).any(|v| !v.is_finite()) {
         return None;
     }
     // Inside E(w0) with room: the largest eigenvalue of L0^-1 W L0^-T at most 1 - room.
-    let l0 = ((w0 + w0.transpose()) * 0.5).cholesky()?;
-    let li = l0.l().try_inverse()?;
-    let g = max_eig(&(&li * &wv * li.transpose()));
+    let g = max_eig(&(li * &wv * li.transpose()));
     let target = 1.0 - CORE_ROOM;
     if g.is_nan() || g <= 0.0 {
         return None;

@@ -124,12 +124,13 @@ impl VolumeObjective {
 impl std::str::FromStr for VolumeObjective {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "geomean" => Ok(VolumeObjective::GeoMean),
-            "logdet" => Ok(VolumeObjective::LogDet),
-            other => Err(format!(
-                "unknown volume objective {other:?} (expected \"geomean\" or \"logdet\")"
-            )),
-        }
+        const ALL: [VolumeObjective; 2] = [VolumeObjective::GeoMean, VolumeObjective::LogDet];
+        ALL.into_iter().find(|v| v.as_str() == s).ok_or_else(|| {
+            format!(
+                "unknown volume objective {s:?} (expected {:?} or {:?})",
+                ALL[0].as_str(),
+                ALL[1].as_str()
+            )
+        })
     }
 }

@@ -285,16 +285,12 @@ pub fn solve_dd(spec: &DdSpec) -> Result<DdSolution, (SolveStatus, SolveRecord)>
         let v = qi.transpose() * x * &qi;
         (&v + v.transpose()) * 0.5
     };
+    // The strict LMIs, imposed with the room `delta` (added back to their margins).
+    let strict = |l: &str| l.contains(".lk.") || l.ends_with(".pd");
     let margins: Vec<(String, f64)> = p
         .psd_margins(&s.x)
         .into_iter()
-        .map(|(l, v)| {
-            if l.contains(".lk.") || l.ends_with(".pd") {
-                (l, v + d)
-            } else {
-                (l, v)
-            }
-        })
+        .map(|(l, v)| if strict(&l) { (l, v + d) } else { (l, v) })
         .collect();
     let margin = margins
         .iter()
@@ -315,7 +311,7 @@ pub fn solve_dd(spec: &DdSpec) -> Result<DdSolution, (SolveStatus, SolveRecord)>
     } else {
         margins
             .iter()
-            .filter(|(l, _)| l.contains(".lk.") || l.ends_with(".pd"))
+            .filter(|(l, _)| strict(l))
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .filter(|(_, v)| *v < 0.0)
             .cloned()
